@@ -11,12 +11,12 @@ never imports rclpy.
 from .errors import ModelError, ConvergenceError, SingularConfigurationError, TrajectoryError
 from .mechanism import Mechanism, RIGID, RELEASED, INPUT, FLEXIBLE
 from .kinematics import Kinematics, KinematicResult
-from .dynamics import Dynamics, simulate, SimulationResult
+from .dynamics import Dynamics, Hold, simulate, SimulationResult
 from .statics import static_equilibrium, StaticResult
 
 __version__ = "0.1.0"
 
 __all__ = ["ModelError", "ConvergenceError", "SingularConfigurationError", "TrajectoryError",
            "Mechanism", "RIGID", "RELEASED", "INPUT", "FLEXIBLE", "Kinematics",
-           "KinematicResult", "Dynamics", "simulate", "SimulationResult",
+           "KinematicResult", "Dynamics", "Hold", "simulate", "SimulationResult",
            "static_equilibrium", "StaticResult"]

@@ -19,6 +19,26 @@ from .kinematics import Kinematics
 from .integrators import STEPPERS
 
 
+class Hold:
+    """A locked actuator: the prescribed motion ``e(t) = e0`` (rates and accelerations zero).
+
+    Use as a value of ``Dynamics(prescribed=...)``; unlike an arbitrary callable it
+    lets the compiled paths (the TR-BDF2 stages, :func:`simulate` with Radau) handle
+    the actuator, since nothing about it depends on time.
+    """
+
+    __slots__ = ("e0",)
+
+    def __init__(self, e0):
+        self.e0 = float(e0)
+
+    def __call__(self, t):
+        return self.e0, 0.0, 0.0
+
+    def __repr__(self):
+        return f"Hold({self.e0!r})"
+
+
 class EomTerms:
     """Terms of eq. 13 at one (t, q, q_dot): ``Mbar q_dd = h + B u``.
 
@@ -240,9 +260,14 @@ class Dynamics:
         self._fix_prescribed(t + dt, y)
         return y
 
+    @property
+    def compiled_plant_ok(self):
+        """True when the compiled plant applies: compiled backend, every prescribed input a :class:`Hold`."""
+        return self._cm is not None and all(isinstance(f, Hold) for f in self.prescribed.values())
+
     def _compiled_plant(self, method):
         """The compiled TR-BDF2 stages, where they apply (compiled backend, no prescribed inputs)."""
-        if method != "trbdf2" or self._cm is None or self.idx_p.size or not self.use_compiled_stages:
+        if method != "trbdf2" or not self.compiled_plant_ok or not self.use_compiled_stages:
             return None
         if self._plant is None:
             self._plant = CompiledPlant(self)
@@ -264,7 +289,8 @@ class Dynamics:
 
 
 class CompiledPlant:
-    """A Dynamics workspace exposed to the compiled TR-BDF2 stages (no prescribed inputs).
+    """A Dynamics workspace exposed to the compiled TR-BDF2 stages (prescribed inputs only
+    :class:`Hold`, i.e. locked actuators).
 
     :meth:`f` and :meth:`newton` call :func:`flexarm_model.kernels.plant_rhs` and
     :func:`~flexarm_model.kernels.plant_newton` with copies of the KIN workspace and write

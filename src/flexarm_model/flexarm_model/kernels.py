@@ -634,7 +634,11 @@ PLANT_JUMP, PLANT_SLOW = 10, 11
 def plant_rhs(y, u, x_last, q_last, DF_last, e_last, LU, piv, have, max_jump, idx_d, idx_p, n_m,
               dim, tab, sel, c, n_o, ang, tol, max_iter, mtab, M_w, f_w, f_x, K_eps, C_eps):
     """State derivative [q_dot, q_dd] with the KIN workspace (x_last, q_last, DF_last,
-    e_last, LU, piv, have) updated in place; no prescribed inputs.
+    e_last, LU, piv, have) updated in place.
+
+    Entries idx_p are *locked* actuators (prescribed constant, :class:`dynamics.Hold`):
+    their rates and accelerations are zero, so f is zero there and they keep the values
+    of y.
 
     Returns status (0, a KIN/mass status of :func:`rhs_accelerations`, or PLANT_JUMP when q
     is more than ``max_jump`` from the last solution) and f.
@@ -651,7 +655,9 @@ def plant_rhs(y, u, x_last, q_last, DF_last, e_last, LU, piv, have, max_jump, id
     if not jump <= max_jump:
         return PLANT_JUMP, f
     x = x_last + DF_last @ dq
-    qdd_p = np.empty(0)
+    qdd_p = np.zeros(idx_p.shape[0])
+    for k in range(idx_p.shape[0]):
+        qd[idx_p[k]] = 0.0
     status, it, res, worst, e, DF, qdd = rhs_accelerations(
         x, q, qd, u, qdd_p, idx_d, idx_p, n_m, dim, tab, sel, c, n_o, ang, tol, max_iter,
         LU, piv, have[0], mtab, M_w, f_w, f_x, K_eps, C_eps)

@@ -3,7 +3,7 @@
 Initial state: the static equilibrium (default), or with ``--from-rigid`` the
 undeformed reference configuration (eps = 0, at rest) released under gravity.
 Actuators are locked by default (kinematic inputs prescribed constant,
-``Dynamics(M, prescribed={name: lambda t: (e0, 0, 0)})``); with
+``Dynamics(M, prescribed={name: Hold(e0)})``); with
 ``--drive force`` they are force driven with u held constant (the static
 holding forces from equilibrium, zero from ``--from-rigid``).
 
@@ -47,7 +47,7 @@ def register(subparsers):
 
 
 def run(args):
-    from ..dynamics import Dynamics, simulate
+    from ..dynamics import Dynamics, Hold, simulate
     from ..kinematics import Kinematics
     from ..statics import static_equilibrium
     from . import CommandError
@@ -66,7 +66,7 @@ def run(args):
         q0, u = st.q, st.u
         start = "static equilibrium"
     if args.drive == "locked":
-        prescribed = {name: _hold(q0[i]) for i, name in enumerate(mech.input_names)}
+        prescribed = {name: Hold(q0[i]) for i, name in enumerate(mech.input_names)}
         u = None
     else:
         prescribed = {}
@@ -132,7 +132,3 @@ def run(args):
         print(f"  saved: {args.out}")
     return 0
 
-
-def _hold(e0):
-    e0 = float(e0)
-    return lambda t: (e0, 0.0, 0.0)
