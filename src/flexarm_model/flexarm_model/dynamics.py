@@ -177,7 +177,7 @@ class Dynamics:
         kin._have_lu = False
         status, it, res, worst, e, DF, qdd = kernels.rhs_accelerations(
             x, q, qd, uu, qdd_p, self.idx_d, self.idx_p, m.n_m, m.dim, kin._ce.table,
-            m.idx_sel, m.idx_c, m.n_o, kin._ang, kin.tol, kin.max_iter, kin._LU, kin._piv, have,
+            m.idx_sel, m.idx_c, m.n_o, kin._ang, kin.tol, kin.max_iter, kin._fac, have,
             self._cm.table, m.M_w, m.f_w, m.f_x, m.K_eps, m.C_eps)
         if status == 3:
             T = self.terms(q, qd)
@@ -314,12 +314,12 @@ class CompiledPlant:
         kin = self.kin
         if kin._DF is None:
             kin.solve(kin._q.copy(), second=False)
-        return (kin._x.copy(), kin._q.copy(), kin._DF.copy(), kin._e_last.copy(), kin._LU,
-                kin._piv, np.array([kin._have_lu]))
+        return (kin._x.copy(), kin._q.copy(), kin._DF.copy(), kin._e_last.copy(), kin._fac,
+                np.array([kin._have_lu]))
 
     def _commit(self, ws):
         kin = self.kin
-        x, q, DF, e, _, _, have = ws
+        x, q, DF, e, _, have = ws
         kin._unwrap(e, q)
         kin._x, kin._q, kin._DF, kin._e_last = x, q, DF, e
         kin._have_lu = bool(have[0])
@@ -341,15 +341,20 @@ class CompiledPlant:
 
 
 class SimulationResult:
-    """Time history of a simulation: t (N,), q and q_dot (N, n_q), solver stats."""
+    """Time history of a simulation: t (N,), q and q_dot (N, n_q), solver stats.
 
-    def __init__(self, t, q, q_dot, nfev, message, success):
+    ``stats`` holds the integrator's name ('integrator') and its counters (njev, nlu,
+    and for the compiled Radau also n_steps, n_accepted, n_rejected, n_newton).
+    """
+
+    def __init__(self, t, q, q_dot, nfev, message, success, stats=None):
         self.t, self.q, self.q_dot = t, q, q_dot
         self.nfev, self.message, self.success = nfev, message, success
+        self.stats = {} if stats is None else stats
 
 
 def simulate(dyn, t_end, state0, u=None, method="Radau", rtol=1e-8, atol=1e-10,
-             t_eval=None, max_step=np.inf, t0=0.0):
+             t_eval=None, max_step=np.inf, t0=0.0, compiled=None):
     """Integrate eq. 13 from ``state0`` over [t0, t_end] with error control.
 
     Parameters
@@ -363,7 +368,13 @@ def simulate(dyn, t_end, state0, u=None, method="Radau", rtol=1e-8, atol=1e-10,
     method : str
         A ``scipy.integrate.solve_ivp`` method; 'Radau' and 'BDF' are stiff-capable.
     rtol, atol : float
-        Error tolerances.
+        Error tolerances (atol may also be an array, one entry per state component).
+    compiled : bool or None
+        'Radau' only: run the compiled RADAU5 (:func:`flexarm_model.radau.
+        simulate_compiled`, the whole integration in one compiled call) instead of
+        ``solve_ivp``. None (default): wherever it applies, i.e.
+        :attr:`Dynamics.compiled_plant_ok` and u None or a constant array; True: require
+        it; False: always ``solve_ivp``.
 
     Returns
     -------
@@ -372,6 +383,15 @@ def simulate(dyn, t_end, state0, u=None, method="Radau", rtol=1e-8, atol=1e-10,
     valid = ("Radau", "BDF", "LSODA", "RK45", "DOP853", "RK23")
     if method not in valid:
         raise ValueError(f"unknown method {method!r}; valid: {', '.join(valid)}")
+    if compiled not in (None, True, False):
+        raise ValueError(f"compiled must be None, True or False, got {compiled!r}")
+    if compiled and method != "Radau":
+        raise ValueError(f"compiled=True needs method='Radau', got {method!r}")
+    if compiled or (compiled is None and method == "Radau" and dyn.compiled_plant_ok
+                    and not callable(u)):
+        from .radau import simulate_compiled
+        return simulate_compiled(dyn, t_end, state0, u=u, rtol=rtol, atol=atol, t_eval=t_eval,
+                                 t0=t0, max_step=max_step)
     state0 = np.asarray(state0, float).copy()
     n = dyn.n_q
     if state0.shape != (2 * n,):
@@ -387,7 +407,8 @@ def simulate(dyn, t_end, state0, u=None, method="Radau", rtol=1e-8, atol=1e-10,
     y = sol.y.T.copy()
     for k, tk in enumerate(sol.t):
         dyn._fix_prescribed(tk, y[k])
-    return SimulationResult(sol.t, y[:, :n], y[:, n:], sol.nfev, sol.message, sol.success)
+    stats = {"integrator": f"scipy {method}", "njev": int(sol.njev), "nlu": int(sol.nlu)}
+    return SimulationResult(sol.t, y[:, :n], y[:, n:], sol.nfev, sol.message, sol.success, stats)
 
 
 def _spd_solve(M, f, q, names=None):

@@ -345,8 +345,11 @@ def evaluate_all(x, a, dim, types, cols, ncols, rows, nrows, par, bases, mass, o
 
 
 @njit(**_opts)
-def evaluate_curvature(x, a, dim, types, cols, ncols, rows, nrows, par, bases, out_s):
-    """((D^2 D) a) a of every deformation element at x (no Jacobian work)."""
+def evaluate_directional(x, a, dim, types, cols, ncols, rows, nrows, par, bases, out_v, out_s):
+    """Values and ((D^2 D) a) a of every deformation element at x (no Jacobian work).
+
+    With a = 0 this is the cheap residual evaluation of KIN's chord iterations.
+    """
     S = np.empty((40, W))
     xe = np.empty(14)
     ae = np.empty(14)
@@ -358,6 +361,7 @@ def evaluate_curvature(x, a, dim, types, cols, ncols, rows, nrows, par, bases, o
         o = _e_element(S, types[k], xe, ae, dim, par[k], bases[k], False)
         r0 = rows[k]
         for i in range(nrows[k]):
+            out_v[r0 + i] = S[o + i, 0]
             out_s[r0 + i] = S[o + i, 2]
 
 
@@ -365,82 +369,234 @@ def evaluate_curvature(x, a, dim, types, cols, ncols, rows, nrows, par, bases, o
 KIN_OK, KIN_NOT_CONVERGED, KIN_SINGULAR = 0, 1, 2
 
 
-@njit(**_opts)
-def lu_factor(A, piv):
-    """In-place LU factorization with partial pivoting (row swaps recorded in piv).
+# ---------------------------------------------------------------- sparse LU of A = D^(sel)_x^c
+# A has a few entries per row (an element touches at most 14 coordinates). A full
+# factorization is a left-looking LU with a dense work column and partial pivoting
+# (Gilbert and Peierls 1988; Davis, Direct Methods for Sparse Linear Systems, 2006,
+# ch. 6) that also records the *structural* patterns of L and U for its pivot
+# sequence (every entry an element's coordinates could make nonzero). Later
+# factorizations reuse that pivot sequence and only do the arithmetic on those
+# patterns (a refactorization, as in KLU; Davis and Palamadai Natarajan 2010),
+# with a threshold test: if a pivot falls below REFACTOR_THRESHOLD times the largest
+# entry of its column, the full factorization re-pivots. The column order (COLAMD,
+# :func:`flexarm_model.kinematics.column_order`) limits fill.
+REFACTOR_THRESHOLD = 0.1
 
-    Returns False if a pivot is (relatively) zero: a singular configuration.
+
+def new_factors(n, qcol, acol_ptr, acol_row):
+    """Workspace of :func:`sparse_lu_factor` for an n x n A.
+
+    Parameters
+    ----------
+    n : int
+    qcol : (n,) column order
+    acol_ptr, acol_row : structural pattern of A by columns (CSC without values):
+        rows acol_row[acol_ptr[j]:acol_ptr[j + 1]] of column j may be nonzero.
+
+    Returns
+    -------
+    tuple ``(U, L, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, acol_ptr, acol_row,
+    stats)``: U[k, j] (pivot steps k <= j), L[i, k] (original row i, step k), a work
+    column and its structural marks, the pivot row of each step and its inverse, per
+    step the structural lists of U's column and L's column, and counters
+    stats = [pattern valid, full factorizations, refactorizations].
     """
-    n = A.shape[0]
+    qcol = np.asarray(qcol, dtype=np.int64)
+    if sorted(qcol.tolist()) != list(range(n)):
+        raise ValueError(f"column order must be a permutation of 0..{n - 1}")
+    acol_ptr = np.asarray(acol_ptr, dtype=np.int64)
+    acol_row = np.asarray(acol_row, dtype=np.int64)
+    if acol_ptr.shape != (n + 1,) or acol_ptr[-1] != acol_row.shape[0]:
+        raise ValueError("acol_ptr must have n + 1 entries ending at len(acol_row)")
+    return (np.zeros((n, n)), np.zeros((n, n)), np.zeros(n), np.zeros(n, dtype=np.bool_),
+            np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64),
+            np.zeros(n, dtype=np.int64), np.zeros((n, n), dtype=np.int64),
+            np.zeros(n, dtype=np.int64), np.zeros((n, n), dtype=np.int64), qcol.copy(),
+            acol_ptr.copy(), acol_row.copy(), np.zeros(3, dtype=np.int64))
+
+
+@njit(**_opts)
+def sparse_lu_factor(De, sel, c, fac):
+    """LU of A = De[sel][:, c] (``fac`` from :func:`new_factors`, overwritten).
+
+    A refactorization on the last pivot sequence when that is valid and passes the
+    threshold test, else a full factorization with partial pivoting. Returns False if a
+    pivot is (relatively) zero, with the test of dense partial pivoting:
+    max |column entry| <= 1e-13 max |A|: a singular configuration.
+    """
+    U, L, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, stats = fac
+    n = c.shape[0]
     amax = 0.0
-    for i in range(n):
-        for j in range(n):
-            v = abs(A[i, j])
+    for j in range(n):
+        cj = c[j]
+        for t in range(aptr[j], aptr[j + 1]):
+            v = abs(De[sel[arow[t]], cj])
             if v > amax:
                 amax = v
     tiny = 1e-13 * max(amax, 1e-300)
-    for k in range(n):
-        p = k
-        vmax = abs(A[k, k])
-        for i in range(k + 1, n):
-            if abs(A[i, k]) > vmax:
-                vmax = abs(A[i, k])
-                p = i
-        piv[k] = p
-        if vmax <= tiny:
+    if stats[0] and _refactor(De, sel, c, fac, tiny):
+        stats[2] += 1
+        return True
+    stats[0] = 0
+    ok = _full_factor(De, sel, c, fac, tiny)
+    if ok:
+        stats[0] = 1
+        stats[1] += 1
+    return ok
+
+
+@njit(**_opts)
+def _refactor(De, sel, c, fac, tiny):
+    """Numeric LU on the recorded pivot sequence and patterns; False if a pivot fails
+    the threshold (w is left zero either way)."""
+    U, L, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, stats = fac
+    n = c.shape[0]
+    for j in range(n):
+        cj = qcol[j]
+        col = c[cj]
+        for t in range(aptr[cj], aptr[cj + 1]):
+            i = arow[t]
+            w[i] = De[sel[i], col]
+        for t in range(ucnt[j]):
+            k = uidx[j, t]
+            pk = perm[k]
+            v = w[pk]
+            w[pk] = 0.0
+            U[k, j] = v
+            if v != 0.0:
+                for t2 in range(lcnt[k]):
+                    i = lidx[k, t2]
+                    w[i] -= L[i, k] * v
+        p = perm[j]
+        d = w[p]
+        w[p] = 0.0
+        cmax = 0.0
+        for t in range(lcnt[j]):
+            v = abs(w[lidx[j, t]])
+            if v > cmax:
+                cmax = v
+        if not (abs(d) > tiny and abs(d) >= REFACTOR_THRESHOLD * cmax):
+            for i in range(n):
+                w[i] = 0.0
             return False
-        if p != k:
-            for j in range(n):
-                A[k, j], A[p, j] = A[p, j], A[k, j]
-        inv = 1.0 / A[k, k]
-        for i in range(k + 1, n):
-            f = A[i, k] * inv
-            A[i, k] = f
-            if f != 0.0:
-                for j in range(k + 1, n):
-                    A[i, j] -= f * A[k, j]
+        U[j, j] = d
+        inv = 1.0 / d
+        for t in range(lcnt[j]):
+            i = lidx[j, t]
+            L[i, j] = w[i] * inv
+            w[i] = 0.0
     return True
 
 
 @njit(**_opts)
-def lu_solve(LU, piv, B):
-    """Solve with the factors of :func:`lu_factor`; B (n, k) overwritten with the solution."""
-    n = LU.shape[0]
-    m = B.shape[1]
-    for k in range(n):
-        p = piv[k]
-        if p != k:
-            for j in range(m):
-                B[k, j], B[p, j] = B[p, j], B[k, j]
+def _full_factor(De, sel, c, fac, tiny):
+    """Left-looking LU with partial pivoting; records the structural patterns."""
+    U, L, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, stats = fac
+    n = c.shape[0]
     for i in range(n):
-        for k in range(i):
-            f = LU[i, k]
-            if f != 0.0:
-                for j in range(m):
-                    B[i, j] -= f * B[k, j]
-    for i in range(n - 1, -1, -1):
-        inv = 1.0 / LU[i, i]
-        for k in range(i + 1, n):
-            f = LU[i, k]
-            if f != 0.0:
-                for j in range(m):
-                    B[i, j] -= f * B[k, j]
-        for j in range(m):
-            B[i, j] *= inv
+        pinv[i] = -1
+        w[i] = 0.0
+        mark[i] = False
+    for j in range(n):
+        cj = qcol[j]
+        col = c[cj]
+        for t in range(aptr[cj], aptr[cj + 1]):
+            i = arow[t]
+            w[i] = De[sel[i], col]
+            mark[i] = True
+        uc = 0
+        for k in range(j):
+            pk = perm[k]
+            if mark[pk]:
+                uidx[j, uc] = k
+                uc += 1
+                v = w[pk]
+                U[k, j] = v
+                for t in range(lcnt[k]):
+                    i = lidx[k, t]
+                    mark[i] = True
+                    if v != 0.0:
+                        w[i] -= L[i, k] * v
+        ucnt[j] = uc
+        p = -1
+        vmax = 0.0
+        for i in range(n):
+            if mark[i] and pinv[i] < 0 and abs(w[i]) > vmax:
+                vmax = abs(w[i])
+                p = i
+        if not vmax > tiny:
+            for i in range(n):
+                w[i] = 0.0
+                mark[i] = False
+            return False
+        perm[j] = p
+        pinv[p] = j
+        d = w[p]
+        U[j, j] = d
+        inv = 1.0 / d
+        lc = 0
+        for i in range(n):
+            if mark[i] and pinv[i] < 0:
+                L[i, j] = w[i] * inv
+                lidx[j, lc] = i
+                lc += 1
+        lcnt[j] = lc
+        for i in range(n):
+            w[i] = 0.0
+            mark[i] = False
+    return True
 
 
 @njit(**_opts)
-def kinematics_solve(x, q, q_dot, dim, tab, sel, c, n_o, ang, tol, max_iter, LU, piv, have_lu,
+def sparse_lu_solve(fac, B, X):
+    """Solve A X = B with the factors of :func:`sparse_lu_factor`.
+
+    B (n, m) in the row order of A is overwritten (work); X (n, m) receives the
+    solution in the column order of A.
+    """
+    U, L, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, stats = fac
+    n = perm.shape[0]
+    m = B.shape[1]
+    for k in range(n):
+        pk = perm[k]
+        for t in range(lcnt[k]):
+            i = lidx[k, t]
+            f = L[i, k]
+            for col in range(m):
+                B[i, col] -= f * B[pk, col]
+    for j in range(n - 1, -1, -1):
+        pj = perm[j]
+        inv = 1.0 / U[j, j]
+        for col in range(m):
+            B[pj, col] *= inv
+        for t in range(ucnt[j]):
+            k = uidx[j, t]
+            f = U[k, j]
+            pk = perm[k]
+            for col in range(m):
+                B[pk, col] -= f * B[pj, col]
+    for j in range(n):
+        pj = perm[j]
+        cj = qcol[j]
+        for col in range(m):
+            X[cj, col] = B[pj, col]
+
+
+@njit(**_opts)
+def kinematics_solve(x, q, q_dot, dim, tab, sel, c, n_o, ang, tol, max_iter, fac, have_lu,
                      positions_only=False):
     """Newton on D^(sel)(x) = (0, q); DF; x_dot; (D^2F q_dot) q_dot (paper eq. 3-8).
 
     ``tab`` is the deformation table tuple (types, cols, ncols, rows, nrows, par, bases, n_e).
-    ``x`` is the predictor on entry and the solution on exit. ``LU, piv`` hold the
-    factorization of A at the previous solution (used for chord iterations when
-    ``have_lu``) and are overwritten with the factorization at the new solution:
-    one factorization per configuration serves DF and the convective term.
-    With ``positions_only`` only x is computed (DF and the rates are returned as
-    zeros and the factors are left as they were).
+    ``x`` is the predictor on entry and the solution on exit. ``fac`` (see
+    :func:`new_factors`) holds the sparse LU of A at the previous solution (used for
+    chord iterations when ``have_lu``) and is overwritten with the factorization at the
+    new solution: one factorization per configuration serves DF and the convective term.
+    Chord iterations need only the deformation values, so the first residual (at the
+    predictor) is evaluated without the Jacobian; later iterates, usually the solution,
+    get the full evaluation. With ``positions_only`` only x is computed (DF and the rates
+    are returned as zeros, De is current only if a full Newton step needed it, and the
+    factors are left as they were after a chord solve).
 
     Returns
     -------
@@ -458,6 +614,7 @@ def kinematics_solve(x, q, q_dot, dim, tab, sel, c, n_o, ang, tol, max_iter, LU,
     target = np.zeros(n_sel)
     target[n_o:] = q
     r = np.empty((n_sel, 1))
+    dx = np.empty((n_c, 1))
     it = 0
     res = 0.0
     res_prev = np.inf
@@ -465,8 +622,14 @@ def kinematics_solve(x, q, q_dot, dim, tab, sel, c, n_o, ang, tol, max_iter, LU,
     status = KIN_OK
     two_pi = 2.0 * np.pi
     chord = have_lu
+    de_ok = False
     while True:
-        evaluate_all(x, zero, dim, types, cols, ncols, rows, nrows, par, bases, False, e, De, s)
+        if chord and (it == 0 or positions_only):
+            evaluate_directional(x, zero, dim, types, cols, ncols, rows, nrows, par, bases, e, s)
+            de_ok = False
+        else:
+            evaluate_all(x, zero, dim, types, cols, ncols, rows, nrows, par, bases, False, e, De, s)
+            de_ok = True
         res = 0.0
         for i in range(n_sel):
             k = sel[i]
@@ -485,47 +648,50 @@ def kinematics_solve(x, q, q_dot, dim, tab, sel, c, n_o, ang, tol, max_iter, LU,
         if chord and res > 0.1 * res_prev:
             chord = False  # slow chord convergence: switch to full Newton
         if not chord:
-            for i in range(n_sel):
-                for j in range(n_c):
-                    LU[i, j] = De[sel[i], c[j]]
-            if not lu_factor(LU, piv):
+            if not de_ok:
+                evaluate_all(x, zero, dim, types, cols, ncols, rows, nrows, par, bases, False, e,
+                             De, s)
+                de_ok = True
+            if not sparse_lu_factor(De, sel, c, fac):
                 status = KIN_SINGULAR
                 break
-        lu_solve(LU, piv, r)
+        sparse_lu_solve(fac, r, dx)
         for j in range(n_c):
-            x[c[j]] -= r[j, 0]
+            x[c[j]] -= dx[j, 0]
         res_prev = res
         it += 1
     DF = np.zeros((n_x, n_q))
     xd = np.zeros(n_x)
     z = np.zeros(n_x)
+    if status == KIN_OK and not de_ok and not positions_only:
+        # De at the solution, for DF
+        evaluate_all(x, zero, dim, types, cols, ncols, rows, nrows, par, bases, False, e, De, s)
     if status != KIN_OK or positions_only:
         return status, it, res, worst, e, De, DF, xd, z
     # one factorization at the solution serves DF and the convective term
-    for i in range(n_sel):
-        for j in range(n_c):
-            LU[i, j] = De[sel[i], c[j]]
-    if not lu_factor(LU, piv):
+    if not sparse_lu_factor(De, sel, c, fac):
         return KIN_SINGULAR, it, res, worst, e, De, DF, xd, z
     R = np.zeros((n_sel, n_q))
     for k in range(n_q):
         R[n_o + k, k] = 1.0
-    lu_solve(LU, piv, R)
+    Xc = np.empty((n_c, n_q))
+    sparse_lu_solve(fac, R, Xc)
     for j in range(n_c):
         for k in range(n_q):
-            DF[c[j], k] = R[j, k]
-    for i in range(n_x):
+            DF[c[j], k] = Xc[j, k]
+    for j in range(n_c):
+        i = c[j]
         acc = 0.0
         for k in range(n_q):
             acc += DF[i, k] * q_dot[k]
         xd[i] = acc
-    evaluate_curvature(x, xd, dim, types, cols, ncols, rows, nrows, par, bases, s)
-    b = np.empty((n_sel, 1))
+    ev = np.empty(n_e)
+    evaluate_directional(x, xd, dim, types, cols, ncols, rows, nrows, par, bases, ev, s)
     for i in range(n_sel):
-        b[i, 0] = -s[sel[i]]
-    lu_solve(LU, piv, b)
+        r[i, 0] = -s[sel[i]]
+    sparse_lu_solve(fac, r, dx)
     for j in range(n_c):
-        z[c[j]] = b[j, 0]
+        z[c[j]] = dx[j, 0]
     return status, it, res, worst, e, De, DF, xd, z
 
 
@@ -535,21 +701,64 @@ def eom_terms(x, xd, DF, z, q, q_dot, n_m, dim, mtab, M_w, f_w, f_x, K_eps, C_ep
 
     DW = W_x DF, b_w = W_x z + ((D^2 W) x_dot) x_dot,
     Mbar = DW^T M_w DW, h = DW^T (f_w - M_w b_w) + DF^T f_x - [0; K eps + C eps_dot].
+    The products use the structure: W_x has nonzeros only in each mass element's
+    columns, and M_w is block diagonal with one block per mass element (its rows).
     """
     types, cols, ncols, rows, nrows, par, bases, n_w = mtab
     n_x = x.shape[0]
+    n_q = q.shape[0]
     w = np.empty(n_w)
     Dw = np.zeros((n_w, n_x))
     s = np.empty(n_w)
     evaluate_all(x, xd, dim, types, cols, ncols, rows, nrows, par, bases, True, w, Dw, s)
-    DW = Dw @ DF
-    b = Dw @ z + s
-    MDW = M_w @ DW
-    Mbar = DW.T @ MDW
-    h = DW.T @ (f_w - M_w @ b) + DF.T @ f_x
+    DW = np.zeros((n_w, n_q))
+    b = np.empty(n_w)
+    for k in range(types.shape[0]):
+        for i in range(rows[k], rows[k] + nrows[k]):
+            acc = s[i]
+            for jj in range(ncols[k]):
+                j = cols[k, jj]
+                d = Dw[i, j]
+                if d != 0.0:
+                    acc += d * z[j]
+                    for a in range(n_q):
+                        DW[i, a] += d * DF[j, a]
+            b[i] = acc
+    # MDW = M_w DW and g = f_w - M_w b, block by block
+    MDW = np.zeros((n_w, n_q))
+    g = np.empty(n_w)
+    for k in range(types.shape[0]):
+        r0, r1 = rows[k], rows[k] + nrows[k]
+        for i in range(r0, r1):
+            acc = f_w[i]
+            for i2 in range(r0, r1):
+                mv = M_w[i, i2]
+                if mv != 0.0:
+                    acc -= mv * b[i2]
+                    for a in range(n_q):
+                        MDW[i, a] += mv * DW[i2, a]
+            g[i] = acc
+    Mbar = np.empty((n_q, n_q))
+    h = np.zeros(n_q)
+    for a in range(n_q):
+        for b2 in range(a, n_q):
+            acc = 0.0
+            for i in range(n_w):
+                acc += DW[i, a] * MDW[i, b2]
+            Mbar[a, b2] = acc
+            Mbar[b2, a] = acc
+        acc = 0.0
+        for i in range(n_w):
+            acc += DW[i, a] * g[i]
+        for j in range(n_x):
+            acc += DF[j, a] * f_x[j]
+        h[a] = acc
     n_eps = K_eps.shape[0]
-    if n_eps:
-        h[n_m:] -= K_eps @ q[n_m:] + C_eps @ q_dot[n_m:]
+    for i in range(n_eps):
+        acc = 0.0
+        for j in range(n_eps):
+            acc += K_eps[i, j] * q[n_m + j] + C_eps[i, j] * q_dot[n_m + j]
+        h[n_m + i] -= acc
     return Mbar, h, DW, b
 
 
@@ -584,7 +793,7 @@ def spd_solve(M, f):
 
 @njit(**_opts)
 def rhs_accelerations(x, q, q_dot, u, qdd_p, idx_d, idx_p, n_m, dim, tab, sel, c, n_o, ang, tol,
-                      max_iter, LU, piv, have_lu, mtab, M_w, f_w, f_x, K_eps, C_eps):
+                      max_iter, fac, have_lu, mtab, M_w, f_w, f_x, K_eps, C_eps):
     """KIN, eq. 13 and the accelerations in one compiled call (the DYN hot path).
 
     Mixed inputs: entries idx_p of q_dd are prescribed (qdd_p); the others solve
@@ -596,7 +805,7 @@ def rhs_accelerations(x, q, q_dot, u, qdd_p, idx_d, idx_p, n_m, dim, tab, sel, c
     worst, e, DF, q_dd
     """
     status, it, res, worst, e, De, DF, xd, z = kinematics_solve(
-        x, q, q_dot, dim, tab, sel, c, n_o, ang, tol, max_iter, LU, piv, have_lu)
+        x, q, q_dot, dim, tab, sel, c, n_o, ang, tol, max_iter, fac, have_lu)
     n_q = q.shape[0]
     qdd = np.zeros(n_q)
     if status != KIN_OK:
@@ -631,10 +840,10 @@ PLANT_JUMP, PLANT_SLOW = 10, 11
 
 
 @njit(**_opts)
-def plant_rhs(y, u, x_last, q_last, DF_last, e_last, LU, piv, have, max_jump, idx_d, idx_p, n_m,
+def plant_rhs(y, u, x_last, q_last, DF_last, e_last, fac, have, max_jump, idx_d, idx_p, n_m,
               dim, tab, sel, c, n_o, ang, tol, max_iter, mtab, M_w, f_w, f_x, K_eps, C_eps):
     """State derivative [q_dot, q_dd] with the KIN workspace (x_last, q_last, DF_last,
-    e_last, LU, piv, have) updated in place.
+    e_last, fac, have) updated in place.
 
     Entries idx_p are *locked* actuators (prescribed constant, :class:`dynamics.Hold`):
     their rates and accelerations are zero, so f is zero there and they keep the values
@@ -660,7 +869,7 @@ def plant_rhs(y, u, x_last, q_last, DF_last, e_last, LU, piv, have, max_jump, id
         qd[idx_p[k]] = 0.0
     status, it, res, worst, e, DF, qdd = rhs_accelerations(
         x, q, qd, u, qdd_p, idx_d, idx_p, n_m, dim, tab, sel, c, n_o, ang, tol, max_iter,
-        LU, piv, have[0], mtab, M_w, f_w, f_x, K_eps, C_eps)
+        fac, have[0], mtab, M_w, f_w, f_x, K_eps, C_eps)
     have[0] = False
     if status != KIN_OK:
         return status, f
@@ -676,7 +885,7 @@ def plant_rhs(y, u, x_last, q_last, DF_last, e_last, LU, piv, have, max_jump, id
 
 @njit(**_opts)
 def plant_newton(y, b, dh, Minv, eta0, atol, rtol, newton_iter, u, x_last, q_last, DF_last,
-                 e_last, LU, piv, have, max_jump, idx_d, idx_p, n_m, dim, tab, sel, c, n_o, ang,
+                 e_last, fac, have, max_jump, idx_d, idx_p, n_m, dim, tab, sel, c, n_o, ang,
                  tol, max_iter, mtab, M_w, f_w, f_x, K_eps, C_eps):
     """Simplified Newton on y - dh f(y) = b (one TR-BDF2 stage) in one compiled call.
 
@@ -688,7 +897,7 @@ def plant_newton(y, b, dh, Minv, eta0, atol, rtol, newton_iter, u, x_last, q_las
     eta = max(eta0, 1e-16) ** 0.8
     f = np.zeros(y.shape[0])
     for it in range(newton_iter):
-        st, f = plant_rhs(y, u, x_last, q_last, DF_last, e_last, LU, piv, have, max_jump, idx_d,
+        st, f = plant_rhs(y, u, x_last, q_last, DF_last, e_last, fac, have, max_jump, idx_d,
                           idx_p, n_m, dim, tab, sel, c, n_o, ang, tol, max_iter, mtab, M_w, f_w,
                           f_x, K_eps, C_eps)
         if st != 0:

@@ -97,9 +97,10 @@ class Kinematics:
         self._q = np.zeros(m.n_q) if q is None else np.asarray(q, float).copy()
         self._DF = None
         self._e_last = np.zeros(m.n_e)
-        n_c = len(m.idx_c)
-        self._LU = np.zeros((n_c, n_c))
-        self._piv = np.zeros(n_c, dtype=np.int64)
+        if self._ce is not None:
+            if getattr(self, "_pattern", None) is None:
+                self._pattern = constraint_pattern(m)
+            self._fac = kernels.new_factors(len(m.idx_c), *self._pattern)
         self._have_lu = False
 
     def solve(self, q, q_dot=None, second=True, positions_only=False):
@@ -237,7 +238,7 @@ class Kinematics:
         self._have_lu = False  # the factors are overwritten; valid again only on success
         status, it, res, worst, e, De, DF, xd, z = kernels.kinematics_solve(
             x, q, qd, m.dim, self._ce.table, m.idx_sel, m.idx_c, m.n_o, self._ang,
-            self.tol, self.max_iter, self._LU, self._piv, have, positions_only)
+            self.tol, self.max_iter, self._fac, have, positions_only)
         if status != kernels.KIN_OK:
             self.raise_failure(status, it, res, worst, q, x, De)
         if positions_only:
@@ -247,7 +248,7 @@ class Kinematics:
             self._unwrap(e, q)
             self._x, self._q, self._e_last = x, q.copy(), e
             r = KinematicResult()
-            r.q, r.x, r.e, r.De, r.jets, r.lu = q.copy(), x, e, De, None, None
+            r.q, r.x, r.e, r.De, r.jets, r.lu = q.copy(), x, e, None, None, None
             r.DF = r.x_dot = r.D2F_qdqd = None
             r.iterations, r.residual = it, res
             return r
@@ -282,6 +283,55 @@ class Kinematics:
         raise SingularConfigurationError(
             f"singular configuration at q = {np.array2string(np.asarray(q), precision=6)}: "
             + ("; ".join(problems) if problems else "constraint Jacobian is singular"))
+
+
+def constraint_pattern(mech):
+    """Column order and structural pattern of A = dD^(o,m,eps)/dx^c for the sparse LU
+    of the compiled KIN (:func:`flexarm_model.kernels.new_factors`).
+
+    Structural pattern: every deformation of an element may depend on every coordinate
+    of the element. Column order: COLAMD (SuperLU's, through
+    ``scipy.sparse.linalg.splu``) on that pattern; it limits fill-in only, rows are
+    pivoted numerically.
+
+    Returns
+    -------
+    qcol, acol_ptr, acol_row : ndarray (int64)
+    """
+    from scipy.sparse import csc_matrix
+    from scipy.sparse.linalg import splu
+    sel, c = mech.idx_sel, mech.idx_c
+    n = len(c)
+    row_of = {int(k): i for i, k in enumerate(sel)}
+    col_of = {int(k): j for j, k in enumerate(c)}
+    P = np.zeros((n, n), dtype=bool)
+    for k, el in enumerate(mech.elements):
+        if el.n_def == 0:
+            continue
+        sl = mech.def_slices[k]
+        cols = [col_of[int(j)] for j in mech.el_coords[k] if int(j) in col_of]
+        for r in range(sl.start, sl.stop):
+            if r in row_of:
+                P[row_of[r], cols] = True
+    rows, cols = np.nonzero(P.T)  # column-major: cols here are A's rows
+    acol_ptr = np.zeros(n + 1, dtype=np.int64)
+    np.add.at(acol_ptr, rows + 1, 1)
+    acol_ptr = np.cumsum(acol_ptr).astype(np.int64)
+    acol_row = cols.astype(np.int64)
+    qcol = np.arange(n, dtype=np.int64)
+    if n:
+        # deterministic values on the pattern, plus a small diagonal so that SuperLU
+        # also orders a structurally deficient pattern (singularity is found elsewhere)
+        pr, pc = np.nonzero(P)
+        vals = 1.0 + (np.arange(len(pr)) % 7) / 7.0
+        A = csc_matrix((np.concatenate((vals, np.full(n, 1e-3))),
+                        (np.concatenate((pr, np.arange(n))), np.concatenate((pc, np.arange(n))))),
+                       shape=(n, n))
+        try:
+            qcol = np.argsort(splu(A, permc_spec="COLAMD").perm_c).astype(np.int64)
+        except RuntimeError:
+            pass
+    return qcol, acol_ptr, acol_row
 
 
 BACKENDS = ("compiled", "python")

@@ -1,0 +1,144 @@
+"""The sparse LU of KIN's constraint Jacobian (kernels.sparse_lu_factor / sparse_lu_solve).
+
+References: dense solutions (numpy.linalg.solve) of the same systems. Checked:
+full factorizations with partial pivoting on random sparse patterns, the
+refactorization on a recorded pivot sequence, its threshold test (a pivot that
+has become small forces a re-pivoting full factorization instead of a wrong or
+unstable answer), singular matrices, and the paper arm's A at configurations
+far from the one the pivot sequence came from.
+"""
+import numpy as np
+import pytest
+
+from flexarm_model import kernels
+from flexarm_model.kinematics import Kinematics, constraint_pattern
+from flexarm_model.models import load_model
+
+
+def pattern_of(P):
+    """(acol_ptr, acol_row) of a boolean pattern P (rows x cols)."""
+    n = P.shape[1]
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    rows = []
+    for j in range(n):
+        r = np.nonzero(P[:, j])[0]
+        rows.extend(r)
+        ptr[j + 1] = ptr[j] + len(r)
+    return ptr, np.array(rows, dtype=np.int64)
+
+
+def random_system(rng, n, density):
+    """A random nonsingular sparse matrix with its structural pattern (a superset of the nonzeros)."""
+    P = rng.random((n, n)) < density
+    perm = rng.permutation(n)
+    P[np.arange(n), perm] = True  # structurally nonsingular
+    A = np.where(P, rng.standard_normal((n, n)), 0.0)
+    A[rng.random((n, n)) < 0.1] = 0.0  # numerical zeros inside the pattern
+    A[np.arange(n), perm] += 3.0  # a dominant transversal: well conditioned
+    assert not np.any((A != 0.0) & ~P)
+    return A, P
+
+
+def factor(A, fac):
+    n = A.shape[0]
+    return kernels.sparse_lu_factor(np.ascontiguousarray(A), np.arange(n), np.arange(n), fac)
+
+
+def solve(fac, B):
+    X = np.empty_like(B)
+    kernels.sparse_lu_solve(fac, B.copy(), X)
+    return X
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_full_factorization_and_refactorization_solve(seed):
+    rng = np.random.default_rng(seed)
+    n = 30
+    A, P = random_system(rng, n, 0.12)
+    if abs(np.linalg.det(A)) < 1e-8:
+        pytest.skip("drew a near-singular matrix")
+    fac = kernels.new_factors(n, rng.permutation(n), *pattern_of(P))
+    B = rng.standard_normal((n, 4))
+    assert factor(A, fac)
+    assert fac[13][1] == 1  # one full factorization
+    np.testing.assert_allclose(solve(fac, B), np.linalg.solve(A, B), rtol=1e-10, atol=1e-10)
+    # a nearby matrix with the same pattern: the refactorization path
+    A2 = A + np.where(P, 1e-3 * rng.standard_normal((n, n)), 0.0)
+    assert factor(A2, fac)
+    assert fac[13][2] == 1
+    np.testing.assert_allclose(solve(fac, B), np.linalg.solve(A2, B), rtol=1e-10, atol=1e-10)
+
+
+def test_small_pivot_forces_repivoting():
+    # pivot sequence recorded on A, then the first pivot shrinks by 1e-6: the
+    # refactorization must give up and the full factorization re-pivot
+    A = np.array([[4.0, 1.0, 0.0], [1.0, 3.0, 1.0], [0.0, 1.0, 2.0]])
+    P = A != 0.0
+    fac = kernels.new_factors(3, np.arange(3), *pattern_of(P))
+    assert factor(A, fac)
+    A2 = A.copy()
+    A2[0, 0] = 4e-6
+    assert factor(A2, fac)
+    full, refac = fac[13][1], fac[13][2]
+    assert (full, refac) == (2, 0)
+    B = np.eye(3)
+    X = solve(fac, B)
+    np.testing.assert_allclose(A2 @ X, B, atol=1e-12)
+
+
+def test_singular_matrix_is_reported():
+    A = np.array([[1.0, 2.0, 0.0], [2.0, 4.0, 0.0], [0.0, 1.0, 1.0]])
+    fac = kernels.new_factors(3, np.arange(3), *pattern_of(A != 0.0))
+    assert not factor(A, fac)
+    # and after a good factorization, a singular matrix on the refactor path too
+    assert factor(np.eye(3) + (A != 0.0) * 0.1, fac)
+    assert not factor(A, fac)
+
+
+def test_paper_arm_far_from_the_recorded_pivots():
+    """DF from the sparse LU equals the dense solve across the arm's workspace."""
+    M = load_model("paper_manipulator")
+    kin = Kinematics(M)
+    rng = np.random.default_rng(3)
+    sel, c = M.idx_sel, M.idx_c
+    qcol, ptr, rows = constraint_pattern(M)
+    fac = kernels.new_factors(len(c), qcol, ptr, rows)
+    q = np.zeros(M.n_q)
+    for k in range(12):
+        q = q.copy()
+        q[:M.n_m] = [0.1 * rng.uniform(-1, 1), 0.1 * rng.uniform(-1, 1), rng.uniform(-3, 3)]
+        q[M.n_m:] = 1e-3 * rng.standard_normal(M.n_eps)
+        r = kin.solve(q, second=False)
+        A = r.De[np.ix_(sel, c)]
+        assert kernels.sparse_lu_factor(r.De, sel, c, fac)
+        R = np.zeros((len(sel), M.n_q))
+        R[M.n_o:] = np.eye(M.n_q)
+        X = np.empty((len(c), M.n_q))
+        kernels.sparse_lu_solve(fac, R.copy(), X)
+        np.testing.assert_allclose(X, np.linalg.solve(A, R), rtol=1e-9, atol=1e-11)
+        np.testing.assert_allclose(X, r.DF[c], rtol=1e-9, atol=1e-11)
+
+
+def test_pattern_covers_the_jacobian():
+    """The structural pattern contains every nonzero of A at random configurations."""
+    M = load_model("paper_manipulator")
+    kin = Kinematics(M)
+    qcol, ptr, rows = constraint_pattern(M)
+    n = len(M.idx_c)
+    assert sorted(qcol) == list(range(n))
+    P = np.zeros((n, n), dtype=bool)
+    for j in range(n):
+        P[rows[ptr[j]:ptr[j + 1]], j] = True
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        q = np.zeros(M.n_q)
+        q[:M.n_m] = [0.05 * rng.uniform(-1, 1), 0.05 * rng.uniform(-1, 1), rng.uniform(-3, 3)]
+        A = kin.solve(q, second=False).De[np.ix_(M.idx_sel, M.idx_c)]
+        assert not np.any((A != 0.0) & ~P)
+
+
+def test_new_factors_rejects_bad_input():
+    with pytest.raises(ValueError, match="permutation"):
+        kernels.new_factors(3, [0, 0, 1], np.array([0, 1, 2, 3]), np.array([0, 1, 2]))
+    with pytest.raises(ValueError, match="acol_ptr"):
+        kernels.new_factors(3, [0, 1, 2], np.array([0, 1, 2]), np.array([0, 1, 2]))
