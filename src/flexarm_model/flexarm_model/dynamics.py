@@ -292,8 +292,8 @@ class CompiledPlant:
     """A Dynamics workspace exposed to the compiled TR-BDF2 stages (prescribed inputs only
     :class:`Hold`, i.e. locked actuators).
 
-    :meth:`f` and :meth:`newton` call :func:`flexarm_model.kernels.plant_rhs` and
-    :func:`~flexarm_model.kernels.plant_newton` with copies of the KIN workspace and write
+    :meth:`f` and :meth:`trbdf2` call :func:`flexarm_model.kernels.plant_rhs` and
+    :func:`~flexarm_model.kernels.plant_trbdf2` with copies of the KIN workspace and write
     the new solution back, so the Python and compiled paths share one predictor.
     """
 
@@ -331,11 +331,18 @@ class CompiledPlant:
         self._commit(ws)
         return st, f
 
-    def newton(self, y, b, dh, Minv, eta, atol, rtol, max_iter):
-        """One TR-BDF2 stage: (status, y, f_last, eta, iterations)."""
+    def trbdf2(self, y, f0, h, consts, Minv, eta_io, f_prev, atol, rtol, max_iter):
+        """Both TR-BDF2 stages (:func:`flexarm_model.kernels.plant_trbdf2`) in one call.
+
+        ``consts = (gamma, d, c1, c0)``; ``f0`` None lets the kernel evaluate it; ``f_prev``
+        None: no quadratic predictor term. Returns (status, y1, f0, n_rhs, its1, its2).
+        """
         ws = self._ws()
-        out = kernels.plant_newton(y, b, dh, Minv, eta, atol, rtol, max_iter, self.u, *ws,
-                                   *self._consts)
+        have_f0 = f0 is not None
+        use_prev = f_prev is not None
+        out = kernels.plant_trbdf2(
+            y, f0 if have_f0 else y, have_f0, h, *consts, Minv, eta_io,
+            f_prev if use_prev else y, use_prev, atol, rtol, max_iter, self.u, *ws, *self._consts)
         self._commit(ws)
         return out
 

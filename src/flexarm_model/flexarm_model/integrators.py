@@ -105,26 +105,33 @@ class TRBDF2:
                                f"use more substeps")
 
     def _step_plant(self, fun, t, y, h, plant):
-        st, f0 = plant.f(y)
-        self.n_rhs += 1
-        if st:
-            raise _Fallback()
+        """The step with both stages in one compiled call (same iteration as :meth:`step`)."""
+        f0 = None
         if self.J is None or self._stale:
+            st, f0 = plant.f(y)
+            self.n_rhs += 1
+            if st:
+                raise _Fallback()
             self._refresh(fun, t, y, f0, h)
             self._stale = False
         elif h != self._h:
             self._factor(h)
+        f_prev = self._f_prev if (self._f_prev is not None and self._h_prev == h) else None
+        eta = np.array([self._eta])
         for attempt in range(2):
-            yg0 = y + GAMMA * h * f0
-            if self._f_prev is not None and self._h_prev == h:
-                yg0 += (0.5 * GAMMA * GAMMA * h) * (f0 - self._f_prev)
-            st, yg, fg = self._plant_newton(plant, yg0, y + D * h * f0, h)
+            st, y1, f0, n_rhs, its1, its2 = plant.trbdf2(
+                y, f0, h, (GAMMA, D, C1, C0), self._Minv, eta, f_prev, self.atol, self.rtol,
+                self.max_iter)
+            self.n_rhs += n_rhs
+            self._eta = float(eta[0])
+            # as in _newton: a stage that converged slowly asks for a new J next step
+            if (st == 0 or its2 > 0) and its1 > self.refresh_iter:
+                self._stale = True
+            if st == 0 and its2 > self.refresh_iter:
+                self._stale = True
             if st == 0:
-                y1 = y + h * (f0 + (fg - f0) / (2 * GAMMA))
-                st, y1, _ = self._plant_newton(plant, y1, C1 * yg - C0 * y, h)
-                if st == 0:
-                    self._f_prev, self._h_prev = f0, h
-                    return y1
+                self._f_prev, self._h_prev = f0, h
+                return y1
             if st != plant.SLOW:
                 raise _Fallback()
             if attempt:
@@ -133,16 +140,6 @@ class TRBDF2:
         raise ConvergenceError(f"TR-BDF2 Newton iteration did not converge at t = {t:.6g} s "
                                f"with h = {h:.3g} s even with a fresh Jacobian; reduce dt or "
                                f"use more substeps")
-
-    def _plant_newton(self, plant, y, b, h):
-        st, y, f, eta, its = plant.newton(y, b, D * h, self._Minv, self._eta, self.atol,
-                                          self.rtol, self.max_iter)
-        self.n_rhs += its
-        if st == 0:
-            self._eta = eta
-            if its > self.refresh_iter:
-                self._stale = True
-        return st, y, f
 
     def _f(self, fun, t, y):
         self.n_rhs += 1

@@ -921,3 +921,53 @@ def plant_newton(y, b, dh, Minv, eta0, atol, rtol, newton_iter, u, x_last, q_las
             return 0, y, f, eta, it + 1
         prev = nrm
     return PLANT_SLOW, y, f, eta, newton_iter
+
+
+@njit(**_opts)
+def plant_trbdf2(y, f0, have_f0, h, gamma, d, c1, c0, Minv, eta_io, f_prev, use_prev, atol, rtol,
+                 newton_iter, u, x_last, q_last, DF_last, e_last, fac, have, max_jump, idx_d,
+                 idx_p, n_m, dim, tab, sel, c, n_o, ang, tol, max_iter, mtab, M_w, f_w, f_x,
+                 K_eps, C_eps):
+    """One TR-BDF2 step of ``integrators.TRBDF2`` (both stages) in one compiled call.
+
+    Same predictors, iterations and stopping rules as ``TRBDF2._step_plant``: the
+    trapezoidal stage to t + gamma h from y + gamma h f0 (plus the quadratic term with
+    f_prev when ``use_prev``), then the BDF2 stage from the quadratic through f0 and
+    f(t + gamma h). ``eta_io[0]`` carries the Newton contraction estimate between
+    stages and steps (updated after each successful stage).
+
+    Returns
+    -------
+    status (0, PLANT_SLOW, or a :func:`plant_rhs` status), y1, f0, right-hand sides
+    evaluated, Newton iterations of stage 1 and of stage 2 (0 if not reached)
+    """
+    n_rhs = 0
+    if not have_f0:
+        st, f0 = plant_rhs(y, u, x_last, q_last, DF_last, e_last, fac, have, max_jump, idx_d,
+                           idx_p, n_m, dim, tab, sel, c, n_o, ang, tol, max_iter, mtab, M_w, f_w,
+                           f_x, K_eps, C_eps)
+        n_rhs += 1
+        if st != 0:
+            return st, y, f0, n_rhs, 0, 0
+    dh = d * h
+    yg0 = y + gamma * h * f0
+    if use_prev:
+        yg0 += (0.5 * gamma * gamma * h) * (f0 - f_prev)
+    st, yg, fg, eta, its1 = plant_newton(
+        yg0, y + dh * f0, dh, Minv, eta_io[0], atol, rtol, newton_iter, u, x_last, q_last,
+        DF_last, e_last, fac, have, max_jump, idx_d, idx_p, n_m, dim, tab, sel, c, n_o, ang, tol,
+        max_iter, mtab, M_w, f_w, f_x, K_eps, C_eps)
+    n_rhs += its1
+    if st != 0:
+        return st, y, f0, n_rhs, its1, 0
+    eta_io[0] = eta
+    y1 = y + h * (f0 + (fg - f0) / (2 * gamma))
+    st, y1, f1, eta, its2 = plant_newton(
+        y1, c1 * yg - c0 * y, dh, Minv, eta_io[0], atol, rtol, newton_iter, u, x_last, q_last,
+        DF_last, e_last, fac, have, max_jump, idx_d, idx_p, n_m, dim, tab, sel, c, n_o, ang, tol,
+        max_iter, mtab, M_w, f_w, f_x, K_eps, C_eps)
+    n_rhs += its2
+    if st != 0:
+        return st, y, f0, n_rhs, its1, its2
+    eta_io[0] = eta
+    return 0, y1, f0, n_rhs, its1, its2
