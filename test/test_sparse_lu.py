@@ -60,12 +60,12 @@ def test_full_factorization_and_refactorization_solve(seed):
     fac = kernels.new_factors(n, rng.permutation(n), *pattern_of(P))
     B = rng.standard_normal((n, 4))
     assert factor(A, fac)
-    assert fac[13][1] == 1  # one full factorization
+    assert fac[-1][1] == 1  # one full factorization
     np.testing.assert_allclose(solve(fac, B), np.linalg.solve(A, B), rtol=1e-10, atol=1e-10)
     # a nearby matrix with the same pattern: the refactorization path
     A2 = A + np.where(P, 1e-3 * rng.standard_normal((n, n)), 0.0)
     assert factor(A2, fac)
-    assert fac[13][2] == 1
+    assert fac[-1][2] == 1
     np.testing.assert_allclose(solve(fac, B), np.linalg.solve(A2, B), rtol=1e-10, atol=1e-10)
 
 
@@ -79,7 +79,7 @@ def test_small_pivot_forces_repivoting():
     A2 = A.copy()
     A2[0, 0] = 4e-6
     assert factor(A2, fac)
-    full, refac = fac[13][1], fac[13][2]
+    full, refac = fac[-1][1], fac[-1][2]
     assert (full, refac) == (2, 0)
     B = np.eye(3)
     X = solve(fac, B)

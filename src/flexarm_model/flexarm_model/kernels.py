@@ -395,11 +395,12 @@ def new_factors(n, qcol, acol_ptr, acol_row):
 
     Returns
     -------
-    tuple ``(U, L, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, acol_ptr, acol_row,
-    stats)``: U[k, j] (pivot steps k <= j), L[i, k] (original row i, step k), a work
-    column and its structural marks, the pivot row of each step and its inverse, per
-    step the structural lists of U's column and L's column, and counters
-    stats = [pattern valid, full factorizations, refactorizations].
+    tuple ``(ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, acol_ptr,
+    acol_row, stats)``: U's diagonal ud[j] (pivot step j); per step j the structural
+    list of U's column (steps uidx[j, :ucnt[j]] < j, values uval[j, :]) and of L's
+    column (original rows lidx[j, :lcnt[j]], values lval[j, :]); a work column and its
+    structural marks; the pivot row of each step and its inverse; and the counters
+    stats = [pattern valid, full factorizations, refactorizations] (always last).
     """
     qcol = np.asarray(qcol, dtype=np.int64)
     if sorted(qcol.tolist()) != list(range(n)):
@@ -408,7 +409,8 @@ def new_factors(n, qcol, acol_ptr, acol_row):
     acol_row = np.asarray(acol_row, dtype=np.int64)
     if acol_ptr.shape != (n + 1,) or acol_ptr[-1] != acol_row.shape[0]:
         raise ValueError("acol_ptr must have n + 1 entries ending at len(acol_row)")
-    return (np.zeros((n, n)), np.zeros((n, n)), np.zeros(n), np.zeros(n, dtype=np.bool_),
+    return (np.zeros(n), np.zeros((n, n)), np.zeros((n, n)), np.zeros(n),
+            np.zeros(n, dtype=np.bool_),
             np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64),
             np.zeros(n, dtype=np.int64), np.zeros((n, n), dtype=np.int64),
             np.zeros(n, dtype=np.int64), np.zeros((n, n), dtype=np.int64), qcol.copy(),
@@ -424,7 +426,7 @@ def sparse_lu_factor(De, sel, c, fac):
     pivot is (relatively) zero, with the test of dense partial pivoting:
     max |column entry| <= 1e-13 max |A|: a singular configuration.
     """
-    U, L, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, stats = fac
+    ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, stats = fac
     n = c.shape[0]
     amax = 0.0
     for j in range(n):
@@ -449,7 +451,7 @@ def sparse_lu_factor(De, sel, c, fac):
 def _refactor(De, sel, c, fac, tiny):
     """Numeric LU on the recorded pivot sequence and patterns; False if a pivot fails
     the threshold (w is left zero either way)."""
-    U, L, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, stats = fac
+    ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, stats = fac
     n = c.shape[0]
     for j in range(n):
         cj = qcol[j]
@@ -462,11 +464,10 @@ def _refactor(De, sel, c, fac, tiny):
             pk = perm[k]
             v = w[pk]
             w[pk] = 0.0
-            U[k, j] = v
+            uval[j, t] = v
             if v != 0.0:
                 for t2 in range(lcnt[k]):
-                    i = lidx[k, t2]
-                    w[i] -= L[i, k] * v
+                    w[lidx[k, t2]] -= lval[k, t2] * v
         p = perm[j]
         d = w[p]
         w[p] = 0.0
@@ -479,11 +480,11 @@ def _refactor(De, sel, c, fac, tiny):
             for i in range(n):
                 w[i] = 0.0
             return False
-        U[j, j] = d
+        ud[j] = d
         inv = 1.0 / d
         for t in range(lcnt[j]):
             i = lidx[j, t]
-            L[i, j] = w[i] * inv
+            lval[j, t] = w[i] * inv
             w[i] = 0.0
     return True
 
@@ -491,7 +492,7 @@ def _refactor(De, sel, c, fac, tiny):
 @njit(**_opts)
 def _full_factor(De, sel, c, fac, tiny):
     """Left-looking LU with partial pivoting; records the structural patterns."""
-    U, L, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, stats = fac
+    ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, stats = fac
     n = c.shape[0]
     for i in range(n):
         pinv[i] = -1
@@ -508,15 +509,15 @@ def _full_factor(De, sel, c, fac, tiny):
         for k in range(j):
             pk = perm[k]
             if mark[pk]:
-                uidx[j, uc] = k
-                uc += 1
                 v = w[pk]
-                U[k, j] = v
+                uidx[j, uc] = k
+                uval[j, uc] = v
+                uc += 1
                 for t in range(lcnt[k]):
                     i = lidx[k, t]
                     mark[i] = True
                     if v != 0.0:
-                        w[i] -= L[i, k] * v
+                        w[i] -= lval[k, t] * v
         ucnt[j] = uc
         p = -1
         vmax = 0.0
@@ -532,12 +533,12 @@ def _full_factor(De, sel, c, fac, tiny):
         perm[j] = p
         pinv[p] = j
         d = w[p]
-        U[j, j] = d
+        ud[j] = d
         inv = 1.0 / d
         lc = 0
         for i in range(n):
             if mark[i] and pinv[i] < 0:
-                L[i, j] = w[i] * inv
+                lval[j, lc] = w[i] * inv
                 lidx[j, lc] = i
                 lc += 1
         lcnt[j] = lc
@@ -554,24 +555,24 @@ def sparse_lu_solve(fac, B, X):
     B (n, m) in the row order of A is overwritten (work); X (n, m) receives the
     solution in the column order of A.
     """
-    U, L, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, stats = fac
+    ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, stats = fac
     n = perm.shape[0]
     m = B.shape[1]
     for k in range(n):
         pk = perm[k]
         for t in range(lcnt[k]):
             i = lidx[k, t]
-            f = L[i, k]
+            f = lval[k, t]
             for col in range(m):
                 B[i, col] -= f * B[pk, col]
     for j in range(n - 1, -1, -1):
         pj = perm[j]
-        inv = 1.0 / U[j, j]
+        inv = 1.0 / ud[j]
         for col in range(m):
             B[pj, col] *= inv
         for t in range(ucnt[j]):
             k = uidx[j, t]
-            f = U[k, j]
+            f = uval[j, t]
             pk = perm[k]
             for col in range(m):
                 B[pk, col] -= f * B[pj, col]
