@@ -361,7 +361,7 @@ class SimulationResult:
 
 
 def simulate(dyn, t_end, state0, u=None, method="Radau", rtol=1e-8, atol=1e-10,
-             t_eval=None, max_step=np.inf, t0=0.0, compiled=None):
+             t_eval=None, max_step=np.inf, t0=0.0, compiled=None, newton_tol=None):
     """Integrate eq. 13 from ``state0`` over [t0, t_end] with error control.
 
     Parameters
@@ -382,6 +382,9 @@ def simulate(dyn, t_end, state0, u=None, method="Radau", rtol=1e-8, atol=1e-10,
         ``solve_ivp``. None (default): wherever it applies, i.e.
         :attr:`Dynamics.compiled_plant_ok` and u None or a constant array; True: require
         it; False: always ``solve_ivp``.
+    newton_tol : float, optional
+        Compiled Radau only: the Newton stopping tolerance (see
+        :func:`~flexarm_model.radau.simulate_compiled`).
 
     Returns
     -------
@@ -398,7 +401,9 @@ def simulate(dyn, t_end, state0, u=None, method="Radau", rtol=1e-8, atol=1e-10,
                     and not callable(u)):
         from .radau import simulate_compiled
         return simulate_compiled(dyn, t_end, state0, u=u, rtol=rtol, atol=atol, t_eval=t_eval,
-                                 t0=t0, max_step=max_step)
+                                 t0=t0, max_step=max_step, newton_tol=newton_tol)
+    if newton_tol is not None:
+        raise ValueError("newton_tol applies to the compiled Radau integrator only")
     state0 = np.asarray(state0, float).copy()
     n = dyn.n_q
     if state0.shape != (2 * n,):

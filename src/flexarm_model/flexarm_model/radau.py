@@ -1,0 +1,187 @@
+"""Compiled Radau IIA (order 5) simulation of eq. 13 with error control.
+
+:func:`simulate_compiled` runs the RADAU5 algorithm of Hairer and Wanner (Solving
+Ordinary Differential Equations II, sec. IV.8) in one compiled call
+(:func:`flexarm_model.radau_kernel.radau5_plant`), on the compiled plant right-hand side
+(:func:`flexarm_model.kernels.plant_rhs`): no Python per step. It applies where
+:attr:`Dynamics.compiled_plant_ok` holds (compiled backend, prescribed inputs only
+:class:`~flexarm_model.dynamics.Hold`) and the input u is constant;
+:func:`flexarm_model.dynamics.simulate` with ``method="Radau"`` uses it there. The
+tolerances mean what they mean for ``scipy.integrate.solve_ivp(method="Radau")``: the
+local error estimate, RMS over the components of err / (atol + rtol |y|), stays below 1.
+"""
+import numpy as np
+
+from . import radau_kernel as rk
+from .errors import ConvergenceError
+
+#: Jacobian reuse threshold (RADAU5's THET): J is recomputed after an accepted step only
+#: when its Newton contraction exceeded this. A finite-difference Jacobian costs 2 n_q
+#: right-hand sides (more than two steps on the paper's arm), so it is kept longer than
+#: RADAU5's default 0.001 (Hairer and Wanner suggest 0.1 for costly Jacobians).
+THET = 0.1
+
+
+def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=None, t0=0.0,
+                      max_step=np.inf, first_step=None, max_steps=200000, thet=THET,
+                      newton_tol=None):
+    """Integrate eq. 13 from ``state0`` over [t0, t_end] with the compiled RADAU5.
+
+    Parameters
+    ----------
+    dyn : Dynamics
+        With :attr:`~flexarm_model.dynamics.Dynamics.compiled_plant_ok` (locked
+        actuators as :class:`~flexarm_model.dynamics.Hold`, force-driven others).
+    t_end : float
+        Final time (s), > t0.
+    state0 : ndarray (2 n_q,)
+        Initial [q, q_dot]; prescribed (locked) entries are overwritten with their hold
+        values.
+    u : None or ndarray (n_m,)
+        Actuator forces (N, N m), held constant; None is zero. Entries of locked
+        actuators are ignored (they are reactions).
+    rtol : float
+        Relative tolerance, >= 100 machine epsilons.
+    atol : float or ndarray (2 n_q,)
+        Absolute tolerance (m or rad for q, m/s or rad/s for q_dot), > 0.
+    t_eval : array_like, optional
+        Output times (s), increasing, inside [t0, t_end] (from the collocation
+        polynomial of the step containing them). Default: t0 and every accepted step.
+    t0 : float
+        Initial time (s).
+    max_step : float
+        Largest step (s).
+    first_step : float, optional
+        First step (s); default chosen from the initial derivative (Hairer, Norsett and
+        Wanner, Solving ODEs I, sec. II.4).
+    max_steps : int
+        Most steps (accepted plus rejected) before giving up.
+    thet : float
+        Jacobian reuse threshold, see :data:`THET`.
+    newton_tol : float, optional
+        kappa of the Newton stopping rule (estimated remaining iteration error at most
+        kappa times the tolerance, in the error norm); default
+        max(10 eps / rtol, min(0.03, sqrt(rtol))) as RADAU5 and ``scipy``. Larger values
+        (0.1) save iterations; on the paper arm 10-30 % fewer right-hand sides for a
+        global error at most 1.3 times larger.
+
+    Returns
+    -------
+    SimulationResult
+        ``t, q, q_dot, nfev, message, success``, and ``stats``: njev, nlu, n_steps,
+        n_accepted, n_rejected, n_newton (iterations).
+
+    Raises
+    ------
+    ModelError
+        The plant failed (KIN did not converge, singular configuration, massless
+        coordinate) at a state the step size control could not avoid: the error of
+        :meth:`Dynamics.rhs` at that state.
+    """
+    from .dynamics import CompiledPlant, SimulationResult
+    if not dyn.compiled_plant_ok:
+        raise ValueError("the compiled Radau integrator needs the compiled backend and "
+                         "prescribed inputs that are all Hold (locked actuators); use "
+                         "simulate(..., compiled=False)")
+    n = dyn.n_q
+    t0 = _finite_float(t0, "t0")
+    t_end = _finite_float(t_end, "t_end")
+    if not t_end > t0:
+        raise ValueError(f"t_end must be > t0, got t0 = {t0:g} s, t_end = {t_end:g} s")
+    state0 = np.array(state0, dtype=float)
+    if state0.shape != (2 * n,):
+        raise ValueError(f"state0 has shape {state0.shape}, expected ({2 * n},)")
+    if not np.all(np.isfinite(state0)):
+        raise ValueError("state0 is not finite")
+    if np.ndim(rtol) != 0:
+        raise ValueError("rtol must be a scalar")
+    rtol = float(rtol)
+    if not rtol >= 100 * np.finfo(float).eps:
+        raise ValueError(f"rtol must be >= {100 * np.finfo(float).eps:.3g}, got {rtol!r}")
+    atol_v = np.array(atol, dtype=float)
+    if atol_v.ndim == 0:
+        atol_v = np.full(2 * n, float(atol_v))
+    if atol_v.shape != (2 * n,):
+        raise ValueError(f"atol has shape {atol_v.shape}, expected a scalar or ({2 * n},)")
+    if not np.all(atol_v > 0) or not np.all(np.isfinite(atol_v)):
+        raise ValueError("atol must be > 0 and finite")
+    if callable(u):
+        raise TypeError("the compiled Radau integrator takes a constant u only; use "
+                        "simulate(..., compiled=False) for u(t, state)")
+    uu = np.zeros(dyn.n_m) if u is None else np.array(u, dtype=float)
+    if uu.shape != (dyn.n_m,):
+        raise ValueError(f"u has shape {uu.shape}, expected ({dyn.n_m},) = number of actuators")
+    if not np.all(np.isfinite(uu)):
+        raise ValueError("u is not finite")
+    if t_eval is None:
+        dense, te = False, np.zeros(0)
+    else:
+        te = np.array(t_eval, dtype=float).ravel()
+        if te.size and (te[0] < t0 or te[-1] > t_end or np.any(np.diff(te) < 0)
+                        or not np.all(np.isfinite(te))):
+            raise ValueError(f"t_eval must be increasing and inside [t0, t_end] = "
+                             f"[{t0:g}, {t_end:g}] s")
+        dense = True
+    max_step = float(max_step)
+    if not max_step > 0:
+        raise ValueError(f"max_step must be > 0, got {max_step!r}")
+    h1 = 0.0
+    if first_step is not None:
+        h1 = float(first_step)
+        if not (h1 > 0 and np.isfinite(h1)):
+            raise ValueError(f"first_step must be > 0, got {first_step!r}")
+    if not (isinstance(max_steps, (int, np.integer)) and max_steps >= 1):
+        raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
+    kappa = 0.0
+    if newton_tol is not None:
+        kappa = float(newton_tol)
+        if not 0 < kappa < 1:
+            raise ValueError(f"newton_tol must be in (0, 1), got {newton_tol!r}")
+    thet = float(thet)
+    if not 0 <= thet < 1:
+        raise ValueError(f"thet must be in [0, 1), got {thet!r}")
+
+    dyn._fix_prescribed(t0, state0)
+    # seat the KIN predictor at q0 (continuation for a far start is done here, in Python)
+    dyn.kin.solve(state0[:n].copy(), second=False)
+    plant = CompiledPlant(dyn)
+    plant.set_input(uu)
+    ws = plant._ws()
+    frozen = np.zeros(2 * n, dtype=np.bool_)
+    frozen[dyn.idx_p] = True
+    frozen[n + dyn.idx_p] = True
+    status, t, Y, stats, t_stop, y_fail, pst = rk.radau5_plant(
+        state0, t0, t_end, te, dense, rtol, atol_v, h1, max_step, int(max_steps), frozen,
+        thet, kappa, plant.u, rk.TABLEAU, ws, plant._consts)
+    plant._commit(ws)  # the last successful plant evaluation: the next predictor
+    if status == rk.RADAU_OK:
+        message, success = "The solver successfully reached the end of the integration interval.", True
+    elif status == rk.RADAU_PLANT_FAILED:
+        # the Python path raises the error the plant status stands for, with its diagnosis
+        dyn.rhs(t_stop, y_fail, uu)
+        raise ConvergenceError(
+            f"compiled Radau: the plant failed (status {pst}) at t = {t_stop:.6g} s near "
+            f"q = {np.array2string(y_fail[:n], precision=6)} even with the smallest step")
+    elif status == rk.RADAU_STEP_TOO_SMALL:
+        message, success = (f"Required step size is less than spacing between numbers "
+                            f"(t = {t_stop:.6g} s)."), False
+    else:
+        message, success = f"more than max_steps = {max_steps} steps (t = {t_stop:.6g} s)", False
+    y = np.array(Y)
+    for k, tk in enumerate(t):
+        dyn._fix_prescribed(tk, y[k])
+    res = SimulationResult(np.array(t), y[:, :n], y[:, n:], int(stats[0]), message, success)
+    res.stats = {"integrator": "compiled Radau", "njev": int(stats[1]), "nlu": int(stats[2]),
+                 "n_steps": int(stats[3]), "n_accepted": int(stats[4]),
+                 "n_rejected": int(stats[5]), "n_newton": int(stats[6])}
+    return res
+
+
+def _finite_float(v, name):
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {v!r}") from None
+    if not np.isfinite(f):
+        raise ValueError(f"{name} must be finite, got {v!r}")
+    return f
