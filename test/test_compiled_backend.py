@@ -73,6 +73,21 @@ def test_kernels_match_reference_jets(build):
         assert_allclose(s, M.mass_curvature(wj, a), rtol=1e-11, atol=1e-11)
 
 
+@pytest.mark.parametrize("build", [spatial_mechanism, planar_mechanism])
+def test_values_only_path_matches_reference_jets(build):
+    """kernels.evaluate_values (KIN's chord residuals: plain scalar formulas, no jets)
+    gives the deformations of the reference jets, every element type."""
+    from flexarm_model import kernels
+    M = build()
+    ce = M.compiled()
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        x = M.x0 + 0.1 * rng.standard_normal(M.n_x)
+        v = np.full(M.n_e, np.nan)
+        kernels.evaluate_values(x, M.dim, *ce.table[:7], v)
+        assert_allclose(v, M.deformations(x)[0], rtol=RTOL, atol=ATOL)
+
+
 def flexible_arm():
     """A well-posed spatial arm: base hinge input, two flexible beams, tip mass."""
     M = Mechanism(dim=3, gravity=(0, 0, -9.81), name="arm")

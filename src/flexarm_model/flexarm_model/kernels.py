@@ -311,6 +311,101 @@ def _e_element(S, t, xe, ad, dim, par, B, full):
     return 0
 
 
+# ---------------------------------------------------------------- values only
+# KIN's chord iterations need only e = D(x). These plain scalar versions of the
+# deformation functions above skip the jet arithmetic (gradients and directional
+# derivatives); test_compiled_backend checks them against the jets.
+
+
+@njit(**_opts)
+def _v_dir3(xe, o, Hq, out):
+    """out = R(lam) b with lam = xe[o:o+4], as the quadratic forms lam^T Hq[i] lam."""
+    l0, l1, l2, l3 = xe[o], xe[o + 1], xe[o + 2], xe[o + 3]
+    for i in range(3):
+        H = Hq[i]
+        out[i] = (H[0, 0] * l0 * l0 + H[1, 1] * l1 * l1 + H[2, 2] * l2 * l2 + H[3, 3] * l3 * l3
+                  + 2.0 * (H[0, 1] * l0 * l1 + H[0, 2] * l0 * l2 + H[0, 3] * l0 * l3
+                           + H[1, 2] * l1 * l2 + H[1, 3] * l1 * l3 + H[2, 3] * l2 * l3))
+
+
+@njit(**_opts)
+def _dot3(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit(**_opts)
+def _v_element(V, t, xe, dim, par, B, out, r0):
+    """Deformation values of one element into out[r0:]; False if not handled here
+    (the caller then uses the jets)."""
+    if t == TRUSS:
+        ss = 0.0
+        for i in range(dim):
+            d = xe[dim + i] - xe[i]
+            ss += d * d
+        out[r0] = np.sqrt(ss) - par[0]
+        return True
+    if t == EULER_NORM:
+        out[r0] = 0.5 * (xe[0] * xe[0] + xe[1] * xe[1] + xe[2] * xe[2] + xe[3] * xe[3] - 1.0)
+        return True
+    if t == PLANAR_HINGE:
+        out[r0] = xe[1] - xe[0] - par[0]
+        return True
+    if t == SPATIAL_BEAM:
+        l0 = par[0]
+        el = V[0]
+        for i in range(3):
+            el[i] = xe[7 + i] - xe[i]
+        ln = np.sqrt(_dot3(el, el))
+        for i in range(3):
+            el[i] /= ln
+        _v_dir3(xe, 3, B[0], V[1])    # e_y^p
+        _v_dir3(xe, 3, B[1], V[2])    # e_z^p
+        _v_dir3(xe, 10, B[2], V[3])   # e_y^q
+        _v_dir3(xe, 10, B[3], V[4])   # e_z^q
+        e2 = -l0 * _dot3(V[2], el)
+        e3 = l0 * _dot3(V[4], el)
+        e4 = l0 * _dot3(V[1], el)
+        e5 = -l0 * _dot3(V[3], el)
+        out[r0 + 1] = 0.5 * l0 * _dot3(V[2], V[3]) - 0.5 * l0 * _dot3(V[1], V[4])
+        out[r0 + 2] = e2
+        out[r0 + 3] = e3
+        out[r0 + 4] = e4
+        out[r0 + 5] = e5
+        c = 1.0 / (30.0 * l0)
+        out[r0] = (ln - l0 + c * (2.0 * e2 * e2 + e2 * e3 + 2.0 * e3 * e3)
+                   + c * (2.0 * e4 * e4 + e4 * e5 + 2.0 * e5 * e5))
+        return True
+    if t == SPATIAL_HINGE:
+        for k in range(3):
+            _v_dir3(xe, 0, B[k], V[k])        # p frame: x, y, z
+            _v_dir3(xe, 4, B[3 + k], V[3 + k])  # q frame
+        sn = _dot3(V[2], V[4]) - _dot3(V[1], V[5])
+        cs = _dot3(V[1], V[4]) + _dot3(V[2], V[5])
+        out[r0] = np.arctan2(sn, cs)
+        out[r0 + 1] = _dot3(V[2], V[3])
+        out[r0 + 2] = -_dot3(V[1], V[3])
+        return True
+    return False
+
+
+@njit(**_opts)
+def evaluate_values(x, dim, types, cols, ncols, rows, nrows, par, bases, out_v):
+    """e = D(x) of every deformation element (no derivatives)."""
+    S = np.empty((40, W))
+    V = np.empty((6, 3))
+    xe = np.empty(14)
+    ae = np.zeros(14)
+    for k in range(types.shape[0]):
+        nc = ncols[k]
+        for j in range(nc):
+            xe[j] = x[cols[k, j]]
+        r0 = rows[k]
+        if not _v_element(V, types[k], xe, dim, par[k], bases[k], out_v, r0):
+            o = _e_element(S, types[k], xe, ae, dim, par[k], bases[k], False)
+            for i in range(nrows[k]):
+                out_v[r0 + i] = S[o + i, 0]
+
+
 # ---------------------------------------------------------------- assembly
 @njit(**_opts)
 def evaluate_all(x, a, dim, types, cols, ncols, rows, nrows, par, bases, mass, out_v, out_D, out_s):
@@ -626,7 +721,7 @@ def kinematics_solve(x, q, q_dot, dim, tab, sel, c, n_o, ang, tol, max_iter, fac
     de_ok = False
     while True:
         if chord and (it == 0 or positions_only):
-            evaluate_directional(x, zero, dim, types, cols, ncols, rows, nrows, par, bases, e, s)
+            evaluate_values(x, dim, types, cols, ncols, rows, nrows, par, bases, e)
             de_ok = False
         else:
             evaluate_all(x, zero, dim, types, cols, ncols, rows, nrows, par, bases, False, e, De, s)
