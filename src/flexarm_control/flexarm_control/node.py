@@ -31,6 +31,7 @@ with the reason.
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
+from flexarm_planner import cdr
 from flexarm_planner.messages import (DELTA_U, JOINT_STATES, NAMESPACE, QOS_LATCHED, QOS_STREAM,
                                       TRAJECTORY, BadMessage, table_from_trajectory)
 from flexarm_planner.node_util import FlexarmNode, accept, declare, reject, run_node
@@ -51,8 +52,12 @@ class ControllerNode(FlexarmNode):
         core.validate_settings(self.n_points, self.beta)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         m = self.mech
+        log = self.get_logger()
+        # joint_states are taken raw and read at fixed offsets, du goes out as serialized
+        # bytes (flexarm_planner.cdr); plain messages if a codec fails its self-check
         self.reader = JointStateReader(m.input_names,
-                                       tuple(m.input_names) + tuple(m.flexible_names))
+                                       tuple(m.input_names) + tuple(m.flexible_names), log)
+        self._enc_du = cdr.make(cdr.JointStateCodec, m.input_names, "", 0, 0, m.n_m, logger=log)
         self.table = None
         self.core = None
         self.schedule = None
@@ -115,22 +120,25 @@ class ControllerNode(FlexarmNode):
         if self.pub_du is None:
             self.pub_du = self.create_publisher(JointState, DELTA_U, QOS_STREAM)
             self.sub_js = self.create_subscription(JointState, JOINT_STATES, self._on_joint_states,
-                                                   QOS_STREAM)
+                                                   QOS_STREAM, raw=True)
 
     def _use(self, table, schedule):
         self.table, self.schedule = table, schedule
         self.core = core.PDCore(table, schedule)   # frozen: swapped whole, read once per message
 
-    def _on_joint_states(self, msg):
+    def _on_joint_states(self, data):
         ctrl = self.core
         try:
-            t_ns, e, e_dot = self.reader.read(msg)
+            t_ns, e, e_dot = self.reader.read_raw(data)
         except BadMessage as exc:
             self.dropped += 1
             self.get_logger().warn(f"joint_states dropped: {exc}", throttle_duration_sec=1.0)
             return
         du = ctrl.delta_u(t_ns, e, e_dot)
-        self.pub_du.publish(delta_u_msg(self.mech.input_names, du, t_ns))
+        if self._enc_du is not None:
+            self.pub_du.publish(self._enc_du.encode(t_ns, effort=du))
+        else:
+            self.pub_du.publish(delta_u_msg(self.mech.input_names, du, t_ns))
         self.counts["delta_u"] += 1
 
 

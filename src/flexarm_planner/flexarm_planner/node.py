@@ -36,7 +36,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from . import core
+from . import cdr, core
 from .messages import (CLOCK, NAMESPACE, NOMINAL_TIP, QOS_LATCHED, QOS_STREAM, SETPOINT,
                        TRAJECTORY, point_msg, setpoint_msg, stamp_ns, trajectory_msg)
 from .node_util import FlexarmNode, declare, run_node
@@ -82,20 +82,38 @@ class PlannerNode(FlexarmNode):
         self.pub_traj = self.create_publisher(JointTrajectory, TRAJECTORY, QOS_LATCHED)
         self.pub_sp = self.create_publisher(JointState, SETPOINT, QOS_STREAM)
         self.pub_tip = self.create_publisher(PointStamped, NOMINAL_TIP, QOS_STREAM)
-        self.create_subscription(Clock, CLOCK, self._on_clock, QOS_STREAM)
+        # the streams go out as serialized bytes from fixed templates, /clock comes in raw
+        # (flexarm_planner.cdr); plain messages if a codec fails its self-check
+        log = self.get_logger()
+        self._enc_sp = cdr.make(cdr.JointStateCodec, self.table.names, logger=log)
+        self._enc_tip = cdr.make(cdr.PointStampedCodec, self.frame_id, logger=log)
+        self._clock = cdr.make(cdr.ClockCodec, logger=log)
+        self.create_subscription(Clock, CLOCK, self._on_clock, QOS_STREAM, raw=True)
         self.pub_traj.publish(trajectory_msg(self.table, self.frame_id))
         self.counts["trajectory"] += 1
         self.get_logger().info(
             f"planned {m.name!r}: tip {tip!r} from {list(A)} to {list(B)} m in {duration:g} s "
             f"(t_acc {t_acc:g} s), {len(self.table.t_ns)} samples at {self.rate_hz:g} Hz")
 
-    def _on_clock(self, msg):
-        t_ns = stamp_ns(msg.clock)
+    def _on_clock(self, data):
+        t_ns = self._clock.decode(data) if self._clock is not None else None
+        if t_ns is None:
+            try:
+                t_ns = stamp_ns(cdr.deserialize(data, Clock).clock)
+            except ValueError as exc:
+                self.get_logger().warn(f"/clock dropped: {exc}", throttle_duration_sec=1.0)
+                return
         sp = self.table.sample(t_ns)
-        self.pub_sp.publish(setpoint_msg(self.table.names, sp))
+        if self._enc_sp is not None:
+            self.pub_sp.publish(self._enc_sp.encode(t_ns, sp.e, sp.e_dot, sp.u0))
+        else:
+            self.pub_sp.publish(setpoint_msg(self.table.names, sp))
         self.counts["setpoint"] += 1
         if sp.y0 is not None:
-            self.pub_tip.publish(point_msg(sp.y0, t_ns, self.frame_id))
+            if self._enc_tip is not None:
+                self.pub_tip.publish(self._enc_tip.encode(t_ns, sp.y0))
+            else:
+                self.pub_tip.publish(point_msg(sp.y0, t_ns, self.frame_id))
             self.counts["nominal_tip"] += 1
 
 

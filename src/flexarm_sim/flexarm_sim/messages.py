@@ -11,12 +11,19 @@ resultant K_eps eps.
 ``delta_u`` (sensor_msgs/JointState) carries the controller's correction du
 in ``effort`` only, one entry per actuator (names = actuator names, or empty
 for the model order), stamped with the stamp of the measurement it answers.
+
+The nodes publish these streams as serialized bytes from fixed templates and
+take them raw (:mod:`flexarm_planner.cdr`); :meth:`JointStateReader.read_raw`
+and :meth:`DeltaUReader.read_raw` read a message of the expected layout at
+fixed offsets and hand anything else to rclpy's deserializer and the same
+checks as :meth:`JointStateReader.read` and :func:`parse_delta_u`.
 """
 import math
 
 import numpy as np
 from sensor_msgs.msg import JointState
 
+from flexarm_planner import cdr
 from flexarm_planner.messages import BadMessage, stamp_ns, time_msg
 
 
@@ -79,6 +86,38 @@ def parse_delta_u(msg, actuator_names):
     return stamp_ns(msg.header.stamp), du
 
 
+def _deserialize(data, what):
+    try:
+        return cdr.deserialize(data, JointState)
+    except ValueError as exc:
+        raise BadMessage(f"{what}: {exc}") from None
+
+
+class DeltaUReader:
+    """:func:`parse_delta_u` of serialized delta_u messages (``raw=True`` subscriptions).
+
+    The layout the controller publishes (names = actuators, effort only) is
+    read at fixed offsets; any other message is deserialized and parsed by
+    :func:`parse_delta_u`, with the same errors.
+    """
+
+    def __init__(self, actuator_names, logger=None):
+        self.actuator_names = tuple(actuator_names)
+        n = len(self.actuator_names)
+        self.codec = cdr.make(cdr.JointStateCodec, self.actuator_names, "", 0, 0, n,
+                              logger=logger)
+        self.fast = 0            # messages read on the fast path
+
+    def read_raw(self, data):
+        """(t_ns, du) of serialized delta_u ``data``; raises :class:`BadMessage`."""
+        if self.codec is not None:
+            r = self.codec.decode(data)
+            if r is not None and np.isfinite(r[3]).all():
+                self.fast += 1
+                return r[0], r[3]
+        return parse_delta_u(_deserialize(data, "delta_u"), self.actuator_names)
+
+
 class JointStateReader:
     """Pick the actuator positions and velocities out of joint_states messages.
 
@@ -91,10 +130,13 @@ class JointStateReader:
         a message naming any other joint is rejected.
     """
 
-    def __init__(self, actuator_names, known_names):
+    def __init__(self, actuator_names, known_names, logger=None):
         self.actuator_names = list(actuator_names)
         self.known = set(known_names)
         self._layout = None      # (names tuple, index array) of the last good message
+        self._codec = None       # cdr codec of that layout (read_raw's fast path)
+        self._logger = logger
+        self.fast = 0            # messages read on the fast path
 
     def read(self, msg):
         """(t_ns, e, e_dot) (n_m,) from a JointState; raises :class:`BadMessage`."""
@@ -121,3 +163,25 @@ class JointStateReader:
             raise BadMessage(f"joint_states actuator positions/velocities not finite: "
                              f"e = {e.tolist()}, e_dot = {e_dot.tolist()}")
         return stamp_ns(msg.header.stamp), e, e_dot
+
+    def read_raw(self, data):
+        """:meth:`read` of a serialized JointState (``raw=True`` subscriptions).
+
+        A message with the layout (names, frame, array lengths) of the last good
+        one is read at fixed offsets; any other is deserialized and checked by
+        :meth:`read`, and, if good, its layout becomes the fast one.
+        """
+        codec = self._codec
+        if codec is not None:
+            r = codec.decode(data)
+            if r is not None:
+                idx = self._layout[1]
+                e, e_dot = r[1][idx], r[2][idx]
+                if np.isfinite(e).all() and np.isfinite(e_dot).all():
+                    self.fast += 1
+                    return r[0], e, e_dot
+        msg = _deserialize(data, "joint_states")
+        out = self.read(msg)
+        if codec is None or not codec.matches(data):
+            self._codec = cdr.make(cdr.JointStateCodec.like, msg, logger=self._logger)
+        return out

@@ -70,13 +70,14 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 from geometry_msgs.msg import PointStamped
 
+from flexarm_planner import cdr
 from flexarm_planner.core import period_ns, to_ns, to_s
 from flexarm_planner.messages import (CLOCK, DELTA_U, JOINT_STATES, NAMESPACE, QOS_LATCHED,
                                       QOS_STATUS, QOS_STREAM, SIM_STATUS, TIP, TRAJECTORY,
                                       BadMessage, point_msg, table_from_trajectory, time_msg)
 from flexarm_planner.node_util import FlexarmNode, accept, declare, reject, run_node
 from . import core
-from .messages import joint_state_msg, parse_delta_u
+from .messages import DeltaUReader, joint_state_msg
 
 MODES = ("lockstep", "realtime")
 WAITING, READY, RUNNING, DONE, ERROR = "waiting", "ready", "running", "done", "error"
@@ -158,17 +159,25 @@ class SimNode(FlexarmNode):
                              f"{self.output!r}; outputs: {', '.join(m.outputs) or 'none'}")
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
+        self.names = tuple(m.input_names) + tuple(m.flexible_names)
+        # the streams go out as serialized bytes from fixed templates, du comes in raw
+        # (flexarm_planner.cdr); None: a codec failed its self-check, plain messages
+        log = self.get_logger()
+        self._enc_js = cdr.make(cdr.JointStateCodec, self.names, logger=log)
+        self._enc_tip = cdr.make(cdr.PointStampedCodec, self.frame_id, logger=log)
+        self._enc_clock = cdr.make(cdr.ClockCodec, logger=log)
+        self._du_reader = DeltaUReader(m.input_names, logger=log)
         self.pub_js = self.create_publisher(JointState, JOINT_STATES, QOS_STREAM)
         self.pub_tip = self.create_publisher(PointStamped, TIP, QOS_STREAM)
         self.pub_clock = self.create_publisher(Clock, CLOCK, QOS_STREAM)
         self.pub_status = self.create_publisher(DiagnosticArray, SIM_STATUS, QOS_STATUS)
         self.create_subscription(JointTrajectory, TRAJECTORY, self._on_trajectory, QOS_LATCHED)
-        self.sub_du = self.create_subscription(JointState, DELTA_U, self._on_delta_u, QOS_STREAM)
+        self.sub_du = self.create_subscription(JointState, DELTA_U, self._on_delta_u, QOS_STREAM,
+                                               raw=True)
         self.create_service(Trigger, "~/start", self._on_start)
         self._supervisor = self.create_timer(0.05, self._supervise)
         self._rt_timer = None
 
-        self.names = tuple(m.input_names) + tuple(m.flexible_names)
         self.table = None
         self.core = None
         self.end_ns = None
@@ -287,9 +296,9 @@ class SimNode(FlexarmNode):
             self._last_tick = time.monotonic()
             self._rt_timer = self.create_timer(self.core.dt, self._rt_tick)
 
-    def _on_delta_u(self, msg):
+    def _on_delta_u(self, data):
         try:
-            t_ns, du = parse_delta_u(msg, self.mech.input_names)
+            t_ns, du = self._du_reader.read_raw(data)
         except BadMessage as exc:
             self.stats["dropped"] += 1
             self.get_logger().warn(f"delta_u dropped: {exc}", throttle_duration_sec=1.0)
@@ -347,15 +356,22 @@ class SimNode(FlexarmNode):
 
     def _publish_measurement(self):
         meas = self.core.measure()
-        stamp = time_msg(meas.t_ns)
-        clk = Clock()
-        clk.clock = stamp
-        self.pub_clock.publish(clk)
+        t_ns = meas.t_ns
+        if self._enc_clock is not None:
+            self.pub_clock.publish(self._enc_clock.encode(t_ns))
+        else:
+            self.pub_clock.publish(Clock(clock=time_msg(t_ns)))
         self.counts["clock"] += 1
-        self.pub_js.publish(joint_state_msg(self.names, meas))
+        if self._enc_js is not None:
+            self.pub_js.publish(self._enc_js.encode(t_ns, meas.q, meas.q_dot, meas.effort))
+        else:
+            self.pub_js.publish(joint_state_msg(self.names, meas))
         self.counts["joint_states"] += 1
         if meas.p_WT is not None:
-            self.pub_tip.publish(point_msg(meas.p_WT, meas.t_ns, self.frame_id))
+            if self._enc_tip is not None:
+                self.pub_tip.publish(self._enc_tip.encode(t_ns, meas.p_WT))
+            else:
+                self.pub_tip.publish(point_msg(meas.p_WT, t_ns, self.frame_id))
             self.counts["tip"] += 1
 
     # ------------------------------------------------------------------ supervision
