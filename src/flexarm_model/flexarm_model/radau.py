@@ -167,9 +167,7 @@ def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=
                             f"(t = {t_stop:.6g} s)."), False
     else:
         message, success = f"more than max_steps = {max_steps} steps (t = {t_stop:.6g} s)", False
-    y = np.array(Y)
-    for k, tk in enumerate(t):
-        dyn._fix_prescribed(tk, y[k])
+    y = np.array(Y)  # locked entries stay exactly at their hold values (f = 0 there)
     res = SimulationResult(np.array(t), y[:, :n], y[:, n:], int(stats[0]), message, success)
     res.stats = {"integrator": "compiled Radau", "njev": int(stats[1]), "nlu": int(stats[2]),
                  "n_steps": int(stats[3]), "n_accepted": int(stats[4]),

@@ -175,18 +175,63 @@ def _rms(v, scale):
 
 
 @njit(**_opts)
-def _jacobian(y, f0, u, frozen, J, ws, consts):
+def _f(y, y_ok, u, ws, consts):
+    """plant_rhs at y, with continuation from y_ok, the state of the last successful call.
+
+    plant_rhs refuses a state more than its max_jump from the last KIN solution
+    (PLANT_JUMP; see docs/formulation.md, KIN: a far jump could converge to a mirrored
+    assembly). Then the path from y_ok to y is split into 2, then 8 equal pieces, as
+    :meth:`flexarm_model.kinematics.Kinematics.predict` does in Python; a state still
+    farther is left failed (the step is too large). On success y_ok becomes y.
+    Returns (status, f, evaluations).
+    """
+    st, f = kernels.plant_rhs(y, u, *ws, *consts)
+    nfev = 1
+    pieces = 2
+    n = y.shape[0]
+    while st == kernels.PLANT_JUMP and pieces <= 8:
+        y_start = y_ok.copy()
+        ys = np.empty(n)
+        for k in range(1, pieces + 1):
+            if k == pieces:
+                ys[:] = y
+            else:
+                for j in range(n):
+                    ys[j] = y_start[j] + (k / pieces) * (y[j] - y_start[j])
+            st, f = kernels.plant_rhs(ys, u, *ws, *consts)
+            nfev += 1
+            if st != 0:
+                break
+            y_ok[:] = ys
+        pieces *= 4
+    if st == 0:
+        y_ok[:] = y
+    return st, f, nfev
+
+
+@njit(**_opts)
+def _jacobian(y, f0, y_ok, u, frozen, J, ws, consts):
     """Forward-difference Jacobian of plant_rhs at y into J; frozen rows and columns zero.
 
     Column j uses the step 1e-7 max(|y_j|, 1) (as :func:`flexarm_model.integrators.
     jacobian_fd`), rounded so that y_j + d is exact. Frozen components (locked actuator
     coordinates and their rates) have f = 0 identically: their columns are set to zero,
-    which decouples them in the Newton systems, so they stay exactly constant.
-    Returns (status of the first failing plant_rhs or 0, evaluations).
+    which decouples them in the Newton systems, so they stay exactly constant. When
+    the KIN predictor was last used away from y (y_ok != y), f(y) is evaluated again
+    first, so that every difference is taken from one KIN predictor base. Returns
+    (status of the first failing plant_rhs or 0, evaluations).
     """
     n = y.shape[0]
-    yj = y.copy()
     nfev = 0
+    same = True
+    for j in range(n):
+        if y_ok[j] != y[j]:
+            same = False
+    if not same:
+        st, f0, nfev = _f(y, y_ok, u, ws, consts)
+        if st != 0:
+            return st, nfev
+    yj = y.copy()
     for j in range(n):
         if frozen[j]:
             for i in range(n):
@@ -194,8 +239,8 @@ def _jacobian(y, f0, u, frozen, J, ws, consts):
             continue
         yj[j] = y[j] + 1e-7 * max(abs(y[j]), 1.0)
         d = yj[j] - y[j]
-        st, fj = kernels.plant_rhs(yj, u, *ws, *consts)
-        nfev += 1
+        st, fj, ne = _f(yj, y_ok, u, ws, consts)
+        nfev += ne
         yj[j] = y[j]
         if st != 0:
             return st, nfev
@@ -232,7 +277,7 @@ def _dense(Q, y_old, s, out):
 
 
 @njit(**_opts)
-def _initial_step(y, f0, t0, t_end, rtol, atol, max_step, u, ws, consts):
+def _initial_step(y, f0, y_ok, t0, t_end, rtol, atol, max_step, u, ws, consts):
     """Starting step of HW I (Solving ODEs I, sec. II.4), for an error of order 3 + 1.
 
     Returns (h, evaluations); h = 1e-6 (t_end - t0) if the trial evaluation fails.
@@ -251,6 +296,7 @@ def _initial_step(y, f0, t0, t_end, rtol, atol, max_step, u, ws, consts):
     st, f1 = kernels.plant_rhs(y1, u, *ws, *consts)
     if st != 0:
         return min(1e-6 * span, max_step), 1
+    y_ok[:] = y1
     d2 = _rms(f1 - f0, scale) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
@@ -346,8 +392,9 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
     y = y0.copy()
     t = t0
     y_fail = y0.copy()
-    st, f0 = kernels.plant_rhs(y, u, *ws, *consts)
-    nfev += 1
+    y_ok = y0.copy()       # state of the last successful plant_rhs: the KIN predictor's base
+    st, f0, ne = _f(y, y_ok, u, ws, consts)
+    nfev += ne
     if st != 0:
         stats[0] = nfev
         return RADAU_PLANT_FAILED, t_out[:0], y_out[:0], stats, t, y_fail, st
@@ -363,14 +410,14 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
     if h_first > 0.0:
         h = min(h_first, max_step, span)
     else:
-        h, ne = _initial_step(y, f0, t0, t_end, rtol, atol, max_step, u, ws, consts)
+        h, ne = _initial_step(y, f0, y_ok, t0, t_end, rtol, atol, max_step, u, ws, consts)
         nfev += ne
     J = np.empty((n, n))
     Er = np.empty((n, n))
     Ec = np.empty((n, n), dtype=np.complex128)
     pr = np.empty(n, dtype=np.int64)
     pc = np.empty(n, dtype=np.int64)
-    st, ne = _jacobian(y, f0, u, frozen, J, ws, consts)
+    st, ne = _jacobian(y, f0, y_ok, u, frozen, J, ws, consts)
     nfev += ne
     njev += 1
     if st != 0:
@@ -457,8 +504,8 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
             for i in range(3):
                 for j in range(n):
                     ys[j] = y[j] + Z[i, j]
-                st, fi = kernels.plant_rhs(ys, u, *ws, *consts)
-                nfev += 1
+                st, fi, ne = _f(ys, y_ok, u, ws, consts)
+                nfev += ne
                 if st != 0:
                     plant_bad = True
                     plant_status = st
@@ -522,7 +569,7 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
             last = False
             need_lu = True
             if not caljac and not plant_bad:
-                st, ne = _jacobian(y, f0, u, frozen, J, ws, consts)
+                st, ne = _jacobian(y, f0, y_ok, u, frozen, J, ws, consts)
                 nfev += ne
                 njev += 1
                 caljac = True
@@ -543,9 +590,10 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
         if err_norm >= 1.0 and (first or reject):
             for j in range(n):
                 ys[j] = y[j] + err[j]
-            st, fe = kernels.plant_rhs(ys, u, *ws, *consts)
+            st, fe = kernels.plant_rhs(ys, u, *ws, *consts)  # no continuation: err may be large
             nfev += 1
             if st == 0:
+                y_ok[:] = ys
                 for j in range(n):
                     err[j] = fe[j] + ze[j]
                 _lu_solve(Er, pr, err)
@@ -558,8 +606,8 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
         hnew = h / quot
 
         if err_norm < 1.0:
-            st, fnew = kernels.plant_rhs(ynew, u, *ws, *consts)
-            nfev += 1
+            st, fnew, ne = _f(ynew, y_ok, u, ws, consts)
+            nfev += ne
             if st != 0:  # should not happen next to the converged stage 3; be safe
                 plant_status = st
                 y_fail[:] = ynew
@@ -615,7 +663,7 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
             if last:
                 break
             if theta > thet:
-                st, ne = _jacobian(y, f0, u, frozen, J, ws, consts)
+                st, ne = _jacobian(y, f0, y_ok, u, frozen, J, ws, consts)
                 nfev += ne
                 njev += 1
                 caljac = True
