@@ -1,8 +1,8 @@
 """Fixtures for the rclpy integration tests.
 
 Every test gets a private rclpy Context on a fresh ROS_DOMAIN_ID with DDS on
-loopback, and spins a SingleThreadedExecutor until a predicate or a deadline
-(never a fixed sleep).
+loopback, and spins a SingleThreadedExecutor (or, where a test asks for it,
+rclpy's EventsExecutor) until a predicate or a deadline (never a fixed sleep).
 """
 import itertools
 import os
@@ -33,13 +33,18 @@ def fresh_domain_id():
 
 
 class Ros:
-    """A private context, its domain id and a SingleThreadedExecutor."""
+    """A private context, its domain id and an executor: SingleThreadedExecutor
+    (``executor='single'``) or EventsExecutor (``'events'``)."""
 
-    def __init__(self):
+    def __init__(self, executor="single"):
         self.domain_id = fresh_domain_id()
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=self.domain_id)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        if executor == "single":
+            self.executor = SingleThreadedExecutor(context=self.context)
+        else:
+            from flexarm_bringup.run import make_executor
+            self.executor = make_executor(executor, self.context)
         self.nodes = []
 
     def add(self, node):

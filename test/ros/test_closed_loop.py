@@ -26,7 +26,9 @@ from flexarm_planner.messages import stamp_ns  # noqa: E402
 from flexarm_planner.node import PlannerNode  # noqa: E402
 from flexarm_sim.node import SimNode  # noqa: E402
 
-from conftest import FLEX2, REPO  # noqa: E402
+from flexarm_planner import cdr  # noqa: E402
+
+from conftest import FLEX2, REPO, Ros  # noqa: E402
 from harness import Probe  # noqa: E402
 
 pytestmark = pytest.mark.ros
@@ -47,15 +49,42 @@ def tips(probe):
             np.array([[m.point.x, m.point.y, m.point.z] for m in msgs]))
 
 
-def test_lockstep_through_three_nodes_equals_in_process_loop(ros):
+@pytest.fixture
+def codecs(request):
+    """cdr.ENABLED set to the parameter for the test (nodes made inside it)."""
+    old, cdr.ENABLED = cdr.ENABLED, request.param
+    try:
+        yield request.param
+    finally:
+        cdr.ENABLED = old
+
+
+@pytest.mark.parametrize("executor,codecs,lean", [
+    ("single", True, False), ("events", True, True), ("events", True, False),
+    ("single", False, False)], indirect=["codecs"],
+    ids=["single", "events-lean", "events", "single-plain-messages"])
+def test_lockstep_through_three_nodes_equals_in_process_loop(executor, codecs, lean):
+    """With either executor, lean or not, and with the serialized fast path of
+    flexarm_planner.cdr or rclpy messages only."""
+    ros = Ros(executor)
+    try:
+        _lockstep_equals_in_process(ros, lean)
+    finally:
+        ros.close()
+
+
+def _lockstep_equals_in_process(ros, lean):
     P = lambda **kw: [Parameter("model", value=FLEX2)] + [  # noqa: E731
         Parameter(k, value=v) for k, v in kw.items()]
     probe = ros.add(Probe(ros.context))
     probe.listen("/flexarm/tip", PointStamped)
-    planner = ros.add(PlannerNode(context=ros.context, parameter_overrides=P()))
-    ctrl = ros.add(ControllerNode(context=ros.context, parameter_overrides=P()))
+    planner = ros.add(PlannerNode(context=ros.context, parameter_overrides=P(), lean=lean))
+    ctrl = ros.add(ControllerNode(context=ros.context, parameter_overrides=P(), lean=lean))
     sim = ros.add(SimNode(context=ros.context,
-                          parameter_overrides=P(tail_s=TAIL, autostart=False)))
+                          parameter_overrides=P(tail_s=TAIL, autostart=False), lean=lean))
+    fast = cdr.ENABLED
+    assert (sim._enc_js is not None) == fast and (ctrl._enc_du is not None) == fast
+    assert (planner._enc_sp is not None) == fast
     ros.spin_until(lambda: ctrl.ready and sim.core is not None and sim.controller_present()
                    and probe.matched(), 30, "nodes ready")
     sim.start()
@@ -70,17 +99,25 @@ def test_lockstep_through_three_nodes_equals_in_process_loop(ros):
     assert_allclose(p, ref.p_WT, rtol=0, atol=TIP_TOL)
     assert_array_equal(p, ref.p_WT)                   # deterministic: bit for bit
     assert sim.stats["stale"] == 0 and sim.stats["dropped"] == 0
+    if fast:      # every du and all but the first joint_states (learns the layout) were fast
+        ros.spin_until(lambda: ctrl.counts["delta_u"] >= sim.counts["joint_states"], 10,
+                       "the controller's answer to the last measurement")
+        assert sim._du_reader.fast == sim.stats["du_received"] == sim.core.k
+        assert ctrl.reader.fast == sim.counts["joint_states"] - 1
     # the loop did something: the disturbance was corrected, the tip moved A -> B
     assert np.linalg.norm(p[-1, :2] - np.array(setup.mech.task["B"])) < 2e-3
     assert np.abs(ref.du).max() > 1.0
 
 
 @pytest.mark.slow
-def test_lockstep_in_three_processes_completes_and_matches(ros):
+@pytest.mark.parametrize("executor", ["events", "single"])
+def test_lockstep_in_three_processes_completes_and_matches(ros, executor):
     """planner_node, controller_node and sim_node as three OS processes (``python -m``,
-    what ``ros2 run`` starts); the test process listens, starts the sim through its
-    ~/start service, and compares the tip with the in-process loop."""
+    what ``ros2 run`` starts; their executor from FLEXARM_EXECUTOR, events by default);
+    the test process listens, starts the sim through its ~/start service, and compares
+    the tip with the in-process loop."""
     env = ros.env()
+    env["FLEXARM_EXECUTOR"] = executor
     common = ["--ros-args", "-p", f"model:={FLEX2}"]
     cmds = {"planner": [sys.executable, "-m", "flexarm_planner.node"] + common,
             "controller": [sys.executable, "-m", "flexarm_control.node"] + common,

@@ -31,11 +31,13 @@ NAMES = {"/flexarm/joint_states": ["e1", "e2", "upper.bending_q", "fore.bending_
          "/flexarm/setpoint": ["e1", "e2"], "/flexarm/delta_u": ["e1", "e2"]}
 
 
-@pytest.fixture(scope="module")
-def run(tmp_path_factory):
+@pytest.fixture(scope="module", params=["events", "single"])
+def run(request, tmp_path_factory):
+    """A full run on each executor (the EventsExecutor is run_task's default)."""
     out = tmp_path_factory.mktemp("run") / "flex2"
-    res = run_task(RunOptions(model=FLEX2, out=str(out), tail_s=0.1), progress=None,
-                   domain_id=fresh_domain_id())
+    res = run_task(RunOptions(model=FLEX2, out=str(out), tail_s=0.1, executor=request.param),
+                   progress=None, domain_id=fresh_domain_id())
+    assert res.summary["executor"] == request.param
     return res
 
 

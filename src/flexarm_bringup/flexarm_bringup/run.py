@@ -1,7 +1,8 @@
 """``flexarm run``: planner, simulator and controller in one process, recorded to a bag.
 
 The three nodes and a :class:`~flexarm_bringup.recorder.BagRecorder` share
-one rclpy Context and one SingleThreadedExecutor (no launch files). The run:
+one rclpy Context and one single-threaded executor (rclpy's EventsExecutor by
+default, or the SingleThreadedExecutor; no launch files). The run:
 
 1. builds the nodes from :class:`RunOptions` (as ROS parameter overrides, so
    the nodes see exactly what ``--ros-args -p`` would give them);
@@ -35,6 +36,7 @@ from flexarm_control.node import ControllerNode
 from flexarm_planner import messages as topics
 from flexarm_planner.messages import QOS_LATCHED, QOS_STATUS, QOS_STREAM
 from flexarm_planner.node import PlannerNode
+from flexarm_planner.node_util import EXECUTORS, make_executor  # noqa: F401 (re-exported)
 from flexarm_sim.node import SimNode
 from .bagio import read_bag
 from .recorder import BagRecorder
@@ -94,10 +96,11 @@ class RunOptions:
         Lean nodes (:class:`flexarm_planner.node_util.FlexarmNode`): no parameter
         services, type description services or QoS-event handlers in this
         process, which roughly halves rclpy's cost per step (default True).
-    executor : {'single', 'events'}
-        ``single``: rclpy's SingleThreadedExecutor (default); ``events``: rclpy's
-        experimental EventsExecutor (C++, also single-threaded, about 2-3x less
-        overhead per message; see bench/bench_ros.py).
+    executor : {'events', 'single'}
+        ``events`` (default): rclpy's EventsExecutor (``rclpy.experimental``; C++,
+        single-threaded: every callback runs in the spinning thread), several times
+        less overhead per message than ``single``, rclpy's SingleThreadedExecutor
+        (see bench/bench_ros.py and :func:`spin_until_finished`).
     """
 
     def __init__(self, **kw):
@@ -116,7 +119,7 @@ class RunOptions:
         self.substeps = 0
         self.integrator = "trbdf2"
         self.start_timeout_s = 300.0
-        self.executor = "single"
+        self.executor = "events"
         self.lean = True
         for k, v in kw.items():
             if not hasattr(self, k):
@@ -297,33 +300,30 @@ def run_task(opts, progress=print, domain_id=None):
     return RunResult(summary, out_dir, bag_path, code)
 
 
-EXECUTORS = ("single", "events")
-
-
-def make_executor(kind, context):
-    """A single-threaded executor on ``context``: 'single' (SingleThreadedExecutor) or
-    'events' (rclpy.experimental.EventsExecutor)."""
-    if kind == "single":
-        return SingleThreadedExecutor(context=context)
-    if kind == "events":
-        from rclpy.experimental import EventsExecutor
-        return EventsExecutor(context=context)
-    raise ValueError(f"unknown executor {kind!r}; valid: {', '.join(EXECUTORS)}")
+#: Longest single wait of an EventsExecutor spin (s); see :func:`spin_until_finished`.
+EVENTS_SPIN_S = 0.5
 
 
 def spin_until_finished(executor, sim):
     """Spin until the sim's run ends.
 
     SingleThreadedExecutor: spin_until_future_complete without a timeout (a
-    timeout makes rclpy build a timer on every spin_once). The experimental
-    EventsExecutor was seen to livelock there once; it gets spin_once with a
-    timeout in a loop.
+    timeout makes rclpy build a timer on every spin_once).
+
+    EventsExecutor: spin_until_future_complete *with* a timeout, in a loop. The
+    EventsExecutor of rclpy 7.1 (Jazzy) busy-waits when it spins without a
+    deadline (``spin()``, or ``spin_until_future_complete``/``spin_once``
+    without ``timeout_sec``): events posted from other threads (every timer, a
+    message from another process, a stop request) then starve, so a real-time
+    run never gets its first timer tick and the process livelocks at 100 % CPU.
+    With a finite deadline it waits properly (test/ros/test_executors.py). Each
+    call runs callbacks until the run ends or ``EVENTS_SPIN_S`` passes.
     """
     if isinstance(executor, SingleThreadedExecutor):
         executor.spin_until_future_complete(sim.finished_future)
     else:
         while not sim.finished:
-            executor.spin_once(timeout_sec=0.1)
+            executor.spin_until_future_complete(sim.finished_future, timeout_sec=EVENTS_SPIN_S)
 
 
 def _abs(name, namespace=topics.NAMESPACE):

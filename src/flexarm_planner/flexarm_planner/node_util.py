@@ -1,4 +1,5 @@
 """Small helpers the three flexarm nodes share: described parameters, lean nodes, ``main()``."""
+import os
 import sys
 import time
 
@@ -19,9 +20,9 @@ class FlexarmNode(Node):
     description service, and no default QoS-event handlers on its endpoints
     (no "incompatible QoS" warnings). Each of those is an entity that an rclpy
     executor visits on every wait; in the all-in-one run (planner, controller,
-    sim and recorder on one SingleThreadedExecutor) dropping them roughly halves
-    the executor's cost per control step (bench/bench_ros.py). Nodes started
-    on their own (``main()``, ``ros2 run``) are not lean.
+    sim and recorder on one executor) dropping them roughly halves the
+    SingleThreadedExecutor's cost per control step (bench/bench_ros.py). Nodes
+    started on their own (``main()``, ``ros2 run``) are not lean.
     """
 
     def __init__(self, node_name, lean=False, **kwargs):
@@ -102,6 +103,25 @@ def spin_until(executor, predicate, timeout_s, step_s=0.05):
     return True
 
 
+EXECUTORS = ("events", "single")
+
+
+def make_executor(kind, context=None):
+    """A single-threaded rclpy executor: 'events' (``rclpy.experimental.EventsExecutor``,
+    C++; every callback runs in the spinning thread) or 'single' (SingleThreadedExecutor).
+
+    The EventsExecutor must always be spun with a finite timeout: in rclpy 7.1
+    (Jazzy) it busy-waits without one, and events from other threads (timers,
+    messages from other processes) starve (``flexarm_bringup.run.spin_until_finished``).
+    """
+    if kind == "single":
+        return SingleThreadedExecutor(context=context)
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    raise ValueError(f"unknown executor {kind!r}; valid: {', '.join(EXECUTORS)}")
+
+
 def run_node(make_node, args=None, finished=None):
     """The Jazzy ``main()`` idiom for one node.
 
@@ -109,6 +129,10 @@ def run_node(make_node, args=None, finished=None):
     a bad parameter, is logged and gives exit status 1); spin until Ctrl-C,
     an external shutdown, or ``finished(node)`` returns an exit status
     (an int); finally destroy the node and ``rclpy.try_shutdown()``.
+
+    The executor is rclpy's EventsExecutor, or the SingleThreadedExecutor if
+    the environment variable ``FLEXARM_EXECUTOR`` is ``single``. Either way it
+    spins with a 0.1 s timeout (never without one, see :func:`make_executor`).
     """
     rclpy.init(args=args)
     node = None
@@ -117,7 +141,11 @@ def run_node(make_node, args=None, finished=None):
         # The executor first: rclpy's SIGINT handler visits every executor, and one
         # still under construction when Ctrl-C comes (the node has just said it is
         # up) has no guard condition yet (AttributeError '_sigint_gc').
-        executor = SingleThreadedExecutor()
+        try:
+            executor = make_executor(os.environ.get("FLEXARM_EXECUTOR") or "events")
+        except ValueError as exc:
+            print(f"[ERROR] FLEXARM_EXECUTOR: {exc}", file=sys.stderr)
+            return 1
         try:
             node = make_node()
         except Exception as exc:   # noqa: BLE001 - report any construction failure, then exit 1
