@@ -150,6 +150,23 @@ def test_simulate_force_driven_pendulum_out_file(capsys, tmp_path):
     assert res["max_tip_deflection"] == 0.0  # rigid model: no deflection
 
 
+def test_simulate_compiled_radau_by_default_scipy_on_request(capsys, flex1):
+    """The default Radau run is the compiled integrator, with the documented default
+    tolerances (rates: atol times --rate-scale); --scipy runs solve_ivp on the same
+    problem, and both give the same final tip within the tolerances."""
+    from flexarm_model.cli import simulate as sim
+    res = run_json(capsys, "simulate", flex1, "--t-end", "0.3", "--from-rigid")
+    assert res["integrator"] == "compiled Radau"
+    assert (res["rtol"], res["atol"], res["newton_tol"]) == (sim.RTOL, sim.ATOL, sim.NEWTON_TOL)
+    assert res["atol_rate"] == pytest.approx(sim.ATOL * sim.RATE_SCALE)
+    assert res["solver_stats"]["n_steps"] >= res["solver_stats"]["n_accepted"] > 0
+    sp = run_json(capsys, "simulate", flex1, "--t-end", "0.3", "--from-rigid", "--scipy",
+                  "--rate-scale", "1")
+    assert sp["integrator"] == "scipy Radau" and sp["newton_tol"] is None
+    assert sp["atol_rate"] == sp["atol"]
+    assert_allclose(res["tip_final"], sp["tip_final"], rtol=0, atol=1e-6)
+
+
 BAD_ARGS = [
     (["info", "no_such_model"], "'no_such_model' is neither a built-in model"),
     (["info", "/nonexistent/arm.yaml"], "neither a built-in model"),
@@ -157,6 +174,9 @@ BAD_ARGS = [
     (["simulate", "pendulum", "--t-end", "-1"], "must be positive"),
     (["simulate", "pendulum", "--t-end", "1", "--method", "Euler"], "invalid choice: 'Euler'"),
     (["simulate", "pendulum", "--t-end", "1"], "no dynamic degrees of freedom"),
+    (["simulate", "pendulum", "--t-end", "1", "--drive", "force", "--newton-tol", "1"],
+     "--newton-tol must be < 1"),
+    (["simulate", "pendulum", "--t-end", "1", "--rate-scale", "0"], "must be positive"),
     (["static", "pendulum", "--e", "phi=1"], "'phi' is not an actuator; actuators: theta"),
     (["static", "pendulum", "--e", "theta"], "expects NAME=VALUE"),
     (["frobnicate"], "invalid choice: 'frobnicate'"),

@@ -7,10 +7,34 @@ Actuators are locked by default (kinematic inputs prescribed constant,
 ``--drive force`` they are force driven with u held constant (the static
 holding forces from equilibrium, zero from ``--from-rigid``).
 
+Integrator: with --method Radau (default) the compiled RADAU5 (Radau IIA,
+order 5, Hairer and Wanner, Solving ODEs II, sec. IV.8) runs the whole
+integration in one compiled call wherever the model allows (locked or
+force-driven actuators); --scipy, and the other methods, use
+scipy.integrate.solve_ivp.
+
+Default tolerances: rtol 1e-4 and atol 3e-8 m or rad on q; the rates q_dot
+get atol * W with W = --rate-scale (60 1/s). A rate error W * atol in a
+vibration at W rad/s (about 10 Hz, the paper arm's lowest flexible mode)
+is a displacement error atol, so positions and rates are weighted alike for
+the slowest vibration and the error test does not spend steps on rate errors
+that are small as displacements (measured: about 10 % fewer right-hand sides
+than one atol on all components, for the same tip error). With the Newton
+tolerance 0.1 (a fraction of the error tolerance; 10-30 % fewer right-hand
+sides than RADAU5's default min(0.03, sqrt(rtol)) for the same error), these
+were the cheapest of a measured grid of settings that keep the tip of
+`simulate paper_manipulator --from-rigid --t-end 2` within 2e-7 m of a tight
+reference (scipy Radau, rtol 1e-10; bench/bench_model.py): 1.8e-7 m with about
+2400 right-hand sides, against the target 1e-6 m; atol 4e-8 gives 2.6e-7 m
+with 7 % fewer right-hand sides, 1e-7 gives 5.4e-7 m with 19 % fewer.
+
 Reports the final time, final output (tip) position, the largest tip
 deflection (distance from the tip of the rigid mechanism with the same
 actuator coordinates), solver statistics, wall time and the real-time factor
-(simulated seconds per wall-clock second).
+(simulated seconds per wall-clock second). The wall time is the integration's
+only: before it, the same integration over the first 1e-6 of the interval runs
+on a separate workspace, which loads (or, on a first run, compiles) the numba
+kernels.
 """
 import time
 
@@ -21,6 +45,8 @@ from .common import (add_model_argument, add_json_argument, load, print_json, fm
 from .static import add_actuator_argument, parse_actuators
 
 METHODS = ("Radau", "BDF", "LSODA", "RK45", "DOP853", "RK23")
+#: default tolerances (module docstring: why)
+RTOL, ATOL, RATE_SCALE, NEWTON_TOL = 1e-4, 3e-8, 60.0, 0.1
 
 
 def register(subparsers):
@@ -36,9 +62,19 @@ def register(subparsers):
     p.add_argument("--drive", choices=("locked", "force"), default="locked",
                    help="actuators locked at their initial value (default) or force driven")
     add_actuator_argument(p)
-    p.add_argument("--method", choices=METHODS, default="Radau", help="solve_ivp method")
-    p.add_argument("--rtol", type=_positive, default=1e-5, help="relative tolerance (1e-5)")
-    p.add_argument("--atol", type=_positive, default=1e-8, help="absolute tolerance (1e-8)")
+    p.add_argument("--method", choices=METHODS, default="Radau",
+                   help="integration method (default Radau: compiled where the model allows)")
+    p.add_argument("--scipy", action="store_true",
+                   help="use scipy's solve_ivp also where the compiled Radau applies")
+    p.add_argument("--rtol", type=_positive, default=RTOL, help=f"relative tolerance ({RTOL:g})")
+    p.add_argument("--atol", type=_positive, default=ATOL,
+                   help=f"absolute tolerance on q, m or rad ({ATOL:g})")
+    p.add_argument("--rate-scale", type=_positive, default=RATE_SCALE, metavar="W",
+                   help=f"absolute tolerance on q_dot = W * atol, W in 1/s ({RATE_SCALE:g}; "
+                        f"see above)")
+    p.add_argument("--newton-tol", type=_positive, default=NEWTON_TOL, metavar="K",
+                   help=f"compiled Radau: stop Newton when its estimated error is below K "
+                        f"times the tolerance ({NEWTON_TOL:g})")
     p.add_argument("--samples", type=int, default=201,
                    help="output samples for deflection and --out (default 201)")
     p.add_argument("--out", metavar="FILE.npz", help="save t, q, q_dot, names and outputs")
@@ -53,6 +89,8 @@ def run(args):
     from . import CommandError
     if args.samples < 2:
         raise CommandError(f"--samples must be >= 2, got {args.samples}")
+    if not args.newton_tol < 1:
+        raise CommandError(f"--newton-tol must be < 1, got {args.newton_tol:g}")
     mech = load(args)
     e_m = parse_actuators(mech, args.e)
     n_m, n_q = mech.n_m, mech.n_q
@@ -76,9 +114,15 @@ def run(args):
     dyn = Dynamics(mech, prescribed=prescribed)
     state0 = np.concatenate((q0, np.zeros(n_q)))
     t_eval = np.linspace(0.0, args.t_end, args.samples)
+    atol = np.concatenate((np.full(n_q, args.atol), np.full(n_q, args.atol * args.rate_scale)))
+    compiled = (args.method == "Radau" and not args.scipy and dyn.compiled_plant_ok)
+    opts = dict(u=u, method=args.method, rtol=args.rtol, atol=atol, compiled=compiled,
+                newton_tol=args.newton_tol if compiled else None)
     wall0 = time.perf_counter()
-    res = simulate(dyn, args.t_end, state0, u=u, method=args.method, rtol=args.rtol,
-                   atol=args.atol, t_eval=t_eval)
+    simulate(Dynamics(mech, prescribed=prescribed), 1e-6 * args.t_end, state0, **opts)
+    warmup = time.perf_counter() - wall0
+    wall0 = time.perf_counter()
+    res = simulate(dyn, args.t_end, state0, t_eval=t_eval, **opts)
     wall = time.perf_counter() - wall0
     if not res.success:
         from ..errors import ConvergenceError
@@ -101,14 +145,19 @@ def run(args):
         "start": start,
         "drive": args.drive,
         "method": args.method,
+        "integrator": res.stats.get("integrator", args.method),
         "rtol": args.rtol,
         "atol": args.atol,
+        "atol_rate": args.atol * args.rate_scale,
+        "newton_tol": args.newton_tol if compiled else None,
         "t_final": float(res.t[-1]),
         "q_final": named(mech.q_names, res.q[-1]),
         "outputs_final": {k: v[-1].tolist() for k, v in outs.items()},
         "tip_final": outs[tip][-1].tolist() if tip else None,
         "max_tip_deflection": float(defl[tip].max()) if tip else None,
         "nfev": int(res.nfev),
+        "solver_stats": {k: v for k, v in res.stats.items() if k != "integrator"},
+        "warmup_s": warmup,
         "wall_time_s": wall,
         "real_time_factor": float(res.t[-1]) / wall if wall > 0 else None,
     }
@@ -120,13 +169,16 @@ def run(args):
     if args.json:
         print_json(payload)
         return 0
-    print(f"simulated {mech.name!r} from {start}, actuators {args.drive}, {args.method} "
-          f"(rtol {args.rtol:g}, atol {args.atol:g})")
+    print(f"simulated {mech.name!r} from {start}, actuators {args.drive}, "
+          f"{payload['integrator']} (rtol {args.rtol:g}, atol {args.atol:g} on q, "
+          f"{args.atol * args.rate_scale:g} on q_dot)")
     print(f"  final time:          {payload['t_final']:.6g} s")
     if tip:
         print(f"  final {tip} position: {fmt_vec(payload['tip_final'])}")
         print(f"  max {tip} deflection: {payload['max_tip_deflection']:.6g} m")
-    print(f"  function evaluations: {payload['nfev']}")
+    steps = res.stats.get("n_steps")
+    print(f"  function evaluations: {payload['nfev']}"
+          + (f" ({steps} steps, {res.stats['njev']} Jacobians)" if steps is not None else ""))
     print(f"  wall time:           {wall:.3f} s (real-time factor {payload['real_time_factor']:.3g})")
     if args.out:
         print(f"  saved: {args.out}")
