@@ -239,3 +239,12 @@ def test_where_the_compiled_integrator_applies():
         simulate(Dynamics(M), 0.1, PEND0, compiled=False, newton_tol=0.1, **kw)
     with pytest.raises(ValueError, match="compiled=True needs method='Radau'"):
         simulate(Dynamics(M), 0.1, PEND0, method="BDF", compiled=True, **kw)
+
+
+def test_step_limit_returns_a_failed_result():
+    """max_steps reached: success False with a message, the outputs reached so far."""
+    res = simulate_compiled(Dynamics(load_model("pendulum")), 3.0, PEND0, rtol=1e-10,
+                            atol=1e-10, max_steps=20, t_eval=np.linspace(0.0, 3.0, 7))
+    assert not res.success and "max_steps = 20" in res.message
+    assert res.stats["n_steps"] == 20
+    assert 1 <= len(res.t) < 7 and res.t[0] == 0.0
