@@ -205,6 +205,29 @@ def test_realtime_holds_the_last_du_counts_misses_and_limits_force(ros):
         assert_allclose(u[k + 1, 0] - u0[0], last.effort[0], rtol=0, atol=1e-9)
 
 
+def test_realtime_step_takes_a_du_that_has_arrived_before_its_callback_ran(ros):
+    """A du delivered to the sim before a real-time step begins is used and not missed,
+    even if the executor has not run its callback yet (the EventsExecutor runs a due timer
+    tick before message callbacks queued after it); one that is not there is missed."""
+    probe = ros.add(Probe(ros.context))
+    pub = probe.publisher("/flexarm/delta_u", JointState)
+    probe.listen("/flexarm/joint_states", JointState)
+    planner, sim = start_sim(ros, mode="realtime", rate_hz=50.0)
+    ros.spin_until(lambda: sim.core is not None and sim.controller_present() and probe.matched(),
+                   30, "ready")
+    sim.start()                      # no spinning from here on: callbacks do not run
+    t0 = sim.expect_ns
+    pub.publish(delta_u_msg(["e1", "e2"], [0.5, -0.25], t0))
+    sim._rt_tick()                   # what the timer does at the start of the step
+    assert sim.stats["missed"] == 0 and sim.stats["du_received"] == 1
+    assert sim.core.k == 1 and sim.held_stamp == t0
+    assert sim.core.u_applied.tolist() == (planner.table.sample(t0).u0 + [0.5, -0.25]).tolist()
+    sim._rt_tick()                   # nothing for t1
+    assert sim.stats["missed"] == 1 and sim.core.k == 2
+    ros.executor.spin_once(timeout_sec=0.05)     # the executor finds the du taken: no-op
+    assert sim.stats["du_received"] == 1 and sim.stats["dropped"] == 0
+
+
 def test_trajectory_of_another_model_is_dropped(ros):
     """A plan whose joint names are not this model's actuators is logged and dropped; the
     sim keeps waiting (and takes the right plan when it comes)."""

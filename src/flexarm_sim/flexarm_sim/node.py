@@ -36,8 +36,9 @@ stamped t_k, then integrates to t_{k+1} at once: deterministic, equal bit
 for bit to :func:`flexarm_bringup.closed_loop.run_closed_loop`. No du within
 ``du_timeout_s`` (wall) stops the simulation with an error.
 ``realtime``: a wall-clock timer steps once per period with the newest du
-held; du for t_k not there when the step from t_k starts counts as
-*missed*, one that arrives after that as *late*.
+held; du for t_k not there (delivered to the ``delta_u`` subscription, its
+callback run or not) when the step from t_k starts counts as *missed*, one
+that arrives after that as *late*.
 
 Parameters
 ----------
@@ -63,6 +64,7 @@ import time
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterType
+from rclpy.exceptions import InvalidHandle
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -351,8 +353,31 @@ class SimNode(FlexarmNode):
         self._last_tick = now
         self.stats["ticks"] += 1
         if self.held_stamp != self.expect_ns:
+            self._take_pending_du()
+        if self.held_stamp != self.expect_ns:
             self.stats["missed"] += 1
         self._advance()
+
+    def _take_pending_du(self):
+        """Handle the delta_u messages that have reached this node's subscription but whose
+        callback the executor has not run yet (real time, at the start of a step).
+
+        A du that has arrived when the step begins is not a miss, whatever the order in
+        which the executor runs the ready callbacks: the EventsExecutor runs a timer tick
+        that is already due before a message callback queued after it, so without this a
+        tick that comes late (and the one that catches up after it) counts the du that
+        arrived just before it as missed. The executor's own callback then finds nothing.
+        """
+        sub = self.sub_du
+        try:
+            with sub.handle:
+                for _ in range(QOS_STREAM.depth):
+                    got = sub.handle.take_message(sub.msg_type, sub.raw)
+                    if got is None:
+                        break
+                    self._on_delta_u(got[0])
+        except InvalidHandle:
+            pass
 
     def _publish_measurement(self):
         meas = self.core.measure()
