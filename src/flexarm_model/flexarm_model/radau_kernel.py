@@ -7,7 +7,8 @@ method (order 5, stage order 3, stiffly accurate, L-stable), with
 * the stage equations solved by simplified Newton in the variables W = (T^-1 (x) I) Z,
   where A^-1 = T Lambda T^-1 has one real eigenvalue gamma and a complex pair
   alpha +- i beta: one real system (gamma/h I - J) and one complex system
-  ((alpha + i beta)/h I - J) per iteration (HW IV.8, eq. 8.15-8.17);
+  ((alpha + i beta)/h I - J) per iteration (HW IV.8, eq. 8.15-8.17), each condensed
+  to n_q unknowns with the structure y = [q, q_dot], f_q = q_dot (:func:`_factor`);
 * the Newton stopping rule eta ||dW|| <= kappa (eta = theta / (1 - theta) from the
   observed contraction theta, the last step's eta to the power 0.8 on the first
   iteration), and the early exit when the iteration is predicted not to converge
@@ -254,18 +255,44 @@ def _jacobian(y, f0, y_ok, u, frozen, J, ws, consts):
 
 
 @njit(**_opts)
-def _factor(J, h, gamma, alpha, beta, Er, pr, Ec, pc):
-    """LU factors of gamma/h I - J (real) and (alpha + i beta)/h I - J (complex)."""
-    n = J.shape[0]
-    fr = gamma / h
-    fc = complex(alpha / h, beta / h)
-    for i in range(n):
-        for j in range(n):
-            Er[i, j] = -J[i, j]
-            Ec[i, j] = -J[i, j]
-        Er[i, i] += fr
-        Ec[i, i] += fc
-    return _lu_factor(Er, pr) and _lu_factor(Ec, pc)
+def _factor(J, mu, free_q, S, piv):
+    """LU factors of the condensed iteration matrix S = mu I - J_v - J_q P / mu.
+
+    The state is y = [q, q_dot] with f_q = P q_dot exactly (P = diag(free_q): zero at
+    locked coordinates), so J = [[0, P], [J_q, J_v]] and (mu I - J) x = r reduces to
+    S x_2 = r_2 + J_q r_1 / mu, x_1 = (r_1 + P x_2) / mu (n_q unknowns instead of 2 n_q:
+    an eighth of the factorization work; cf. the second-order option of RADAU5, HW
+    IV.8 "Implementation"). mu real (gamma/h) or complex ((alpha + i beta)/h).
+    Returns False if S is singular.
+    """
+    nq = S.shape[0]
+    for i in range(nq):
+        for j in range(nq):
+            v = mu * 0.0 - J[nq + i, nq + j]
+            if free_q[j]:
+                v -= J[nq + i, j] / mu
+            S[i, j] = v
+        S[i, i] += mu
+    return _lu_factor(S, piv)
+
+
+@njit(**_opts)
+def _solve(S, piv, J, mu, free_q, r):
+    """Solve (mu I - J) x = r with the factors of :func:`_factor`; r (2 n_q,) overwritten."""
+    nq = S.shape[0]
+    b = np.empty(nq, dtype=S.dtype)
+    for i in range(nq):
+        acc = r[nq + i]
+        for j in range(nq):
+            acc += J[nq + i, j] * r[j] / mu
+        b[i] = acc
+    _lu_solve(S, piv, b)
+    for i in range(nq):
+        r[nq + i] = b[i]
+        if free_q[i]:
+            r[i] = (r[i] + b[i]) / mu
+        else:
+            r[i] = r[i] / mu
 
 
 @njit(**_opts)
@@ -413,10 +440,16 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
         h, ne = _initial_step(y, f0, y_ok, t0, t_end, rtol, atol, max_step, u, ws, consts)
         nfev += ne
     J = np.empty((n, n))
-    Er = np.empty((n, n))
-    Ec = np.empty((n, n), dtype=np.complex128)
-    pr = np.empty(n, dtype=np.int64)
-    pc = np.empty(n, dtype=np.int64)
+    nq = n // 2
+    free_q = np.empty(nq, dtype=np.bool_)
+    for i in range(nq):
+        free_q[i] = not frozen[i]
+    Sr = np.empty((nq, nq))
+    Sc = np.empty((nq, nq), dtype=np.complex128)
+    pr = np.empty(nq, dtype=np.int64)
+    pc = np.empty(nq, dtype=np.int64)
+    mur = 1.0
+    muc = complex(1.0, 0.0)
     st, ne = _jacobian(y, f0, y_ok, u, frozen, J, ws, consts)
     nfev += ne
     njev += 1
@@ -463,7 +496,9 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
             h = t_end - t
             last = True
         if need_lu:
-            ok = _factor(J, h, gamma, alpha, beta, Er, pr, Ec, pc)
+            mur = gamma / h
+            muc = complex(alpha / h, beta / h)
+            ok = _factor(J, mur, free_q, Sr, pr) and _factor(J, muc, free_q, Sc, pc)
             nlu += 1
             need_lu = False
             if not ok:  # singular iteration matrix: smaller step (RADAU5: at most 5 times)
@@ -523,8 +558,8 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
                 g1[j] = a0 - fr * W[0, j]
                 gc[j] = complex(a1 - (ar * W[1, j] - br * W[2, j]),
                                 a2 - (br * W[1, j] + ar * W[2, j]))
-            _lu_solve(Er, pr, g1)
-            _lu_solve(Ec, pc, gc)
+            _solve(Sr, pr, J, mur, free_q, g1)
+            _solve(Sc, pc, J, muc, free_q, gc)
             acc = 0.0
             for j in range(n):
                 r0 = g1[j] / scale[j]
@@ -585,7 +620,7 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
             ze[j] = (E[0] * Z[0, j] + E[1] * Z[1, j] + E[2] * Z[2, j]) / h
             err[j] = f0[j] + ze[j]
             scale[j] = atol[j] + rtol * max(abs(y[j]), abs(ynew[j]))
-        _lu_solve(Er, pr, err)
+        _solve(Sr, pr, J, mur, free_q, err)
         err_norm = _rms(err, scale)
         if err_norm >= 1.0 and (first or reject):
             for j in range(n):
@@ -596,7 +631,7 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
                 y_ok[:] = ys
                 for j in range(n):
                     err[j] = fe[j] + ze[j]
-                _lu_solve(Er, pr, err)
+                _solve(Sr, pr, J, mur, free_q, err)
                 err_norm = _rms(err, scale)
         if not np.isfinite(err_norm):
             err_norm = 1e10
