@@ -18,7 +18,8 @@ from .errors import ConvergenceError
 #: Jacobian reuse threshold (RADAU5's THET): J is recomputed after an accepted step only
 #: when its Newton contraction exceeded this. A finite-difference Jacobian costs 2 n_q
 #: right-hand sides (more than two steps on the paper's arm), so it is kept longer than
-#: RADAU5's default 0.001 (Hairer and Wanner suggest 0.1 for costly Jacobians).
+#: RADAU5's default 0.001 (its documentation: "increase THET, to 0.1 say, when Jacobian
+#: evaluations are costly").
 THET = 0.1
 
 
@@ -61,7 +62,8 @@ def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=
     newton_tol : float, optional
         kappa of the Newton stopping rule (estimated remaining iteration error at most
         kappa times the tolerance, in the error norm); default
-        max(10 eps / rtol, min(0.03, sqrt(rtol))) as RADAU5 and ``scipy``. Larger values
+        max(10 eps / rtol, min(0.03, sqrt(rtol))) as in ``scipy`` (RADAU5's FNEWT
+        default, which RADAU5 applies to its internally rescaled rtol). Larger values
         (0.1) save iterations; on the paper arm 10-30 % fewer right-hand sides for a
         global error at most 1.3 times larger.
 

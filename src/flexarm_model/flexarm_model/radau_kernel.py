@@ -367,7 +367,7 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
     newton_tol : float
         kappa of the Newton stopping rule eta ||dW|| <= kappa (RADAU5's FNEWT; the
         norm is the error norm, so kappa is a fraction of the tolerance); <= 0 selects
-        max(10 eps / rtol, min(0.03, sqrt(rtol))) as RADAU5 and scipy do.
+        max(10 eps / rtol, min(0.03, sqrt(rtol))) as scipy does (RADAU5's default).
     u : ndarray (n_m,)
         Held actuator forces (N, N m).
     tableau : tuple

@@ -21,7 +21,7 @@ the slowest vibration and the error test does not spend steps on rate errors
 that are small as displacements (measured: about 10 % fewer right-hand sides
 than one atol on all components, for the same tip error). With the Newton
 tolerance 0.1 (a fraction of the error tolerance; 10-30 % fewer right-hand
-sides than RADAU5's default min(0.03, sqrt(rtol)) for the same error), these
+sides than scipy's default min(0.03, sqrt(rtol)) for the same error), these
 were the cheapest of a measured grid of settings that keep the tip of
 `simulate paper_manipulator --from-rigid --t-end 2` within 2e-7 m of a tight
 reference (scipy Radau, rtol 1e-10; bench/bench_model.py): 1.8e-7 m with about
