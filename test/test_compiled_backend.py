@@ -88,6 +88,23 @@ def test_values_only_path_matches_reference_jets(build):
         assert_allclose(v, M.deformations(x)[0], rtol=RTOL, atol=ATOL)
 
 
+@pytest.mark.parametrize("build", [spatial_mechanism, planar_mechanism])
+def test_scalar_curvature_path_matches_reference_jets(build):
+    """kernels.evaluate_curvature (KIN's convective term from scalar value-rate-curvature
+    triples) gives ((D^2 e) a) a of the reference Hessians, every element type."""
+    from flexarm_model import kernels
+    M = build()
+    ce = M.compiled()
+    rng = np.random.default_rng(12)
+    for _ in range(5):
+        x = M.x0 + 0.1 * rng.standard_normal(M.n_x)
+        a = rng.standard_normal(M.n_x)
+        s = np.full(M.n_e, np.nan)
+        kernels.evaluate_curvature(x, a, M.dim, *ce.table[:7], s)
+        _, _, jets = M.deformations(x, second=True)
+        assert_allclose(s, M.deformation_curvature(jets, a), rtol=1e-11, atol=1e-11)
+
+
 def flexible_arm():
     """A well-posed spatial arm: base hinge input, two flexible beams, tip mass."""
     M = Mechanism(dim=3, gravity=(0, 0, -9.81), name="arm")

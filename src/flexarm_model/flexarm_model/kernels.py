@@ -389,6 +389,154 @@ def _v_element(V, t, xe, dim, par, B, out, r0):
 
 
 @njit(**_opts)
+def _c_dir3(xe, ad, o, Hq, V, D, C):
+    """Director R(lam) b (V), its rate along a (D) and second rate (C):
+    lam^T H lam, 2 a^T H lam, 2 a^T H a with lam = xe[o:o+4], a = ad[o:o+4]."""
+    for i in range(3):
+        H = Hq[i]
+        v = 0.0
+        d = 0.0
+        c = 0.0
+        for j in range(4):
+            hl = H[j, 0] * xe[o] + H[j, 1] * xe[o + 1] + H[j, 2] * xe[o + 2] + H[j, 3] * xe[o + 3]
+            ha = H[j, 0] * ad[o] + H[j, 1] * ad[o + 1] + H[j, 2] * ad[o + 2] + H[j, 3] * ad[o + 3]
+            v += hl * xe[o + j]
+            d += hl * ad[o + j]
+            c += ha * ad[o + j]
+        V[i] = v
+        D[i] = 2.0 * d
+        C[i] = 2.0 * c
+
+
+@njit(**_opts)
+def _c_dot(V, D, C, a, b, scale):
+    """Value, rate and second rate of scale * (u_a . u_b) from the triples of u_a, u_b."""
+    v = V[a, 0] * V[b, 0] + V[a, 1] * V[b, 1] + V[a, 2] * V[b, 2]
+    d = 0.0
+    c = 0.0
+    for i in range(3):
+        d += D[a, i] * V[b, i] + V[a, i] * D[b, i]
+        c += C[a, i] * V[b, i] + V[a, i] * C[b, i] + 2.0 * D[a, i] * D[b, i]
+    return scale * v, scale * d, scale * c
+
+
+@njit(**_opts)
+def _c_chord(xe, ad, op, oq, V, D, C, r):
+    """Unit chord from the points at xe[op:op+3], xe[oq:oq+3] into row r of (V, D, C);
+    returns its length l with rate and second rate."""
+    ss = 0.0
+    for i in range(3):
+        V[r, i] = xe[oq + i] - xe[op + i]
+        ss += V[r, i] * V[r, i]
+    ln = np.sqrt(ss)
+    dl = 0.0
+    aa = 0.0
+    for i in range(3):
+        V[r, i] /= ln
+        da = ad[oq + i] - ad[op + i]
+        D[r, i] = da  # the chord's rate until scaled below
+        dl += V[r, i] * da
+        aa += da * da
+    cl = (aa - dl * dl) / ln
+    for i in range(3):
+        du = (D[r, i] - V[r, i] * dl) / ln
+        D[r, i] = du
+        C[r, i] = -(2.0 * du * dl + V[r, i] * cl) / ln
+    return ln, dl, cl
+
+
+@njit(**_opts)
+def _c_element(V, D, C, t, xe, ad, dim, par, B, out, r0):
+    """((D^2 e) a) a of one element into out[r0:] from scalar value-rate-curvature
+    triples; False if not handled here (the caller then uses the jets)."""
+    if t == TRUSS:
+        ss = 0.0
+        dl = 0.0
+        aa = 0.0
+        for i in range(dim):
+            d = xe[dim + i] - xe[i]
+            da = ad[dim + i] - ad[i]
+            ss += d * d
+            dl += d * da
+            aa += da * da
+        ln = np.sqrt(ss)
+        dl /= ln
+        out[r0] = (aa - dl * dl) / ln
+        return True
+    if t == EULER_NORM:
+        out[r0] = ad[0] * ad[0] + ad[1] * ad[1] + ad[2] * ad[2] + ad[3] * ad[3]
+        return True
+    if t == PLANAR_HINGE:
+        out[r0] = 0.0
+        return True
+    if t == SPATIAL_BEAM:
+        l0 = par[0]
+        ln, dl, cl = _c_chord(xe, ad, 0, 7, V, D, C, 0)
+        _c_dir3(xe, ad, 3, B[0], V[1], D[1], C[1])    # e_y^p
+        _c_dir3(xe, ad, 3, B[1], V[2], D[2], C[2])    # e_z^p
+        _c_dir3(xe, ad, 10, B[2], V[3], D[3], C[3])   # e_y^q
+        _c_dir3(xe, ad, 10, B[3], V[4], D[4], C[4])   # e_z^q
+        v1, d1, c1 = _c_dot(V, D, C, 2, 3, 0.5 * l0)
+        v1b, d1b, c1b = _c_dot(V, D, C, 1, 4, 0.5 * l0)
+        v2, d2, c2 = _c_dot(V, D, C, 2, 0, -l0)
+        v3, d3, c3 = _c_dot(V, D, C, 4, 0, l0)
+        v4, d4, c4 = _c_dot(V, D, C, 1, 0, l0)
+        v5, d5, c5 = _c_dot(V, D, C, 3, 0, -l0)
+        out[r0 + 1] = c1 - c1b
+        out[r0 + 2] = c2
+        out[r0 + 3] = c3
+        out[r0 + 4] = c4
+        out[r0 + 5] = c5
+        k = 1.0 / (30.0 * l0)
+        # second rate of 2 a^2 + a b + 2 b^2 for the pairs (e2, e3) and (e4, e5)
+        q23 = (2.0 * (2.0 * (v2 * c2 + d2 * d2)) + (c2 * v3 + v2 * c3 + 2.0 * d2 * d3)
+               + 2.0 * (2.0 * (v3 * c3 + d3 * d3)))
+        q45 = (2.0 * (2.0 * (v4 * c4 + d4 * d4)) + (c4 * v5 + v4 * c5 + 2.0 * d4 * d5)
+               + 2.0 * (2.0 * (v5 * c5 + d5 * d5)))
+        out[r0] = cl + k * q23 + k * q45
+        return True
+    if t == SPATIAL_HINGE:
+        for k in range(3):
+            _c_dir3(xe, ad, 0, B[k], V[k], D[k], C[k])              # p frame: x, y, z
+            _c_dir3(xe, ad, 4, B[3 + k], V[3 + k], D[3 + k], C[3 + k])  # q frame
+        ya, yd, yc = _c_dot(V, D, C, 2, 4, 1.0)
+        yb, ydb, ycb = _c_dot(V, D, C, 1, 5, 1.0)
+        xa, xd, xc = _c_dot(V, D, C, 1, 4, 1.0)
+        xb, xdb, xcb = _c_dot(V, D, C, 2, 5, 1.0)
+        y0, y1, y2 = ya - yb, yd - ydb, yc - ycb     # sin
+        x0, x1, x2 = xa + xb, xd + xdb, xc + xcb     # cos
+        r2 = x0 * x0 + y0 * y0
+        r4 = r2 * r2
+        out[r0] = ((-y0 / r2) * x2 + (x0 / r2) * y2 + (2 * x0 * y0 / r4) * x1 * x1
+                   + (-2 * x0 * y0 / r4) * y1 * y1 + 2.0 * ((y0 * y0 - x0 * x0) / r4) * x1 * y1)
+        out[r0 + 1] = _c_dot(V, D, C, 2, 3, 1.0)[2]
+        out[r0 + 2] = _c_dot(V, D, C, 1, 3, -1.0)[2]
+        return True
+    return False
+
+
+@njit(**_opts)
+def evaluate_curvature(x, a, dim, types, cols, ncols, rows, nrows, par, bases, out_s):
+    """((D^2 D) a) a of every deformation element at x (KIN's convective term, eq. 8)."""
+    S = np.empty((40, W))
+    V = np.empty((6, 3))
+    Dd = np.empty((6, 3))
+    Cc = np.empty((6, 3))
+    xe = np.empty(14)
+    ae = np.empty(14)
+    for k in range(types.shape[0]):
+        nc = ncols[k]
+        for j in range(nc):
+            xe[j] = x[cols[k, j]]
+            ae[j] = a[cols[k, j]]
+        r0 = rows[k]
+        if not _c_element(V, Dd, Cc, types[k], xe, ae, dim, par[k], bases[k], out_s, r0):
+            o = _e_element(S, types[k], xe, ae, dim, par[k], bases[k], False)
+            for i in range(nrows[k]):
+                out_s[r0 + i] = S[o + i, 2]
+
+
+@njit(**_opts)
 def evaluate_values(x, dim, types, cols, ncols, rows, nrows, par, bases, out_v):
     """e = D(x) of every deformation element (no derivatives)."""
     S = np.empty((40, W))
@@ -437,27 +585,6 @@ def evaluate_all(x, a, dim, types, cols, ncols, rows, nrows, par, bases, mass, o
             out_s[r0 + i] = S[o + i, 2]
             for j in range(nc):
                 out_D[r0 + i, cols[k, j]] = S[o + i, 3 + j]
-
-
-@njit(**_opts)
-def evaluate_directional(x, a, dim, types, cols, ncols, rows, nrows, par, bases, out_v, out_s):
-    """Values and ((D^2 D) a) a of every deformation element at x (no Jacobian work).
-
-    With a = 0 this is the cheap residual evaluation of KIN's chord iterations.
-    """
-    S = np.empty((40, W))
-    xe = np.empty(14)
-    ae = np.empty(14)
-    for k in range(types.shape[0]):
-        nc = ncols[k]
-        for j in range(nc):
-            xe[j] = x[cols[k, j]]
-            ae[j] = a[cols[k, j]]
-        o = _e_element(S, types[k], xe, ae, dim, par[k], bases[k], False)
-        r0 = rows[k]
-        for i in range(nrows[k]):
-            out_v[r0 + i] = S[o + i, 0]
-            out_s[r0 + i] = S[o + i, 2]
 
 
 # ---------------------------------------------------------------- KIN + DYN in one call
@@ -781,8 +908,7 @@ def kinematics_solve(x, q, q_dot, dim, tab, sel, c, n_o, ang, tol, max_iter, fac
         for k in range(n_q):
             acc += DF[i, k] * q_dot[k]
         xd[i] = acc
-    ev = np.empty(n_e)
-    evaluate_directional(x, xd, dim, types, cols, ncols, rows, nrows, par, bases, ev, s)
+    evaluate_curvature(x, xd, dim, types, cols, ncols, rows, nrows, par, bases, s)
     for i in range(n_sel):
         r[i, 0] = -s[sel[i]]
     sparse_lu_solve(fac, r, dx)
