@@ -6,7 +6,8 @@
    medians over repeated timed batches, CPU time of this process.
 2. Real-time factor of ``flexarm simulate paper_manipulator --from-rigid
    --t-end 2`` (the command itself, run as a subprocess with its own timing of
-   the integration), and its tip error against a tight-tolerance reference
+   the integration, after its warm-up that loads the numba kernels; with the
+   integrator it used and its step counts), and its tip error against a tight-tolerance reference
    (Radau, rtol 1e-10, atol 1e-12) at the same 201 samples. Target (issue 2):
    at least 10x faster than real time, tip error below 1e-6 m.
 
@@ -99,7 +100,11 @@ def bench_simulate(quick):
         errs = [float(np.abs(r[1]["output_tip"] - tip_ref).max()) for r in reps]
         out["runs"].append({
             "command": "flexarm simulate paper_manipulator --from-rigid --t-end 2 " + " ".join(extra),
-            "rtol": reps[0][0]["rtol"], "atol": reps[0][0]["atol"], "nfev": reps[0][0]["nfev"],
+            "rtol": reps[0][0]["rtol"], "atol": reps[0][0]["atol"],
+            "atol_rate": reps[0][0].get("atol_rate"), "nfev": reps[0][0]["nfev"],
+            "integrator": reps[0][0].get("integrator"),
+            "solver_stats": reps[0][0].get("solver_stats"),
+            "warmup_s": [r[0].get("warmup_s") for r in reps],
             "wall_s": [r[0]["wall_time_s"] for r in reps],
             "real_time_factor_median": float(np.median(rtf)),
             "max_tip_error_m": max(errs),
@@ -124,7 +129,8 @@ def main():
           f"reference {e['rhs_us_python']:.0f} us (x{e['speedup_compiled_vs_python']:.1f})")
     for r in result["simulate"]["runs"]:
         print(f"{r['command']}: real-time factor {r['real_time_factor_median']:.2f} "
-              f"(target 10), nfev {r['nfev']}, max tip error {r['max_tip_error_m']:.2e} m (target 1e-6)")
+              f"(target 10), {r['integrator']}, nfev {r['nfev']}, "
+              f"max tip error {r['max_tip_error_m']:.2e} m (target 1e-6)")
     print(f"wrote {path}")
 
 
