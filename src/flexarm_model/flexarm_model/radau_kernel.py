@@ -341,7 +341,8 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
     Parameters
     ----------
     y0 : ndarray (n,)
-        Initial state [q, q_dot] (m or rad, m/s or rad/s).
+        Initial state [q, q_dot] (m or rad, m/s or rad/s), n = 2 n_q; the Newton
+        systems are condensed with f_q = q_dot (:func:`_factor`), which plant_rhs gives.
     t0, t_end : float
         Time interval (s), t_end > t0.
     t_eval : ndarray (m,)
