@@ -89,6 +89,24 @@ def test_values_only_path_matches_reference_jets(build):
 
 
 @pytest.mark.parametrize("build", [spatial_mechanism, planar_mechanism])
+def test_scalar_jacobian_path_matches_reference_jets(build):
+    """kernels.evaluate_jacobian (KIN's e and D_x from scalar formulas) gives the
+    values and Jacobian of the reference jets, every element type."""
+    from flexarm_model import kernels
+    M = build()
+    ce = M.compiled()
+    rng = np.random.default_rng(13)
+    for _ in range(5):
+        x = M.x0 + 0.1 * rng.standard_normal(M.n_x)
+        v = np.full(M.n_e, np.nan)
+        D = np.zeros((M.n_e, M.n_x))
+        kernels.evaluate_jacobian(x, M.dim, *ce.table[:7], v, D)
+        e, De, _ = M.deformations(x)
+        assert_allclose(v, e, rtol=RTOL, atol=ATOL)
+        assert_allclose(D, De, rtol=RTOL, atol=ATOL)
+
+
+@pytest.mark.parametrize("build", [spatial_mechanism, planar_mechanism])
 def test_scalar_curvature_path_matches_reference_jets(build):
     """kernels.evaluate_curvature (KIN's convective term from scalar value-rate-curvature
     triples) gives ((D^2 e) a) a of the reference Hessians, every element type."""

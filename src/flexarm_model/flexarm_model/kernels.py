@@ -516,6 +516,166 @@ def _c_element(V, D, C, t, xe, ad, dim, par, B, out, r0):
 
 
 @njit(**_opts)
+def _j_dir3(xe, o, Hq, V, G):
+    """Director R(lam) b (V, 3) and its gradient over lam = xe[o:o+4] (G, 3 x 4 = 2 H lam)."""
+    for i in range(3):
+        H = Hq[i]
+        v = 0.0
+        for j in range(4):
+            hl = H[j, 0] * xe[o] + H[j, 1] * xe[o + 1] + H[j, 2] * xe[o + 2] + H[j, 3] * xe[o + 3]
+            v += hl * xe[o + j]
+            G[i, j] = 2.0 * hl
+        V[i] = v
+
+
+@njit(**_opts)
+def _j_dot_dir(g, row, off, V, G, a, b, scale):
+    """g[row, off:off+4] += scale * d(u_a . u_b)/d lam_a (u_b held)."""
+    for j in range(4):
+        g[row, off + j] += scale * (V[b, 0] * G[a, 0, j] + V[b, 1] * G[a, 1, j]
+                                    + V[b, 2] * G[a, 2, j])
+
+
+@njit(**_opts)
+def _j_element(V, G, E, g, t, xe, dim, par, B, out):
+    """Values (out) and gradients (g, rows x element coordinates) of one deformation
+    element from scalar formulas; returns the number of rows, or -1 if not handled here
+    (the caller then uses the jets)."""
+    if t == TRUSS:
+        ss = 0.0
+        for i in range(dim):
+            d = xe[dim + i] - xe[i]
+            ss += d * d
+        ln = np.sqrt(ss)
+        out[0] = ln - par[0]
+        for i in range(dim):
+            u = (xe[dim + i] - xe[i]) / ln
+            g[0, i] = -u
+            g[0, dim + i] = u
+        return 1
+    if t == EULER_NORM:
+        out[0] = 0.5 * (xe[0] * xe[0] + xe[1] * xe[1] + xe[2] * xe[2] + xe[3] * xe[3] - 1.0)
+        for j in range(4):
+            g[0, j] = xe[j]
+        return 1
+    if t == PLANAR_HINGE:
+        out[0] = xe[1] - xe[0] - par[0]
+        g[0, 0] = -1.0
+        g[0, 1] = 1.0
+        return 1
+    if t == SPATIAL_BEAM:
+        l0 = par[0]
+        for r in range(6):
+            for j in range(14):
+                g[r, j] = 0.0
+        el = V[0]
+        ss = 0.0
+        for i in range(3):
+            el[i] = xe[7 + i] - xe[i]
+            ss += el[i] * el[i]
+        ln = np.sqrt(ss)
+        for i in range(3):
+            el[i] /= ln
+        # d el / d x_q = (I - el el^T) / l = -d el / d x_p
+        for i in range(3):
+            for k in range(3):
+                E[i, k] = ((1.0 if i == k else 0.0) - el[i] * el[k]) / ln
+        _j_dir3(xe, 3, B[0], V[1], G[1])    # e_y^p
+        _j_dir3(xe, 3, B[1], V[2], G[2])    # e_z^p
+        _j_dir3(xe, 10, B[2], V[3], G[3])   # e_y^q
+        _j_dir3(xe, 10, B[3], V[4], G[4])   # e_z^q
+        # e1 = l0/2 (e_z^p . e_y^q - e_y^p . e_z^q): rotation coordinates only
+        out[1] = 0.5 * l0 * (_dot3(V[2], V[3]) - _dot3(V[1], V[4]))
+        _j_dot_dir(g, 1, 3, V, G, 2, 3, 0.5 * l0)
+        _j_dot_dir(g, 1, 3, V, G, 1, 4, -0.5 * l0)
+        _j_dot_dir(g, 1, 10, V, G, 3, 2, 0.5 * l0)
+        _j_dot_dir(g, 1, 10, V, G, 4, 1, -0.5 * l0)
+        # e2..e5 = scale * director . el
+        for r, dv, off, sc in ((2, 2, 3, -l0), (3, 4, 10, l0), (4, 1, 3, l0), (5, 3, 10, -l0)):
+            u = V[dv]
+            out[r] = sc * _dot3(u, el)
+            for k in range(3):
+                gq = sc * (u[0] * E[0, k] + u[1] * E[1, k] + u[2] * E[2, k])
+                g[r, 7 + k] = gq
+                g[r, k] = -gq
+            _j_dot_dir(g, r, off, V, G, dv, 0, sc)
+        # e0 = l - l0 + (2 e2^2 + e2 e3 + 2 e3^2 + 2 e4^2 + e4 e5 + 2 e5^2) / (30 l0)
+        c = 1.0 / (30.0 * l0)
+        e2, e3, e4, e5 = out[2], out[3], out[4], out[5]
+        out[0] = (ln - l0 + c * (2.0 * e2 * e2 + e2 * e3 + 2.0 * e3 * e3)
+                  + c * (2.0 * e4 * e4 + e4 * e5 + 2.0 * e5 * e5))
+        w2, w3 = c * (4.0 * e2 + e3), c * (e2 + 4.0 * e3)
+        w4, w5 = c * (4.0 * e4 + e5), c * (e4 + 4.0 * e5)
+        for j in range(14):
+            g[0, j] = w2 * g[2, j] + w3 * g[3, j] + w4 * g[4, j] + w5 * g[5, j]
+        for k in range(3):
+            g[0, 7 + k] += el[k]
+            g[0, k] -= el[k]
+        return 6
+    if t == SPATIAL_HINGE:
+        for r in range(3):
+            for j in range(8):
+                g[r, j] = 0.0
+        for k in range(3):
+            _j_dir3(xe, 0, B[k], V[k], G[k])              # p frame: x, y, z
+            _j_dir3(xe, 4, B[3 + k], V[3 + k], G[3 + k])  # q frame
+        sn = _dot3(V[2], V[4]) - _dot3(V[1], V[5])
+        cs = _dot3(V[1], V[4]) + _dot3(V[2], V[5])
+        r2 = sn * sn + cs * cs
+        out[0] = np.arctan2(sn, cs)
+        fs, fc = cs / r2, -sn / r2   # d atan2 / d sin, d atan2 / d cos
+        _j_dot_dir(g, 0, 0, V, G, 2, 4, fs)
+        _j_dot_dir(g, 0, 0, V, G, 1, 5, -fs)
+        _j_dot_dir(g, 0, 4, V, G, 4, 2, fs)
+        _j_dot_dir(g, 0, 4, V, G, 5, 1, -fs)
+        _j_dot_dir(g, 0, 0, V, G, 1, 4, fc)
+        _j_dot_dir(g, 0, 0, V, G, 2, 5, fc)
+        _j_dot_dir(g, 0, 4, V, G, 4, 1, fc)
+        _j_dot_dir(g, 0, 4, V, G, 5, 2, fc)
+        out[1] = _dot3(V[2], V[3])
+        _j_dot_dir(g, 1, 0, V, G, 2, 3, 1.0)
+        _j_dot_dir(g, 1, 4, V, G, 3, 2, 1.0)
+        out[2] = -_dot3(V[1], V[3])
+        _j_dot_dir(g, 2, 0, V, G, 1, 3, -1.0)
+        _j_dot_dir(g, 2, 4, V, G, 3, 1, -1.0)
+        return 3
+    return -1
+
+
+@njit(**_opts)
+def evaluate_jacobian(x, dim, types, cols, ncols, rows, nrows, par, bases, out_v, out_D):
+    """e = D(x) and D_x of every deformation element (KIN's Newton matrix and DF).
+
+    out_D (n_e, n_x) must be zero outside the elements' columns (it is only written there).
+    """
+    S = np.empty((40, W))
+    V = np.empty((6, 3))
+    G = np.empty((6, 3, 4))
+    E = np.empty((3, 3))
+    g = np.empty((6, 14))
+    ev = np.empty(6)
+    xe = np.empty(14)
+    ae = np.zeros(14)
+    for k in range(types.shape[0]):
+        nc = ncols[k]
+        for j in range(nc):
+            xe[j] = x[cols[k, j]]
+        r0 = rows[k]
+        nr = _j_element(V, G, E, g, types[k], xe, dim, par[k], bases[k], ev)
+        if nr >= 0:
+            for i in range(nr):
+                out_v[r0 + i] = ev[i]
+                for j in range(nc):
+                    out_D[r0 + i, cols[k, j]] = g[i, j]
+        else:
+            o = _e_element(S, types[k], xe, ae, dim, par[k], bases[k], True)
+            for i in range(nrows[k]):
+                out_v[r0 + i] = S[o + i, 0]
+                for j in range(nc):
+                    out_D[r0 + i, cols[k, j]] = S[o + i, 3 + j]
+
+
+@njit(**_opts)
 def evaluate_curvature(x, a, dim, types, cols, ncols, rows, nrows, par, bases, out_s):
     """((D^2 D) a) a of every deformation element at x (KIN's convective term, eq. 8)."""
     S = np.empty((40, W))
@@ -851,7 +1011,7 @@ def kinematics_solve(x, q, q_dot, dim, tab, sel, c, n_o, ang, tol, max_iter, fac
             evaluate_values(x, dim, types, cols, ncols, rows, nrows, par, bases, e)
             de_ok = False
         else:
-            evaluate_all(x, zero, dim, types, cols, ncols, rows, nrows, par, bases, False, e, De, s)
+            evaluate_jacobian(x, dim, types, cols, ncols, rows, nrows, par, bases, e, De)
             de_ok = True
         res = 0.0
         for i in range(n_sel):
@@ -872,8 +1032,7 @@ def kinematics_solve(x, q, q_dot, dim, tab, sel, c, n_o, ang, tol, max_iter, fac
             chord = False  # slow chord convergence: switch to full Newton
         if not chord:
             if not de_ok:
-                evaluate_all(x, zero, dim, types, cols, ncols, rows, nrows, par, bases, False, e,
-                             De, s)
+                evaluate_jacobian(x, dim, types, cols, ncols, rows, nrows, par, bases, e, De)
                 de_ok = True
             if not sparse_lu_factor(De, sel, c, fac):
                 status = KIN_SINGULAR
@@ -888,7 +1047,7 @@ def kinematics_solve(x, q, q_dot, dim, tab, sel, c, n_o, ang, tol, max_iter, fac
     z = np.zeros(n_x)
     if status == KIN_OK and not de_ok and not positions_only:
         # De at the solution, for DF
-        evaluate_all(x, zero, dim, types, cols, ncols, rows, nrows, par, bases, False, e, De, s)
+        evaluate_jacobian(x, dim, types, cols, ncols, rows, nrows, par, bases, e, De)
     if status != KIN_OK or positions_only:
         return status, it, res, worst, e, De, DF, xd, z
     # one factorization at the solution serves DF and the convective term
