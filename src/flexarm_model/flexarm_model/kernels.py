@@ -716,6 +716,63 @@ def evaluate_values(x, dim, types, cols, ncols, rows, nrows, par, bases, out_v):
 
 # ---------------------------------------------------------------- assembly
 @njit(**_opts)
+def _m_dir3(xe, ad, o, Hq, scale, v, g, sv, r):
+    """Rows r..r+2: scale R(lam) b with gradient over lam = xe[o:o+4] (columns o..o+3 of g)
+    and second rate 2 a^T H a along a = ad[o:o+4]."""
+    for i in range(3):
+        H = Hq[i]
+        val = 0.0
+        c = 0.0
+        for j in range(4):
+            hl = H[j, 0] * xe[o] + H[j, 1] * xe[o + 1] + H[j, 2] * xe[o + 2] + H[j, 3] * xe[o + 3]
+            ha = H[j, 0] * ad[o] + H[j, 1] * ad[o + 1] + H[j, 2] * ad[o + 2] + H[j, 3] * ad[o + 3]
+            val += hl * xe[o + j]
+            c += ha * ad[o + j]
+            g[r + i, o + j] = 2.0 * scale * hl
+        v[r + i] = scale * val
+        sv[r + i] = 2.0 * scale * c
+
+
+@njit(**_opts)
+def _m_point(xe, o, dim, v, g, sv, r):
+    for i in range(dim):
+        v[r + i] = xe[o + i]
+        g[r + i, o + i] = 1.0
+        sv[r + i] = 0.0
+
+
+@njit(**_opts)
+def _m_element(t, xe, ad, dim, par, B, nr, nc, v, g, sv):
+    """Mass coordinates of one spatial mass element (values, gradient, second rate along
+    ad) from scalar formulas; False if not handled here (the caller uses the jets)."""
+    if dim != 3 or t >= DRIVE_BASE:
+        return False
+    for r in range(nr):
+        for j in range(nc):
+            g[r, j] = 0.0
+    if t == POINT_MASS:
+        _m_point(xe, 0, 3, v, g, sv, 0)
+        return True
+    if t == NODE_INERTIA:
+        for k in range(3):
+            _m_dir3(xe, ad, 0, B[k], 1.0, v, g, sv, 3 * k)
+        return True
+    if t == BEAM_MASS:
+        l0 = par[0]
+        _m_point(xe, 0, 3, v, g, sv, 0)
+        _m_dir3(xe, ad, 3, B[0], l0, v, g, sv, 3)
+        _m_point(xe, 7, 3, v, g, sv, 6)
+        _m_dir3(xe, ad, 10, B[1], l0, v, g, sv, 9)
+        if par[3] != 0.0:
+            _m_dir3(xe, ad, 3, B[2], 1.0, v, g, sv, 12)
+            _m_dir3(xe, ad, 3, B[3], 1.0, v, g, sv, 15)
+            _m_dir3(xe, ad, 10, B[4], 1.0, v, g, sv, 18)
+            _m_dir3(xe, ad, 10, B[5], 1.0, v, g, sv, 21)
+        return True
+    return False
+
+
+@njit(**_opts)
 def evaluate_all(x, a, dim, types, cols, ncols, rows, nrows, par, bases, mass, out_v, out_D, out_s):
     """Evaluate every element at x along direction a; scatter into global arrays.
 
@@ -730,11 +787,22 @@ def evaluate_all(x, a, dim, types, cols, ncols, rows, nrows, par, bases, mass, o
     S = np.empty((40, W))
     xe = np.empty(14)
     ae = np.empty(14)
+    mv = np.empty(24)
+    mg = np.empty((24, 14))
+    ms = np.empty(24)
     for k in range(types.shape[0]):
         nc = ncols[k]
         for j in range(nc):
             xe[j] = x[cols[k, j]]
             ae[j] = a[cols[k, j]]
+        if mass and _m_element(types[k], xe, ae, dim, par[k], bases[k], nrows[k], nc, mv, mg, ms):
+            r0 = rows[k]
+            for i in range(nrows[k]):
+                out_v[r0 + i] = mv[i]
+                out_s[r0 + i] = ms[i]
+                for j in range(nc):
+                    out_D[r0 + i, cols[k, j]] = mg[i, j]
+            continue
         if mass:
             o = _e_mass(S, types[k], xe, ae, dim, par[k], bases[k])
         else:
