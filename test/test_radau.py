@@ -1,4 +1,4 @@
-"""The compiled Radau IIA integrator (flexarm_model.radau, radau_kernel).
+"""The compiled Radau IIA integrator (flexarm_model.radau, kernels.radau5_plant).
 
 References: the method and its constants are those of RADAU5 (Hairer and Wanner,
 Solving Ordinary Differential Equations II, 2nd ed. 1996, sec. IV.5 and IV.8):
@@ -20,7 +20,7 @@ from flexarm_model import Dynamics, ModelError, simulate
 from flexarm_model.dynamics import Hold
 from flexarm_model.models import load_model
 from flexarm_model.radau import simulate_compiled
-from flexarm_model.radau_kernel import radau_iia_tableau
+from flexarm_model.radau import radau_iia_tableau
 
 G, L_PEND, PHI0 = 9.81, 1.0, 1.0   # the built-in pendulum: L = 1 m, released at 1 rad from hanging
 

@@ -2,7 +2,7 @@
 
 :func:`simulate_compiled` runs the RADAU5 algorithm of Hairer and Wanner (Solving
 Ordinary Differential Equations II, sec. IV.8) in one compiled call
-(:func:`flexarm_model.radau_kernel.radau5_plant`), on the compiled plant right-hand side
+(:func:`flexarm_model.kernels.radau5_plant`), on the compiled plant right-hand side
 (:func:`flexarm_model.kernels.plant_rhs`): no Python per step. It applies where
 :attr:`Dynamics.compiled_plant_ok` holds (compiled backend, prescribed inputs only
 :class:`~flexarm_model.dynamics.Hold`) and the input u is constant;
@@ -12,7 +12,7 @@ local error estimate, RMS over the components of err / (atol + rtol |y|), stays 
 """
 import numpy as np
 
-from . import radau_kernel as rk
+from . import kernels
 from .errors import ConvergenceError
 
 #: Jacobian reuse threshold (RADAU5's THET): J is recomputed after an accepted step only
@@ -21,6 +21,62 @@ from .errors import ConvergenceError
 #: RADAU5's default 0.001 (its documentation: "increase THET, to 0.1 say, when Jacobian
 #: evaluations are costly").
 THET = 0.1
+
+
+def radau_iia_tableau():
+    """Constants of the three-stage Radau IIA method, computed from its definition.
+
+    Returns
+    -------
+    tuple
+        ``(c, T, TI, P, E, gamma, alpha, beta)``:
+
+        * c (3,): the nodes (4 -+ sqrt 6)/10, 1 (zeros of the Radau polynomial, HW IV.5);
+        * T, TI (3, 3): A^-1 = T Lambda TI, TI = T^-1, Lambda = [[gamma, 0, 0],
+          [0, alpha, -beta], [0, beta, alpha]] (real eigenvalue gamma of A^-1, complex
+          pair alpha +- i beta); T's columns scaled to a last row (1, 1, 0);
+        * P (3, 3): collocation polynomial, u(t + s h) = y + sum_k (sum_i P[i, k] Z_i)
+          s^(k+1) through u(t + c_i h) = y + Z_i;
+        * E (3,): error estimate coefficients, err = (gamma/h - J)^-1 (f(t, y) +
+          sum_i E_i Z_i / h), i.e. gamma (bhat - b)^T A^-1 with the embedded weights
+          bhat of order 3 that give f(t, y) the weight gamma0 = 1/gamma (HW eq. 8.19);
+          equal to (-(13 + 7 sqrt 6), -13 + 7 sqrt 6, -1)/3.
+    """
+    s6 = np.sqrt(6.0)
+    c = np.array([(4.0 - s6) / 10.0, (4.0 + s6) / 10.0, 1.0])
+    A = np.array([[(88.0 - 7.0 * s6) / 360.0, (296.0 - 169.0 * s6) / 1800.0, (-2.0 + 3.0 * s6) / 225.0],
+                  [(296.0 + 169.0 * s6) / 1800.0, (88.0 + 7.0 * s6) / 360.0, (-2.0 - 3.0 * s6) / 225.0],
+                  [(16.0 - s6) / 36.0, (16.0 + s6) / 36.0, 1.0 / 9.0]])
+    Ai = np.linalg.inv(A)
+    lam, V = np.linalg.eig(Ai)
+    kr = int(np.argmin(np.abs(lam.imag)))
+    kc = int(np.argmax(lam.imag))  # alpha + i beta, beta > 0
+    gamma = float(lam[kr].real)
+    alpha, beta = float(lam[kc].real), float(lam[kc].imag)
+    vr = (V[:, kr] / V[2, kr]).real
+    vc = V[:, kc] / V[2, kc]
+    # A^-1 (t2 - i t3) = (alpha + i beta)(t2 - i t3) <=> A^-1 [t2 t3] = [t2 t3] [[a, -b], [b, a]]
+    T = np.column_stack((vr, vc.real, -vc.imag))
+    TI = np.linalg.inv(T)
+    P = np.empty((3, 3))
+    for i in range(3):
+        # l_i(s) = s prod_{j != i} (s - c_j) / (c_i prod_{j != i} (c_i - c_j)), coefficients of s^1..s^3
+        poly = np.poly1d([1.0, 0.0])
+        den = c[i]
+        for j in range(3):
+            if j != i:
+                poly = poly * np.poly1d([1.0, -c[j]])
+                den *= c[i] - c[j]
+        coef = (poly / den).coeffs[::-1]  # s^0 .. s^3
+        P[i] = coef[1:4]
+    gamma0 = 1.0 / gamma
+    b = A[2]
+    bhat = np.linalg.solve(np.vstack((np.ones(3), c, c * c)), np.array([1.0 - gamma0, 0.5, 1.0 / 3.0]))
+    E = gamma * (bhat - b) @ Ai
+    return c, T, TI, P, E, gamma, alpha, beta
+
+
+TABLEAU = radau_iia_tableau()
 
 
 def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=None, t0=0.0,
@@ -152,19 +208,19 @@ def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=
     frozen = np.zeros(2 * n, dtype=np.bool_)
     frozen[dyn.idx_p] = True
     frozen[n + dyn.idx_p] = True
-    status, t, Y, stats, t_stop, y_fail, pst = rk.radau5_plant(
+    status, t, Y, stats, t_stop, y_fail, pst = kernels.radau5_plant(
         state0, t0, t_end, te, dense, rtol, atol_v, h1, max_step, int(max_steps), frozen,
-        thet, kappa, plant.u, rk.TABLEAU, ws, plant._consts)
+        thet, kappa, plant.u, TABLEAU, ws, plant._consts)
     plant._commit(ws)  # the last successful plant evaluation: the next predictor
-    if status == rk.RADAU_OK:
+    if status == kernels.RADAU_OK:
         message, success = "The solver successfully reached the end of the integration interval.", True
-    elif status == rk.RADAU_PLANT_FAILED:
+    elif status == kernels.RADAU_PLANT_FAILED:
         # the Python path raises the error the plant status stands for, with its diagnosis
         dyn.rhs(t_stop, y_fail, uu)
         raise ConvergenceError(
             f"compiled Radau: the plant failed (status {pst}) at t = {t_stop:.6g} s near "
             f"q = {np.array2string(y_fail[:n], precision=6)} even with the smallest step")
-    elif status == rk.RADAU_STEP_TOO_SMALL:
+    elif status == kernels.RADAU_STEP_TOO_SMALL:
         message, success = (f"Required step size is less than spacing between numbers "
                             f"(t = {t_stop:.6g} s)."), False
     else:
