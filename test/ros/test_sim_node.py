@@ -228,6 +228,36 @@ def test_realtime_step_takes_a_du_that_has_arrived_before_its_callback_ran(ros):
     assert sim.stats["du_received"] == 1 and sim.stats["dropped"] == 0
 
 
+def test_a_listener_on_joint_states_is_not_a_controller(ros):
+    """A recorder or probe on joint_states makes the publisher's count 1 before the
+    controller is matched; the sim waits for a node that subscribes to joint_states and
+    publishes delta_u, matched both ways."""
+    probe = ros.add(Probe(ros.context))
+    probe.listen("/flexarm/joint_states", JointState)
+    planner, sim = start_sim(ros)
+    ros.spin_until(lambda: sim.core is not None and probe.matched()
+                   and sim.pub_js.get_subscription_count() >= 1, 30, "listener matched")
+    assert not sim.controller_present()
+    ros.add(Responder(ros.context, zero_du(["e1", "e2"])))
+    ros.spin_until(sim.controller_present, 30, "controller matched")
+    assert sim.pub_js.get_subscription_count() == 2
+
+
+def test_realtime_timer_starts_with_the_first_answer_or_after_the_timeout(ros):
+    """No step begins before the controller has answered the first measurement; a
+    controller that never answers delays the start by du_timeout_s, then every step misses."""
+    planner, sim = start_sim(ros, mode="realtime", rate_hz=100.0, du_timeout_s=0.3)
+    ros.add(Responder(ros.context, zero_du(["e1", "e2"]), stop_after=0))
+    ros.spin_until(lambda: sim.core is not None and sim.controller_present(), 30, "ready")
+    sim.start()
+    ros.executor.spin_once(timeout_sec=0.05)
+    assert sim._rt_timer is None and sim.core.k == 0
+    ros.spin_until(lambda: sim._rt_timer is not None, 10, "timer after du_timeout_s")
+    ros.spin_until(lambda: sim.finished, 30, "end of the run")
+    s = sim.summary()
+    assert s["state"] == "done" and s["missed"] == s["ticks"] == s["steps"] > 0
+
+
 def test_trajectory_of_another_model_is_dropped(ros):
     """A plan whose joint names are not this model's actuators is logged and dropped; the
     sim keeps waiting (and takes the right plan when it comes)."""

@@ -36,7 +36,7 @@ from flexarm_control.node import ControllerNode
 from flexarm_planner import messages as topics
 from flexarm_planner.messages import QOS_LATCHED, QOS_STATUS, QOS_STREAM
 from flexarm_planner.node import PlannerNode
-from flexarm_planner.node_util import EXECUTORS, make_executor  # noqa: F401 (re-exported)
+from flexarm_planner.node_util import EXECUTORS, make_executor, matched  # noqa: F401
 from flexarm_sim.node import SimNode
 from .bagio import read_bag
 from .recorder import BagRecorder
@@ -223,7 +223,8 @@ def run_task(opts, progress=print, domain_id=None):
 
         def ready():
             return (controller.ready and sim.core is not None and sim.controller_present()
-                    and recorder.matched() and recorder.counts[_abs(topics.TRAJECTORY)] >= 1)
+                    and recorder.matched() and recorder.counts[_abs(topics.TRAJECTORY)] >= 1
+                    and loop_matched(planner, controller, sim))
         while not ready():
             if time.monotonic() > deadline:
                 raise RuntimeError(f"the nodes were not ready within {opts.start_timeout_s} s "
@@ -298,6 +299,15 @@ def run_task(opts, progress=print, domain_id=None):
     (out_dir / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
     code = 0 if state == "done" else (130 if state == "interrupted" else 1)
     return RunResult(summary, out_dir, bag_path, code)
+
+
+def loop_matched(planner, controller, sim):
+    """Every control-rate publisher and subscription of the three nodes is matched to every
+    counterpart the ROS graph knows (the recorder's included), so that the first messages
+    of the run reach every listener (:func:`flexarm_planner.node_util.matched`)."""
+    return (matched(sim, sim.pub_js, sim.pub_tip, sim.pub_clock, sim.sub_du)
+            and matched(controller, controller.pub_du, controller.sub_js)
+            and matched(planner, planner.pub_sp, planner.pub_tip, planner.sub_clock))
 
 
 #: Longest single wait of an EventsExecutor spin (s); see :func:`spin_until_finished`.

@@ -88,7 +88,8 @@ class PlannerNode(FlexarmNode):
         self._enc_sp = cdr.make(cdr.JointStateCodec, self.table.names, logger=log)
         self._enc_tip = cdr.make(cdr.PointStampedCodec, self.frame_id, logger=log)
         self._clock = cdr.make(cdr.ClockCodec, logger=log)
-        self.create_subscription(Clock, CLOCK, self._on_clock, QOS_STREAM, raw=True)
+        self.sub_clock = self.create_subscription(Clock, CLOCK, self._on_clock, QOS_STREAM,
+                                                  raw=True)
         self.pub_traj.publish(trajectory_msg(self.table, self.frame_id))
         self.counts["trajectory"] += 1
         self.get_logger().info(

@@ -56,6 +56,24 @@ class FlexarmNode(Node):
                               SubscriptionEventCallbacks(use_default_callbacks=False))
         return super().create_subscription(*args, **kwargs)
 
+def matched(node, *endpoints):
+    """Every given publisher (subscription) of ``node`` is matched to at least one
+    subscription (publisher), and to every one that the ROS graph knows on its topic.
+
+    A count of at least one is not enough where several nodes listen on a topic: the
+    count of a publisher becomes 1 when the first of them matches, and a message
+    published then does not reach the others (volatile QoS).
+    """
+    for ep in endpoints:
+        if hasattr(ep, "get_subscription_count"):
+            have, known = ep.get_subscription_count(), node.count_subscribers(ep.topic_name)
+        else:
+            have, known = ep.get_publisher_count(), node.count_publishers(ep.topic_name)
+        if have < max(known, 1):
+            return False
+    return True
+
+
 _TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
           float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
 

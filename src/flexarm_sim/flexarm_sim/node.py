@@ -82,6 +82,8 @@ from . import core
 from .messages import DeltaUReader, joint_state_msg
 
 MODES = ("lockstep", "realtime")
+#: Longest wait (s) for every known joint_states/delta_u endpoint to match (controller_present).
+MATCH_GRACE_S = 2.0
 WAITING, READY, RUNNING, DONE, ERROR = "waiting", "ready", "running", "done", "error"
 _LEVEL = {WAITING: DiagnosticStatus.OK, READY: DiagnosticStatus.OK, RUNNING: DiagnosticStatus.OK,
           DONE: DiagnosticStatus.OK, ERROR: DiagnosticStatus.ERROR}
@@ -179,6 +181,7 @@ class SimNode(FlexarmNode):
         self.create_service(Trigger, "~/start", self._on_start)
         self._supervisor = self.create_timer(0.05, self._supervise)
         self._rt_timer = None
+        self._weak_since = None
 
         self.table = None
         self.core = None
@@ -279,9 +282,43 @@ class SimNode(FlexarmNode):
         return response
 
     def controller_present(self):
-        """A controller listens on joint_states and publishes delta_u."""
-        return (self.pub_js.get_subscription_count() >= 1
+        """A controller (a node that subscribes to joint_states and publishes delta_u) is
+        there and matched both ways.
+
+        Matched subscription and publisher counts alone are not enough: a recorder or any
+        other listener on joint_states makes the count 1 before the controller's
+        subscription is matched, and the first measurement, published then, never reaches
+        the controller (lock-step then stops at t = 0 after ``du_timeout_s``). So the
+        graph must show a node that does both, and every joint_states subscription and
+        delta_u publisher the graph knows must be matched to this node. If an endpoint
+        stays unmatched (an incompatible QoS, say) for ``MATCH_GRACE_S`` while a
+        controller is there, the sim goes on without it (logged).
+        """
+        weak = (self.pub_js.get_subscription_count() >= 1
                 and self.sub_du.get_publisher_count() >= 1)
+        if not weak:
+            self._weak_since = None
+            return False
+        readers = self.get_subscriptions_info_by_topic(self.pub_js.topic_name)
+        writers = self.get_publishers_info_by_topic(self.sub_du.topic_name)
+        nodes = lambda infos: {(i.node_namespace, i.node_name) for i in infos}  # noqa: E731
+        if not nodes(readers) & nodes(writers):
+            self._weak_since = None
+            return False
+        if (self.pub_js.get_subscription_count() >= len(readers)
+                and self.sub_du.get_publisher_count() >= len(writers)):
+            return True
+        now = time.monotonic()
+        if self._weak_since is None:
+            self._weak_since = now
+        if now - self._weak_since < MATCH_GRACE_S:
+            return False
+        self.get_logger().warn(
+            f"starting although not every endpoint is matched: joint_states "
+            f"{self.pub_js.get_subscription_count()} of {len(readers)} subscriptions, "
+            f"delta_u {self.sub_du.get_publisher_count()} of {len(writers)} publishers",
+            throttle_duration_sec=10.0)
+        return True
 
     def start(self):
         """Start stepping now (the plan must be there); used by the all-in-one runner."""
@@ -294,7 +331,12 @@ class SimNode(FlexarmNode):
         self._publish_measurement()
         self.expect_ns = self.core.t_ns
         self.wait_since = time.monotonic()
-        if self.mode == "realtime":
+        # real time: the wall-clock timer starts once the controller has answered this
+        # first measurement (_on_delta_u), or after du_timeout_s without it (_supervise):
+        # a step never begins before the loop is closed, whatever DDS's matching order
+
+    def _start_timer(self):
+        if self._rt_timer is None and self.state == RUNNING:
             self._last_tick = time.monotonic()
             self._rt_timer = self.create_timer(self.core.dt, self._rt_tick)
 
@@ -317,6 +359,8 @@ class SimNode(FlexarmNode):
         else:
             if t_ns == self.expect_ns:
                 self.held_du, self.held_stamp = du, t_ns
+                if self._rt_timer is None:
+                    self._start_timer()
             elif t_ns < self.expect_ns:
                 self.stats["late"] += 1
                 if t_ns > self.held_stamp:
@@ -348,7 +392,7 @@ class SimNode(FlexarmNode):
         if self.state != RUNNING:
             return
         now = time.monotonic()
-        if now - self._last_tick > 1.5 * self.core.dt:
+        if self._last_tick is not None and now - self._last_tick > 1.5 * self.core.dt:
             self.stats["overruns"] += 1
         self._last_tick = now
         self.stats["ticks"] += 1
@@ -414,6 +458,12 @@ class SimNode(FlexarmNode):
                            f"within du_timeout_s = {self.du_timeout_s:g} s (controller stopped "
                            f"or not answering); stopped at step {self.core.k}")
                 return
+        elif self.state == RUNNING and self._rt_timer is None:
+            if now - self.wait_since > self.du_timeout_s:
+                self.get_logger().warn(
+                    f"real time: no delta_u for the first measurement within du_timeout_s = "
+                    f"{self.du_timeout_s:g} s; the timer starts without it")
+                self._start_timer()
         if self.state == RUNNING and now - self._last_status >= 1.0:
             self._publish_status()
 
