@@ -8,10 +8,15 @@ For each model (default: ``paper_manipulator`` and the small test model
    (:func:`flexarm_bringup.closed_loop.run_closed_loop`): the plant's own cost.
 2. ``lockstep_<config>``: planner, controller and sim in one process on one
    executor, lock-step; configs ``single`` (plain nodes, SingleThreadedExecutor),
-   ``single_lean`` (lean nodes, what ``flexarm run`` uses) and ``events_lean``
-   (lean nodes, rclpy's experimental EventsExecutor, ``--executor events``). Real-time factor = simulated time / wall time
-   of the stepping (target: >= 2). ``ros_overhead_ms_per_step`` = wall per
-   step minus the in-process wall per step.
+   ``single_lean`` (lean nodes, SingleThreadedExecutor, ``--executor single``),
+   ``events_lean`` (lean nodes, rclpy's EventsExecutor: ``run_task``'s default)
+   and ``events_lean_bag`` (the same plus a BagRecorder of every topic: all that
+   ``flexarm run`` runs; the bag goes to a temporary directory and the run waits
+   until it holds every published message, ``bag_complete``). Real-time factor =
+   simulated time / wall time of the stepping (target: >= 2).
+   ``ros_overhead_ms_per_step`` = wall per step minus the in-process wall per step.
+   All configs use the nodes as they are (serialized fast path of
+   ``flexarm_planner.cdr`` on).
 3. ``realtime_<config>`` (lean configs): the same nodes, the sim in real-time
    mode (wall-clock timer at the control rate). Deadline misses = steps whose du had not
    arrived when the step began, as a fraction of the timer ticks (target: < 1 %);
@@ -19,15 +24,21 @@ For each model (default: ``paper_manipulator`` and the small test model
    previous one) and the achieved real-time factor.
 
 Every figure is the median over ``--repeats`` runs (all runs are in the JSON).
-Planner and controller are set up once per executor and reused; each run gets
-a fresh simulator node. The task is the model's own (``--duration``,
-``--t-acc`` shorten it) with a ``--tail`` of settling time. The machine is
-shared: the load average is recorded.
+Each run gets fresh nodes (planner, controller, sim, and the recorder for
+``_bag``) on a fresh context and ROS domain, and starts once every endpoint of
+the loop is matched (``flexarm_bringup.run.loop_matched``), as ``flexarm run``
+does. (Reusing one context for many runs, a new sim each time, made Fast DDS
+deliver the first messages of a run late or not at all after 5-7 runs: lock-step
+then stopped at t = 0 after ``du_timeout_s``, real time missed its first 100
+steps.) The task is the model's own (``--duration``, ``--t-acc`` shorten it)
+with a ``--tail`` of settling time. The machine is shared: the load average is
+recorded.
 
 Usage: ``.venv/bin/python bench/bench_ros.py [--models paper_manipulator,...]
 [--repeats 3] [--quick]`` from the repo root with ``scripts/env.sh`` sourced.
 """
 import argparse
+import itertools
 import json
 import os
 import platform
@@ -49,16 +60,18 @@ def median(xs):
 
 
 class Rig:
-    """Planner and controller nodes on one context/executor; fresh sims on demand."""
+    """Planner and controller nodes on one context/executor; :meth:`run_sim` adds a sim
+    (and a recorder) and runs it; one run per rig (see the module docstring)."""
 
-    def __init__(self, model, executor, lean, rate_hz, duration, t_acc, domain_id):
+    def __init__(self, model, executor, lean, rate_hz, duration, t_acc, domain_id,
+                 record=False):
         import rclpy
         from rclpy.parameter import Parameter
         from flexarm_bringup.run import make_executor
         from flexarm_control.node import ControllerNode
         from flexarm_planner.node import PlannerNode
         self.rclpy, self.Parameter = rclpy, Parameter
-        self.model, self.rate_hz, self.lean = model, rate_hz, lean
+        self.model, self.rate_hz, self.lean, self.record = model, rate_hz, lean, record
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx, domain_id=domain_id)
         self.ex = make_executor(executor, self.ctx)
@@ -86,21 +99,49 @@ class Rig:
             self.ex.spin_once(timeout_sec=0.05)
 
     def run_sim(self, mode, tail_s):
-        from flexarm_bringup.run import spin_until_finished
+        import tempfile
+        from flexarm_bringup.recorder import BagRecorder
+        from flexarm_bringup.run import _published, loop_matched, spin_until_finished, topic_list
         from flexarm_sim.node import SimNode
         sim = SimNode(context=self.ctx, parameter_overrides=self.params(
             mode=mode, rate_hz=self.rate_hz, tail_s=tail_s, autostart=False), lean=self.lean)
         self.ex.add_node(sim)
+        rec = tmp = None
+        counts0 = {n: dict(n.counts) for n in (self.planner, self.controller)}
         try:
-            self._spin_until(lambda: sim.core is not None and sim.controller_present(), 60)
+            if self.record:
+                tmp = tempfile.TemporaryDirectory(prefix="bench_ros_bag_")
+                rec = BagRecorder(f"{tmp.name}/bag", topic_list(), context=self.ctx,
+                                  lean=self.lean)
+                self.ex.add_node(rec)
+            self._spin_until(lambda: sim.core is not None and sim.controller_present()
+                             and (rec is None or rec.matched())
+                             and loop_matched(self.planner, self.controller, sim), 60)
             sim.start()
             spin_until_finished(self.ex, sim)            # as flexarm run does
             s = sim.summary()
             if s["state"] != "done":      # e.g. a real-time loop gone unstable from misses
                 print(f"bench_ros: {mode} run ended in {s['state']}: {s['reason']}",
                       file=sys.stderr)
+            if rec is not None:           # as flexarm run does: wait for the whole bag
+                def missing():
+                    pub = _published(self.planner, self.controller, sim)
+                    for node in (self.planner, self.controller):   # this run's messages only
+                        for name, n in counts0[node].items():
+                            pub[f"/flexarm/{name}"] -= n
+                    pub["/flexarm/trajectory"] = 0     # latched, published before this run
+                    return {t: n - rec.counts[t] for t, n in pub.items() if rec.counts[t] < n}
+                deadline = time.monotonic() + 10
+                while missing() and time.monotonic() < deadline:
+                    self.ex.spin_once(timeout_sec=0.05)
+                s["bag_complete"] = not missing()
             return s
         finally:
+            if rec is not None:
+                rec.close()
+                self.ex.remove_node(rec)
+                rec.destroy_node()
+                tmp.cleanup()
             self.ex.remove_node(sim)
             sim.destroy_node()
 
@@ -131,34 +172,34 @@ def bench_in_process(rig, tail_s, repeats):
     return out
 
 
-#: (name, executor, lean nodes, also real time?)
-CONFIGS = (("single", "single", False, False),     # plain nodes, SingleThreadedExecutor
-           ("single_lean", "single", True, True),  # what `flexarm run` uses by default
-           ("events_lean", "events", True, True))  # --executor events
+#: (name, executor, lean nodes, also real time?, with a bag recorder?)
+CONFIGS = (("single", "single", False, False, False),      # plain nodes, SingleThreadedExecutor
+           ("single_lean", "single", True, True, False),   # --executor single
+           ("events_lean", "events", True, True, False),   # run_task's default executor
+           ("events_lean_bag", "events", True, True, True))  # all that flexarm run runs
 
 
 def bench_model(model, args, domain):
     res = {"model": model, "rate_hz": args.rate}
     runs = {}
-    for name, executor, lean, realtime in CONFIGS:
-        rig = Rig(model, executor, lean, args.rate, args.duration, args.t_acc, domain)
-        try:
-            res.setdefault("setup_s", rig.setup_s)
-            res["plan_end_s"] = rig.planner.table.end_ns / 1e9
-            res["tail_s"] = args.tail
-            if "in_process" not in runs:
-                runs["in_process"] = bench_in_process(rig, args.tail, args.repeats)
-            runs[f"lockstep_{name}"] = [rig.run_sim("lockstep", args.tail)
-                                        for _ in range(args.repeats)]
-            if realtime:
-                runs[f"realtime_{name}"] = [rig.run_sim("realtime", args.tail)
-                                            for _ in range(args.repeats)]
-        finally:
-            rig.close()
+    for name, executor, lean, realtime, record in CONFIGS:
+        for mode in ("lockstep", "realtime") if realtime else ("lockstep",):
+            for _ in range(args.repeats):
+                rig = Rig(model, executor, lean, args.rate, args.duration, args.t_acc,
+                          next(domain), record=record)
+                try:
+                    res.setdefault("setup_s", rig.setup_s)
+                    res["plan_end_s"] = rig.planner.table.end_ns / 1e9
+                    res["tail_s"] = args.tail
+                    if "in_process" not in runs:
+                        runs["in_process"] = bench_in_process(rig, args.tail, args.repeats)
+                    runs.setdefault(f"{mode}_{name}", []).append(rig.run_sim(mode, args.tail))
+                finally:
+                    rig.close()
     ip = median([r["ms_per_step"] for r in runs["in_process"]])
     res["in_process"] = {"ms_per_step": ip,
                          "rtf": median([r["rtf"] for r in runs["in_process"]])}
-    for name, _, _, realtime in CONFIGS:
+    for name, _, _, realtime, record in CONFIGS:
         rs = runs[f"lockstep_{name}"]
         ms = median([r["wall_s"] / r["steps"] * 1e3 for r in rs])
         rtf = median([r["rtf"] for r in rs])
@@ -166,8 +207,13 @@ def bench_model(model, args, domain):
                                    "ros_overhead_ms_per_step": ms - ip,
                                    "steps": rs[0]["steps"], "target_rtf": TARGET_RTF,
                                    "meets_target": rtf >= TARGET_RTF}
+        if record:
+            res[f"lockstep_{name}"]["bag_complete"] = all(r["bag_complete"] for r in rs)
         if realtime:
             res[f"realtime_{name}"] = realtime_figures(runs[f"realtime_{name}"])
+            if record:
+                res[f"realtime_{name}"]["bag_complete"] = all(
+                    r["bag_complete"] for r in runs[f"realtime_{name}"])
     res["runs"] = {k: [{kk: vv for kk, vv in r.items() if kk not in ("reason", "published")}
                        for r in v] for k, v in runs.items()}
     return res
@@ -204,7 +250,7 @@ def main(argv=None):
                "machine": platform.machine(), "cpus": os.cpu_count(),
                "load_average_start": list(os.getloadavg()),
                "repeats": args.repeats, "models": []}
-    domain = 150 + os.getpid() % 50
+    domain = (150 + (os.getpid() + k) % 50 for k in itertools.count())   # one per rig
     for model in args.models.split(","):
         a = argparse.Namespace(**vars(args))
         if a.duration is not None and a.t_acc is None:
@@ -217,7 +263,7 @@ def main(argv=None):
     for m in results["models"]:
         line = [f"{Path(m['model']).stem}: in-process {m['in_process']['ms_per_step']:.3g} ms/step "
                 f"(RTF {m['in_process']['rtf']:.3g})"]
-        for name, _, _, realtime in CONFIGS:
+        for name, _, _, realtime, _ in CONFIGS:
             ls = m[f"lockstep_{name}"]
             line.append(f"lock-step {name}: RTF {ls['rtf']:.3g} "
                         f"(+{ls['ros_overhead_ms_per_step']:.3g} ms/step)")
