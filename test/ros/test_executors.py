@@ -92,3 +92,20 @@ def test_a_node_process_with_an_unknown_executor_exits_with_the_reason():
                        timeout=60, env=env)
     assert p.returncode == 1
     assert "FLEXARM_EXECUTOR: unknown executor 'bogus'; valid: events, single" in p.stderr
+
+
+
+def test_matched_waits_for_every_known_counterpart(ros):
+    """node_util.matched: a publisher nobody listens to is matched (nothing to wait for);
+    one whose listener the graph knows is matched once that listener is."""
+    from flexarm_planner.node_util import matched
+    from harness import Probe
+    from sensor_msgs.msg import JointState
+    a = ros.add(Probe(ros.context, "a"))
+    pub = a.publisher("/flexarm/x", JointState)
+    assert matched(a, pub)
+    b = ros.add(Probe(ros.context, "b"))
+    sub = b.listen("/flexarm/x", JointState)
+    ros.spin_until(lambda: a.count_subscribers("/flexarm/x") == 1, 10, "graph")
+    ros.spin_until(lambda: matched(a, pub) and matched(b, sub), 10, "matched")
+    assert pub.get_subscription_count() == 1 and sub.get_publisher_count() == 1

@@ -57,8 +57,8 @@ class FlexarmNode(Node):
         return super().create_subscription(*args, **kwargs)
 
 def matched(node, *endpoints):
-    """Every given publisher (subscription) of ``node`` is matched to at least one
-    subscription (publisher), and to every one that the ROS graph knows on its topic.
+    """Every given publisher (subscription) of ``node`` is matched to every subscription
+    (publisher) that the ROS graph knows on its topic (none known: nothing to wait for).
 
     A count of at least one is not enough where several nodes listen on a topic: the
     count of a publisher becomes 1 when the first of them matches, and a message
@@ -69,7 +69,7 @@ def matched(node, *endpoints):
             have, known = ep.get_subscription_count(), node.count_subscribers(ep.topic_name)
         else:
             have, known = ep.get_publisher_count(), node.count_publishers(ep.topic_name)
-        if have < max(known, 1):
+        if have < known:
             return False
     return True
 
