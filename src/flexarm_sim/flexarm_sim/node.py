@@ -263,12 +263,27 @@ class SimNode(FlexarmNode):
         except Exception as exc:  # noqa: BLE001 - a model failure must not kill the node
             self._fail(f"cannot set up the simulation from the trajectory: {exc}")
             return
+        self._warm_up(state0, u0, sim.substeps)
         self.table, self.core = table, sim
         self.end_ns = table.end_ns + self.tail_ns
         self.get_logger().info(
             f"trajectory: {len(table.t_ns)} samples, {to_s(table.end_ns):.4g} s + tail "
             f"{to_s(self.tail_ns):.4g} s; {sim.substeps} {self.integrator} substep(s) per period")
         self._set_state(WAITING, "waiting for the controller")
+
+    def _warm_up(self, state0, u0, substeps):
+        """One step and one measurement on a throwaway plant (its own workspace: the real
+        one is untouched, so the run is the same bit for bit), so that loading the
+        compiled kernels (numba's cache: about 0.5 s on the paper arm in a fresh process)
+        happens before the run and not in its first step: lock-step wall time, and in real
+        time a first step that would overrun by that much."""
+        try:
+            warm = core.SimCore(self.mech, self.dt_ns, state0, u0, substeps=substeps,
+                                output=self.output, method=self.integrator)
+            warm.advance(u0)
+            warm.measure()
+        except Exception as exc:  # noqa: BLE001 - the real run reports real failures
+            self.get_logger().debug(f"warm-up step failed: {exc}")
 
     def _on_start(self, request, response):
         if self.state in (RUNNING, DONE, ERROR):
