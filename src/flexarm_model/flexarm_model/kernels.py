@@ -311,62 +311,69 @@ def _e_element(S, t, xe, ad, dim, par, B, full):
     return 0
 
 
-# ---------------------------------------------------------------- values only
-# KIN's chord iterations need only e = D(x). These plain scalar versions of the
-# deformation functions above skip the jet arithmetic (gradients and directional
-# derivatives); test_compiled_backend checks them against the jets.
+# ---------------------------------------------------------------- scalar element formulas
+# KIN needs e = D(x) (chord residuals), e with D_x (Newton matrix, DF) and
+# ((D^2 e) a) a (convective term), and eq. 13 needs the mass coordinates with their
+# gradient and second rate. For the spatial elements and trusses these are written
+# here as plain scalar formulas, which skip the jet arithmetic above. They index the
+# element tables directly and are inlined (no array views: numba reference-counts
+# every view, which cost more than the arithmetic). test_compiled_backend checks
+# every one against the reference jets; the jets remain for the other elements.
+_inl = dict(_opts, inline="always")
 
 
-@njit(**_opts)
-def _v_dir3(xe, o, Hq, out):
-    """out = R(lam) b with lam = xe[o:o+4], as the quadratic forms lam^T Hq[i] lam."""
+@njit(**_inl)
+def _v_dir3(xe, o, bases, k, b, V, r):
+    """V[r] = R(lam) b with lam = xe[o:o+4], as the quadratic forms lam^T H_i lam."""
     l0, l1, l2, l3 = xe[o], xe[o + 1], xe[o + 2], xe[o + 3]
     for i in range(3):
-        H = Hq[i]
-        out[i] = (H[0, 0] * l0 * l0 + H[1, 1] * l1 * l1 + H[2, 2] * l2 * l2 + H[3, 3] * l3 * l3
-                  + 2.0 * (H[0, 1] * l0 * l1 + H[0, 2] * l0 * l2 + H[0, 3] * l0 * l3
-                           + H[1, 2] * l1 * l2 + H[1, 3] * l1 * l3 + H[2, 3] * l2 * l3))
+        V[r, i] = (bases[k, b, i, 0, 0] * l0 * l0 + bases[k, b, i, 1, 1] * l1 * l1
+                   + bases[k, b, i, 2, 2] * l2 * l2 + bases[k, b, i, 3, 3] * l3 * l3
+                   + 2.0 * (bases[k, b, i, 0, 1] * l0 * l1 + bases[k, b, i, 0, 2] * l0 * l2
+                            + bases[k, b, i, 0, 3] * l0 * l3 + bases[k, b, i, 1, 2] * l1 * l2
+                            + bases[k, b, i, 1, 3] * l1 * l3 + bases[k, b, i, 2, 3] * l2 * l3))
 
 
-@njit(**_opts)
-def _dot3(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+@njit(**_inl)
+def _vdot(V, a, b):
+    return V[a, 0] * V[b, 0] + V[a, 1] * V[b, 1] + V[a, 2] * V[b, 2]
 
 
-@njit(**_opts)
-def _v_element(V, t, xe, dim, par, B, out, r0):
-    """Deformation values of one element into out[r0:]; False if not handled here
+@njit(**_inl)
+def _v_element(V, t, xe, dim, par, bases, k, out, r0):
+    """Deformation values of element k into out[r0:]; False if not handled here
     (the caller then uses the jets)."""
     if t == TRUSS:
         ss = 0.0
         for i in range(dim):
             d = xe[dim + i] - xe[i]
             ss += d * d
-        out[r0] = np.sqrt(ss) - par[0]
+        out[r0] = np.sqrt(ss) - par[k, 0]
         return True
     if t == EULER_NORM:
         out[r0] = 0.5 * (xe[0] * xe[0] + xe[1] * xe[1] + xe[2] * xe[2] + xe[3] * xe[3] - 1.0)
         return True
     if t == PLANAR_HINGE:
-        out[r0] = xe[1] - xe[0] - par[0]
+        out[r0] = xe[1] - xe[0] - par[k, 0]
         return True
     if t == SPATIAL_BEAM:
-        l0 = par[0]
-        el = V[0]
+        l0 = par[k, 0]
+        ss = 0.0
         for i in range(3):
-            el[i] = xe[7 + i] - xe[i]
-        ln = np.sqrt(_dot3(el, el))
+            V[0, i] = xe[7 + i] - xe[i]
+            ss += V[0, i] * V[0, i]
+        ln = np.sqrt(ss)
         for i in range(3):
-            el[i] /= ln
-        _v_dir3(xe, 3, B[0], V[1])    # e_y^p
-        _v_dir3(xe, 3, B[1], V[2])    # e_z^p
-        _v_dir3(xe, 10, B[2], V[3])   # e_y^q
-        _v_dir3(xe, 10, B[3], V[4])   # e_z^q
-        e2 = -l0 * _dot3(V[2], el)
-        e3 = l0 * _dot3(V[4], el)
-        e4 = l0 * _dot3(V[1], el)
-        e5 = -l0 * _dot3(V[3], el)
-        out[r0 + 1] = 0.5 * l0 * _dot3(V[2], V[3]) - 0.5 * l0 * _dot3(V[1], V[4])
+            V[0, i] /= ln
+        _v_dir3(xe, 3, bases, k, 0, V, 1)    # e_y^p
+        _v_dir3(xe, 3, bases, k, 1, V, 2)    # e_z^p
+        _v_dir3(xe, 10, bases, k, 2, V, 3)   # e_y^q
+        _v_dir3(xe, 10, bases, k, 3, V, 4)   # e_z^q
+        e2 = -l0 * _vdot(V, 2, 0)
+        e3 = l0 * _vdot(V, 4, 0)
+        e4 = l0 * _vdot(V, 1, 0)
+        e5 = -l0 * _vdot(V, 3, 0)
+        out[r0 + 1] = 0.5 * l0 * _vdot(V, 2, 3) - 0.5 * l0 * _vdot(V, 1, 4)
         out[r0 + 2] = e2
         out[r0 + 3] = e3
         out[r0 + 4] = e4
@@ -376,39 +383,40 @@ def _v_element(V, t, xe, dim, par, B, out, r0):
                    + c * (2.0 * e4 * e4 + e4 * e5 + 2.0 * e5 * e5))
         return True
     if t == SPATIAL_HINGE:
-        for k in range(3):
-            _v_dir3(xe, 0, B[k], V[k])        # p frame: x, y, z
-            _v_dir3(xe, 4, B[3 + k], V[3 + k])  # q frame
-        sn = _dot3(V[2], V[4]) - _dot3(V[1], V[5])
-        cs = _dot3(V[1], V[4]) + _dot3(V[2], V[5])
+        for b in range(3):
+            _v_dir3(xe, 0, bases, k, b, V, b)              # p frame: x, y, z
+            _v_dir3(xe, 4, bases, k, 3 + b, V, 3 + b)      # q frame
+        sn = _vdot(V, 2, 4) - _vdot(V, 1, 5)
+        cs = _vdot(V, 1, 4) + _vdot(V, 2, 5)
         out[r0] = np.arctan2(sn, cs)
-        out[r0 + 1] = _dot3(V[2], V[3])
-        out[r0 + 2] = -_dot3(V[1], V[3])
+        out[r0 + 1] = _vdot(V, 2, 3)
+        out[r0 + 2] = -_vdot(V, 1, 3)
         return True
     return False
 
 
-@njit(**_opts)
-def _c_dir3(xe, ad, o, Hq, V, D, C):
-    """Director R(lam) b (V), its rate along a (D) and second rate (C):
+@njit(**_inl)
+def _c_dir3(xe, ad, o, bases, k, b, V, D, C, r):
+    """Director R(lam) b (V[r]), its rate along a (D[r]) and second rate (C[r]):
     lam^T H lam, 2 a^T H lam, 2 a^T H a with lam = xe[o:o+4], a = ad[o:o+4]."""
     for i in range(3):
-        H = Hq[i]
         v = 0.0
         d = 0.0
         c = 0.0
         for j in range(4):
-            hl = H[j, 0] * xe[o] + H[j, 1] * xe[o + 1] + H[j, 2] * xe[o + 2] + H[j, 3] * xe[o + 3]
-            ha = H[j, 0] * ad[o] + H[j, 1] * ad[o + 1] + H[j, 2] * ad[o + 2] + H[j, 3] * ad[o + 3]
+            hl = (bases[k, b, i, j, 0] * xe[o] + bases[k, b, i, j, 1] * xe[o + 1]
+                  + bases[k, b, i, j, 2] * xe[o + 2] + bases[k, b, i, j, 3] * xe[o + 3])
+            ha = (bases[k, b, i, j, 0] * ad[o] + bases[k, b, i, j, 1] * ad[o + 1]
+                  + bases[k, b, i, j, 2] * ad[o + 2] + bases[k, b, i, j, 3] * ad[o + 3])
             v += hl * xe[o + j]
             d += hl * ad[o + j]
             c += ha * ad[o + j]
-        V[i] = v
-        D[i] = 2.0 * d
-        C[i] = 2.0 * c
+        V[r, i] = v
+        D[r, i] = 2.0 * d
+        C[r, i] = 2.0 * c
 
 
-@njit(**_opts)
+@njit(**_inl)
 def _c_dot(V, D, C, a, b, scale):
     """Value, rate and second rate of scale * (u_a . u_b) from the triples of u_a, u_b."""
     v = V[a, 0] * V[b, 0] + V[a, 1] * V[b, 1] + V[a, 2] * V[b, 2]
@@ -420,7 +428,7 @@ def _c_dot(V, D, C, a, b, scale):
     return scale * v, scale * d, scale * c
 
 
-@njit(**_opts)
+@njit(**_inl)
 def _c_chord(xe, ad, op, oq, V, D, C, r):
     """Unit chord from the points at xe[op:op+3], xe[oq:oq+3] into row r of (V, D, C);
     returns its length l with rate and second rate."""
@@ -445,9 +453,9 @@ def _c_chord(xe, ad, op, oq, V, D, C, r):
     return ln, dl, cl
 
 
-@njit(**_opts)
-def _c_element(V, D, C, t, xe, ad, dim, par, B, out, r0):
-    """((D^2 e) a) a of one element into out[r0:] from scalar value-rate-curvature
+@njit(**_inl)
+def _c_element(V, D, C, t, xe, ad, dim, par, bases, k, out, r0):
+    """((D^2 e) a) a of element k into out[r0:] from scalar value-rate-curvature
     triples; False if not handled here (the caller then uses the jets)."""
     if t == TRUSS:
         ss = 0.0
@@ -470,12 +478,12 @@ def _c_element(V, D, C, t, xe, ad, dim, par, B, out, r0):
         out[r0] = 0.0
         return True
     if t == SPATIAL_BEAM:
-        l0 = par[0]
+        l0 = par[k, 0]
         ln, dl, cl = _c_chord(xe, ad, 0, 7, V, D, C, 0)
-        _c_dir3(xe, ad, 3, B[0], V[1], D[1], C[1])    # e_y^p
-        _c_dir3(xe, ad, 3, B[1], V[2], D[2], C[2])    # e_z^p
-        _c_dir3(xe, ad, 10, B[2], V[3], D[3], C[3])   # e_y^q
-        _c_dir3(xe, ad, 10, B[3], V[4], D[4], C[4])   # e_z^q
+        _c_dir3(xe, ad, 3, bases, k, 0, V, D, C, 1)    # e_y^p
+        _c_dir3(xe, ad, 3, bases, k, 1, V, D, C, 2)    # e_z^p
+        _c_dir3(xe, ad, 10, bases, k, 2, V, D, C, 3)   # e_y^q
+        _c_dir3(xe, ad, 10, bases, k, 3, V, D, C, 4)   # e_z^q
         v1, d1, c1 = _c_dot(V, D, C, 2, 3, 0.5 * l0)
         v1b, d1b, c1b = _c_dot(V, D, C, 1, 4, 0.5 * l0)
         v2, d2, c2 = _c_dot(V, D, C, 2, 0, -l0)
@@ -487,18 +495,18 @@ def _c_element(V, D, C, t, xe, ad, dim, par, B, out, r0):
         out[r0 + 3] = c3
         out[r0 + 4] = c4
         out[r0 + 5] = c5
-        k = 1.0 / (30.0 * l0)
+        kk = 1.0 / (30.0 * l0)
         # second rate of 2 a^2 + a b + 2 b^2 for the pairs (e2, e3) and (e4, e5)
         q23 = (2.0 * (2.0 * (v2 * c2 + d2 * d2)) + (c2 * v3 + v2 * c3 + 2.0 * d2 * d3)
                + 2.0 * (2.0 * (v3 * c3 + d3 * d3)))
         q45 = (2.0 * (2.0 * (v4 * c4 + d4 * d4)) + (c4 * v5 + v4 * c5 + 2.0 * d4 * d5)
                + 2.0 * (2.0 * (v5 * c5 + d5 * d5)))
-        out[r0] = cl + k * q23 + k * q45
+        out[r0] = cl + kk * q23 + kk * q45
         return True
     if t == SPATIAL_HINGE:
-        for k in range(3):
-            _c_dir3(xe, ad, 0, B[k], V[k], D[k], C[k])              # p frame: x, y, z
-            _c_dir3(xe, ad, 4, B[3 + k], V[3 + k], D[3 + k], C[3 + k])  # q frame
+        for b in range(3):
+            _c_dir3(xe, ad, 0, bases, k, b, V, D, C, b)              # p frame: x, y, z
+            _c_dir3(xe, ad, 4, bases, k, 3 + b, V, D, C, 3 + b)      # q frame
         ya, yd, yc = _c_dot(V, D, C, 2, 4, 1.0)
         yb, ydb, ycb = _c_dot(V, D, C, 1, 5, 1.0)
         xa, xd, xc = _c_dot(V, D, C, 1, 4, 1.0)
@@ -515,20 +523,20 @@ def _c_element(V, D, C, t, xe, ad, dim, par, B, out, r0):
     return False
 
 
-@njit(**_opts)
-def _j_dir3(xe, o, Hq, V, G):
-    """Director R(lam) b (V, 3) and its gradient over lam = xe[o:o+4] (G, 3 x 4 = 2 H lam)."""
+@njit(**_inl)
+def _j_dir3(xe, o, bases, k, b, V, G, r):
+    """Director R(lam) b (V[r]) and its gradient over lam = xe[o:o+4] (G[r], 3 x 4 = 2 H lam)."""
     for i in range(3):
-        H = Hq[i]
         v = 0.0
         for j in range(4):
-            hl = H[j, 0] * xe[o] + H[j, 1] * xe[o + 1] + H[j, 2] * xe[o + 2] + H[j, 3] * xe[o + 3]
+            hl = (bases[k, b, i, j, 0] * xe[o] + bases[k, b, i, j, 1] * xe[o + 1]
+                  + bases[k, b, i, j, 2] * xe[o + 2] + bases[k, b, i, j, 3] * xe[o + 3])
             v += hl * xe[o + j]
-            G[i, j] = 2.0 * hl
-        V[i] = v
+            G[r, i, j] = 2.0 * hl
+        V[r, i] = v
 
 
-@njit(**_opts)
+@njit(**_inl)
 def _j_dot_dir(g, row, off, V, G, a, b, scale):
     """g[row, off:off+4] += scale * d(u_a . u_b)/d lam_a (u_b held)."""
     for j in range(4):
@@ -536,18 +544,18 @@ def _j_dot_dir(g, row, off, V, G, a, b, scale):
                                     + V[b, 2] * G[a, 2, j])
 
 
-@njit(**_opts)
-def _j_element(V, G, E, g, t, xe, dim, par, B, out):
-    """Values (out) and gradients (g, rows x element coordinates) of one deformation
-    element from scalar formulas; returns the number of rows, or -1 if not handled here
-    (the caller then uses the jets)."""
+@njit(**_inl)
+def _j_element(V, G, E, g, t, xe, dim, par, bases, k, out):
+    """Values (out) and gradients (g, rows x element coordinates) of element k from
+    scalar formulas; returns the number of rows, or -1 if not handled here (the caller
+    then uses the jets)."""
     if t == TRUSS:
         ss = 0.0
         for i in range(dim):
             d = xe[dim + i] - xe[i]
             ss += d * d
         ln = np.sqrt(ss)
-        out[0] = ln - par[0]
+        out[0] = ln - par[k, 0]
         for i in range(dim):
             u = (xe[dim + i] - xe[i]) / ln
             g[0, i] = -u
@@ -559,45 +567,43 @@ def _j_element(V, G, E, g, t, xe, dim, par, B, out):
             g[0, j] = xe[j]
         return 1
     if t == PLANAR_HINGE:
-        out[0] = xe[1] - xe[0] - par[0]
+        out[0] = xe[1] - xe[0] - par[k, 0]
         g[0, 0] = -1.0
         g[0, 1] = 1.0
         return 1
     if t == SPATIAL_BEAM:
-        l0 = par[0]
+        l0 = par[k, 0]
         for r in range(6):
             for j in range(14):
                 g[r, j] = 0.0
-        el = V[0]
         ss = 0.0
         for i in range(3):
-            el[i] = xe[7 + i] - xe[i]
-            ss += el[i] * el[i]
+            V[0, i] = xe[7 + i] - xe[i]
+            ss += V[0, i] * V[0, i]
         ln = np.sqrt(ss)
         for i in range(3):
-            el[i] /= ln
+            V[0, i] /= ln
         # d el / d x_q = (I - el el^T) / l = -d el / d x_p
         for i in range(3):
-            for k in range(3):
-                E[i, k] = ((1.0 if i == k else 0.0) - el[i] * el[k]) / ln
-        _j_dir3(xe, 3, B[0], V[1], G[1])    # e_y^p
-        _j_dir3(xe, 3, B[1], V[2], G[2])    # e_z^p
-        _j_dir3(xe, 10, B[2], V[3], G[3])   # e_y^q
-        _j_dir3(xe, 10, B[3], V[4], G[4])   # e_z^q
+            for m in range(3):
+                E[i, m] = ((1.0 if i == m else 0.0) - V[0, i] * V[0, m]) / ln
+        _j_dir3(xe, 3, bases, k, 0, V, G, 1)    # e_y^p
+        _j_dir3(xe, 3, bases, k, 1, V, G, 2)    # e_z^p
+        _j_dir3(xe, 10, bases, k, 2, V, G, 3)   # e_y^q
+        _j_dir3(xe, 10, bases, k, 3, V, G, 4)   # e_z^q
         # e1 = l0/2 (e_z^p . e_y^q - e_y^p . e_z^q): rotation coordinates only
-        out[1] = 0.5 * l0 * (_dot3(V[2], V[3]) - _dot3(V[1], V[4]))
+        out[1] = 0.5 * l0 * (_vdot(V, 2, 3) - _vdot(V, 1, 4))
         _j_dot_dir(g, 1, 3, V, G, 2, 3, 0.5 * l0)
         _j_dot_dir(g, 1, 3, V, G, 1, 4, -0.5 * l0)
         _j_dot_dir(g, 1, 10, V, G, 3, 2, 0.5 * l0)
         _j_dot_dir(g, 1, 10, V, G, 4, 1, -0.5 * l0)
         # e2..e5 = scale * director . el
         for r, dv, off, sc in ((2, 2, 3, -l0), (3, 4, 10, l0), (4, 1, 3, l0), (5, 3, 10, -l0)):
-            u = V[dv]
-            out[r] = sc * _dot3(u, el)
-            for k in range(3):
-                gq = sc * (u[0] * E[0, k] + u[1] * E[1, k] + u[2] * E[2, k])
-                g[r, 7 + k] = gq
-                g[r, k] = -gq
+            out[r] = sc * _vdot(V, dv, 0)
+            for m in range(3):
+                gq = sc * (V[dv, 0] * E[0, m] + V[dv, 1] * E[1, m] + V[dv, 2] * E[2, m])
+                g[r, 7 + m] = gq
+                g[r, m] = -gq
             _j_dot_dir(g, r, off, V, G, dv, 0, sc)
         # e0 = l - l0 + (2 e2^2 + e2 e3 + 2 e3^2 + 2 e4^2 + e4 e5 + 2 e5^2) / (30 l0)
         c = 1.0 / (30.0 * l0)
@@ -608,19 +614,19 @@ def _j_element(V, G, E, g, t, xe, dim, par, B, out):
         w4, w5 = c * (4.0 * e4 + e5), c * (e4 + 4.0 * e5)
         for j in range(14):
             g[0, j] = w2 * g[2, j] + w3 * g[3, j] + w4 * g[4, j] + w5 * g[5, j]
-        for k in range(3):
-            g[0, 7 + k] += el[k]
-            g[0, k] -= el[k]
+        for m in range(3):
+            g[0, 7 + m] += V[0, m]
+            g[0, m] -= V[0, m]
         return 6
     if t == SPATIAL_HINGE:
         for r in range(3):
             for j in range(8):
                 g[r, j] = 0.0
-        for k in range(3):
-            _j_dir3(xe, 0, B[k], V[k], G[k])              # p frame: x, y, z
-            _j_dir3(xe, 4, B[3 + k], V[3 + k], G[3 + k])  # q frame
-        sn = _dot3(V[2], V[4]) - _dot3(V[1], V[5])
-        cs = _dot3(V[1], V[4]) + _dot3(V[2], V[5])
+        for b in range(3):
+            _j_dir3(xe, 0, bases, k, b, V, G, b)              # p frame: x, y, z
+            _j_dir3(xe, 4, bases, k, 3 + b, V, G, 3 + b)      # q frame
+        sn = _vdot(V, 2, 4) - _vdot(V, 1, 5)
+        cs = _vdot(V, 1, 4) + _vdot(V, 2, 5)
         r2 = sn * sn + cs * cs
         out[0] = np.arctan2(sn, cs)
         fs, fc = cs / r2, -sn / r2   # d atan2 / d sin, d atan2 / d cos
@@ -632,10 +638,10 @@ def _j_element(V, G, E, g, t, xe, dim, par, B, out):
         _j_dot_dir(g, 0, 0, V, G, 2, 5, fc)
         _j_dot_dir(g, 0, 4, V, G, 4, 1, fc)
         _j_dot_dir(g, 0, 4, V, G, 5, 2, fc)
-        out[1] = _dot3(V[2], V[3])
+        out[1] = _vdot(V, 2, 3)
         _j_dot_dir(g, 1, 0, V, G, 2, 3, 1.0)
         _j_dot_dir(g, 1, 4, V, G, 3, 2, 1.0)
-        out[2] = -_dot3(V[1], V[3])
+        out[2] = -_vdot(V, 1, 3)
         _j_dot_dir(g, 2, 0, V, G, 1, 3, -1.0)
         _j_dot_dir(g, 2, 4, V, G, 3, 1, -1.0)
         return 3
@@ -661,7 +667,7 @@ def evaluate_jacobian(x, dim, types, cols, ncols, rows, nrows, par, bases, out_v
         for j in range(nc):
             xe[j] = x[cols[k, j]]
         r0 = rows[k]
-        nr = _j_element(V, G, E, g, types[k], xe, dim, par[k], bases[k], ev)
+        nr = _j_element(V, G, E, g, types[k], xe, dim, par, bases, k, ev)
         if nr >= 0:
             for i in range(nr):
                 out_v[r0 + i] = ev[i]
@@ -690,7 +696,7 @@ def evaluate_curvature(x, a, dim, types, cols, ncols, rows, nrows, par, bases, o
             xe[j] = x[cols[k, j]]
             ae[j] = a[cols[k, j]]
         r0 = rows[k]
-        if not _c_element(V, Dd, Cc, types[k], xe, ae, dim, par[k], bases[k], out_s, r0):
+        if not _c_element(V, Dd, Cc, types[k], xe, ae, dim, par, bases, k, out_s, r0):
             o = _e_element(S, types[k], xe, ae, dim, par[k], bases[k], False)
             for i in range(nrows[k]):
                 out_s[r0 + i] = S[o + i, 2]
@@ -708,24 +714,25 @@ def evaluate_values(x, dim, types, cols, ncols, rows, nrows, par, bases, out_v):
         for j in range(nc):
             xe[j] = x[cols[k, j]]
         r0 = rows[k]
-        if not _v_element(V, types[k], xe, dim, par[k], bases[k], out_v, r0):
+        if not _v_element(V, types[k], xe, dim, par, bases, k, out_v, r0):
             o = _e_element(S, types[k], xe, ae, dim, par[k], bases[k], False)
             for i in range(nrows[k]):
                 out_v[r0 + i] = S[o + i, 0]
 
 
 # ---------------------------------------------------------------- assembly
-@njit(**_opts)
-def _m_dir3(xe, ad, o, Hq, scale, v, g, sv, r):
+@njit(**_inl)
+def _m_dir3(xe, ad, o, bases, k, b, scale, v, g, sv, r):
     """Rows r..r+2: scale R(lam) b with gradient over lam = xe[o:o+4] (columns o..o+3 of g)
     and second rate 2 a^T H a along a = ad[o:o+4]."""
     for i in range(3):
-        H = Hq[i]
         val = 0.0
         c = 0.0
         for j in range(4):
-            hl = H[j, 0] * xe[o] + H[j, 1] * xe[o + 1] + H[j, 2] * xe[o + 2] + H[j, 3] * xe[o + 3]
-            ha = H[j, 0] * ad[o] + H[j, 1] * ad[o + 1] + H[j, 2] * ad[o + 2] + H[j, 3] * ad[o + 3]
+            hl = (bases[k, b, i, j, 0] * xe[o] + bases[k, b, i, j, 1] * xe[o + 1]
+                  + bases[k, b, i, j, 2] * xe[o + 2] + bases[k, b, i, j, 3] * xe[o + 3])
+            ha = (bases[k, b, i, j, 0] * ad[o] + bases[k, b, i, j, 1] * ad[o + 1]
+                  + bases[k, b, i, j, 2] * ad[o + 2] + bases[k, b, i, j, 3] * ad[o + 3])
             val += hl * xe[o + j]
             c += ha * ad[o + j]
             g[r + i, o + j] = 2.0 * scale * hl
@@ -733,7 +740,7 @@ def _m_dir3(xe, ad, o, Hq, scale, v, g, sv, r):
         sv[r + i] = 2.0 * scale * c
 
 
-@njit(**_opts)
+@njit(**_inl)
 def _m_point(xe, o, dim, v, g, sv, r):
     for i in range(dim):
         v[r + i] = xe[o + i]
@@ -741,9 +748,9 @@ def _m_point(xe, o, dim, v, g, sv, r):
         sv[r + i] = 0.0
 
 
-@njit(**_opts)
-def _m_element(t, xe, ad, dim, par, B, nr, nc, v, g, sv):
-    """Mass coordinates of one spatial mass element (values, gradient, second rate along
+@njit(**_inl)
+def _m_element(t, xe, ad, dim, par, bases, k, nr, nc, v, g, sv):
+    """Mass coordinates of spatial mass element k (values, gradient, second rate along
     ad) from scalar formulas; False if not handled here (the caller uses the jets)."""
     if dim != 3 or t >= DRIVE_BASE:
         return False
@@ -754,20 +761,20 @@ def _m_element(t, xe, ad, dim, par, B, nr, nc, v, g, sv):
         _m_point(xe, 0, 3, v, g, sv, 0)
         return True
     if t == NODE_INERTIA:
-        for k in range(3):
-            _m_dir3(xe, ad, 0, B[k], 1.0, v, g, sv, 3 * k)
+        for b in range(3):
+            _m_dir3(xe, ad, 0, bases, k, b, 1.0, v, g, sv, 3 * b)
         return True
     if t == BEAM_MASS:
-        l0 = par[0]
+        l0 = par[k, 0]
         _m_point(xe, 0, 3, v, g, sv, 0)
-        _m_dir3(xe, ad, 3, B[0], l0, v, g, sv, 3)
+        _m_dir3(xe, ad, 3, bases, k, 0, l0, v, g, sv, 3)
         _m_point(xe, 7, 3, v, g, sv, 6)
-        _m_dir3(xe, ad, 10, B[1], l0, v, g, sv, 9)
-        if par[3] != 0.0:
-            _m_dir3(xe, ad, 3, B[2], 1.0, v, g, sv, 12)
-            _m_dir3(xe, ad, 3, B[3], 1.0, v, g, sv, 15)
-            _m_dir3(xe, ad, 10, B[4], 1.0, v, g, sv, 18)
-            _m_dir3(xe, ad, 10, B[5], 1.0, v, g, sv, 21)
+        _m_dir3(xe, ad, 10, bases, k, 1, l0, v, g, sv, 9)
+        if par[k, 3] != 0.0:
+            _m_dir3(xe, ad, 3, bases, k, 2, 1.0, v, g, sv, 12)
+            _m_dir3(xe, ad, 3, bases, k, 3, 1.0, v, g, sv, 15)
+            _m_dir3(xe, ad, 10, bases, k, 4, 1.0, v, g, sv, 18)
+            _m_dir3(xe, ad, 10, bases, k, 5, 1.0, v, g, sv, 21)
         return True
     return False
 
@@ -795,7 +802,7 @@ def evaluate_all(x, a, dim, types, cols, ncols, rows, nrows, par, bases, mass, o
         for j in range(nc):
             xe[j] = x[cols[k, j]]
             ae[j] = a[cols[k, j]]
-        if mass and _m_element(types[k], xe, ae, dim, par[k], bases[k], nrows[k], nc, mv, mg, ms):
+        if mass and _m_element(types[k], xe, ae, dim, par, bases, k, nrows[k], nc, mv, mg, ms):
             r0 = rows[k]
             for i in range(nrows[k]):
                 out_v[r0 + i] = mv[i]
