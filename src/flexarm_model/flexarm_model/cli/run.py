@@ -45,9 +45,10 @@ def register(subparsers):
                    help="lock-step: stop with an error when du does not come (default 5 s)")
     p.add_argument("--integrator", choices=("trbdf2", "rk4"), default="trbdf2",
                    help="fixed-step integrator of the plant (default trbdf2, L-stable)")
-    p.add_argument("--executor", choices=("single", "events"), default="single",
-                   help="rclpy executor: single (SingleThreadedExecutor, default) or events "
-                        "(experimental EventsExecutor, less overhead per message)")
+    p.add_argument("--executor", choices=("single", "events"), default="events",
+                   help="rclpy executor: events (rclpy's EventsExecutor, default: several "
+                        "times less overhead per message, see docs/ros.md) or single "
+                        "(SingleThreadedExecutor)")
     p.add_argument("--no-lean", action="store_true",
                    help="give the in-process nodes parameter services and QoS-event warnings "
                         "(slower; by default they are lean, see docs/ros.md)")
