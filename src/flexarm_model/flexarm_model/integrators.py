@@ -100,9 +100,7 @@ class TRBDF2:
                 if attempt:
                     break
                 self._refresh(fun, t, y, f0, h)
-        raise ConvergenceError(f"TR-BDF2 Newton iteration did not converge at t = {t:.6g} s "
-                               f"with h = {h:.3g} s even with a fresh Jacobian; reduce dt or "
-                               f"use more substeps")
+        raise _not_converged(t, h)
 
     def _step_plant(self, fun, t, y, h, plant):
         """The step with both stages in one compiled call (same iteration as :meth:`step`)."""
@@ -137,9 +135,7 @@ class TRBDF2:
             if attempt:
                 break
             self._refresh(fun, t, y, f0, h)
-        raise ConvergenceError(f"TR-BDF2 Newton iteration did not converge at t = {t:.6g} s "
-                               f"with h = {h:.3g} s even with a fresh Jacobian; reduce dt or "
-                               f"use more substeps")
+        raise _not_converged(t, h)
 
     def _f(self, fun, t, y):
         self.n_rhs += 1
@@ -188,6 +184,12 @@ class TRBDF2:
                 return y
             prev = nrm
         raise _SlowNewton()
+
+
+def _not_converged(t, h):
+    return ConvergenceError(f"TR-BDF2 Newton iteration did not converge at t = {t:.6g} s "
+                            f"with h = {h:.3g} s even with a fresh Jacobian; reduce dt or "
+                            f"use more substeps")
 
 
 class _SlowNewton(Exception):

@@ -396,6 +396,13 @@ def _v_element(V, t, xe, dim, par, bases, k, out, r0):
 
 
 @njit(**_inl)
+def _hdot(bases, k, b, i, j, v, o):
+    """Row j of director b's quadratic form H_i times v[o:o+4]: (H_i v)_j."""
+    return (bases[k, b, i, j, 0] * v[o] + bases[k, b, i, j, 1] * v[o + 1]
+            + bases[k, b, i, j, 2] * v[o + 2] + bases[k, b, i, j, 3] * v[o + 3])
+
+
+@njit(**_inl)
 def _c_dir3(xe, ad, o, bases, k, b, V, D, C, r):
     """Director R(lam) b (V[r]), its rate along a (D[r]) and second rate (C[r]):
     lam^T H lam, 2 a^T H lam, 2 a^T H a with lam = xe[o:o+4], a = ad[o:o+4]."""
@@ -404,10 +411,8 @@ def _c_dir3(xe, ad, o, bases, k, b, V, D, C, r):
         d = 0.0
         c = 0.0
         for j in range(4):
-            hl = (bases[k, b, i, j, 0] * xe[o] + bases[k, b, i, j, 1] * xe[o + 1]
-                  + bases[k, b, i, j, 2] * xe[o + 2] + bases[k, b, i, j, 3] * xe[o + 3])
-            ha = (bases[k, b, i, j, 0] * ad[o] + bases[k, b, i, j, 1] * ad[o + 1]
-                  + bases[k, b, i, j, 2] * ad[o + 2] + bases[k, b, i, j, 3] * ad[o + 3])
+            hl = _hdot(bases, k, b, i, j, xe, o)
+            ha = _hdot(bases, k, b, i, j, ad, o)
             v += hl * xe[o + j]
             d += hl * ad[o + j]
             c += ha * ad[o + j]
@@ -529,8 +534,7 @@ def _j_dir3(xe, o, bases, k, b, V, G, r):
     for i in range(3):
         v = 0.0
         for j in range(4):
-            hl = (bases[k, b, i, j, 0] * xe[o] + bases[k, b, i, j, 1] * xe[o + 1]
-                  + bases[k, b, i, j, 2] * xe[o + 2] + bases[k, b, i, j, 3] * xe[o + 3])
+            hl = _hdot(bases, k, b, i, j, xe, o)
             v += hl * xe[o + j]
             G[r, i, j] = 2.0 * hl
         V[r, i] = v
@@ -729,10 +733,8 @@ def _m_dir3(xe, ad, o, bases, k, b, scale, v, g, sv, r):
         val = 0.0
         c = 0.0
         for j in range(4):
-            hl = (bases[k, b, i, j, 0] * xe[o] + bases[k, b, i, j, 1] * xe[o + 1]
-                  + bases[k, b, i, j, 2] * xe[o + 2] + bases[k, b, i, j, 3] * xe[o + 3])
-            ha = (bases[k, b, i, j, 0] * ad[o] + bases[k, b, i, j, 1] * ad[o + 1]
-                  + bases[k, b, i, j, 2] * ad[o + 2] + bases[k, b, i, j, 3] * ad[o + 3])
+            hl = _hdot(bases, k, b, i, j, xe, o)
+            ha = _hdot(bases, k, b, i, j, ad, o)
             val += hl * xe[o + j]
             c += ha * ad[o + j]
             g[r + i, o + j] = 2.0 * scale * hl
@@ -1068,7 +1070,6 @@ def kinematics_solve(x, q, q_dot, dim, tab, sel, c, n_o, ang, tol, max_iter, fac
     e = np.empty(n_e)
     De = np.zeros((n_e, n_x))
     s = np.empty(n_e)
-    zero = np.zeros(n_x)
     target = np.zeros(n_sel)
     target[n_o:] = q
     r = np.empty((n_sel, 1))
