@@ -16,7 +16,7 @@ For each model (default: ``paper_manipulator`` and the small test model
    simulated time / wall time of the stepping (target: >= 2).
    ``ros_overhead_ms_per_step`` = wall per step minus the in-process wall per step.
    All configs use the nodes as they are (serialized fast path of
-   ``flexarm_planner.cdr`` on).
+   ``flexarm_ros.cdr`` on).
 3. ``realtime_<config>`` (lean configs): the same nodes, the sim in real-time
    mode (wall-clock timer at the control rate). Deadline misses = steps whose du had not
    arrived when the step began, as a fraction of the timer ticks (target: < 1 %);

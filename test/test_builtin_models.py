@@ -1,5 +1,5 @@
 """Built-in models: each loads by name, finalizes (well posed) and has a static equilibrium;
-the paper manipulator reconstruction meets its design brief (DESIGN.md section 4)."""
+the paper manipulator reconstruction meets its design brief (docs/paper-arm.md)."""
 import math
 
 import numpy as np
@@ -97,7 +97,7 @@ def pm():
 
 
 def test_paper_manipulator_coordinates(pm):
-    """DESIGN.md 4: actuators e1, e2 (cylinder strokes) and e3 (base rotation); 9 flexible:
+    """docs/paper-arm.md: actuators e1, e2 (cylinder strokes) and e3 (base rotation); 9 flexible:
     upper arm torsion + 4 bending, forearm 4 bending; shoulder and elbow released."""
     assert pm.input_names == ["e1", "e2", "e3"]
     assert len(pm.flexible_names) == 9

@@ -322,7 +322,7 @@ def test_material_and_tube_give_closed_form_section():
     sec = mech.element("beam").section
     assert_allclose([sec["EA"], sec["EIy"], sec["EIz"], sec["GJ"], sec["rhoA"]],
                     [E * A, E * I, E * I, G * 2 * I, rho * A], rtol=1e-14)
-    # and the element stiffness uses them: S11 = EA / l0, S22 = GJ / l0^3 (DESIGN.md)
+    # and the element stiffness uses them: S11 = EA / l0, S22 = GJ / l0^3 (docs/formulation.md)
     l0 = 2.0
     assert_allclose(np.diag(mech.K_eps)[:2], [E * A / l0, G * 2 * I / l0 ** 3], rtol=1e-14)
 

@@ -18,6 +18,7 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>flexarm_model</exec_depend>
+  <exec_depend>flexarm_ros</exec_depend>
   <exec_depend>flexarm_planner</exec_depend>
   <exec_depend>flexarm_sim</exec_depend>
   <exec_depend>flexarm_control</exec_depend>

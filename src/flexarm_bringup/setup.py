@@ -22,5 +22,10 @@ setup(
     entry_points={
         'console_scripts': [
         ],
+        # subcommands of the `flexarm` command line (flexarm_model.cli)
+        'flexarm.commands': [
+            'run = flexarm_bringup.cli_run',
+            'study = flexarm_bringup.cli_study',
+        ],
     },
 )

@@ -15,8 +15,7 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
-  <exec_depend>flexarm_planner</exec_depend>
-  <exec_depend>flexarm_sim</exec_depend>
+  <exec_depend>flexarm_ros</exec_depend>
   <exec_depend>flexarm_model</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

@@ -17,7 +17,7 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
-  <exec_depend>flexarm_planner</exec_depend>
+  <exec_depend>flexarm_ros</exec_depend>
   <exec_depend>flexarm_model</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

@@ -1,7 +1,7 @@
 """The paper's task end to end, in-process (the cores the ROS nodes wrap; bit-for-bit the
 lock-step ROS loop, test/ros/test_closed_loop.py): the closed loop converges.
 
-Task (paper_manipulator.yaml, DESIGN.md section 4): straight tip line A -> B in 2 s with a
+Task (paper_manipulator.yaml, docs/paper-arm.md): straight tip line A -> B in 2 s with a
 trapezoidal profile, initial disturbances de2 = -0.01 m, de3 = -0.005 rad, 13
 linearizations, PD gains of eq. 20-23 with beta = 0.8, feed-forward u0, 500 Hz, 1 s tail.
 
@@ -91,7 +91,8 @@ def test_without_drive_inertia_the_sampled_loop_is_unstable(tmp_path):
     radius > 1), although the continuous-time loop is stable (all eigenvalues of A - B K in
     the left half plane)."""
     from flexarm_control.core import build_schedule
-    from flexarm_planner.core import period_ns, plan_table
+    from flexarm_model.timebase import period_ns
+    from flexarm_model.plan_table import plan_table
     src = Path(builtin_path("paper_manipulator")).read_text()
     p = tmp_path / "no_drives.yaml"
     p.write_text(src.replace(", drive_inertia: 600.0", "").replace(", drive_inertia: 60.0", ""))

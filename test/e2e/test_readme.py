@@ -6,7 +6,8 @@ import numpy as np
 from flexarm_control.core import build_schedule
 from flexarm_model.export import save_mat
 from flexarm_model.models import load_model
-from flexarm_planner.core import period_ns, plan_table
+from flexarm_model.timebase import period_ns
+from flexarm_model.plan_table import plan_table
 
 from e2e_util import FLEX2, REPO
 

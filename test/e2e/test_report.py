@@ -83,7 +83,8 @@ def test_static_target_equals_static_at_every_sample():
     between the STATIC points (to 1e-6 m, a thousandth of the 1 mm settling band), along
     the paper's task, where the tip moves up to 21 mm between those points."""
     from flexarm_bringup.report import static_target, static_tip
-    from flexarm_planner.core import period_ns, plan_table
+    from flexarm_model.timebase import period_ns
+    from flexarm_model.plan_table import plan_table
     mech = load_model("paper_manipulator")
     table = plan_table(mech, mech.task, period_ns(500.0))
     y_s = static_target(mech, table.t, table.e)

@@ -40,7 +40,7 @@ def test_modes_cantilever_sorted(capsys):
 
 
 def test_modes_paper_manipulator_on_the_task(capsys):
-    """On the task trajectory: the lowest constrained frequency lies in the band DESIGN.md sec. 4
+    """On the task trajectory: the lowest constrained frequency lies in the band docs/paper-arm.md
     asks of the reconstruction (a few Hz to about 15 Hz); the base hinge is a rigid-body mode."""
     out = run_json(capsys, "modes", "paper_manipulator", "--at-time", "1.0")
     assert out["time"] == 1.0

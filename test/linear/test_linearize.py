@@ -15,7 +15,7 @@ from linear_models import hinge_chain, planar_cantilever, planar_two_link, rotat
 LAMBDA_EB = (1.8751040687 ** 2, 4.6940911330 ** 2, 7.8547574382 ** 2)
 
 #: Rotating cantilever, hub radius 0, first flapwise lambda at gamma = Omega sqrt(rhoA L^4/EI)
-#: (Wright, Smith, Thresher and Wang, J. Appl. Mech. 49 (1982) 197-202; DESIGN.md section 7).
+#: (Wright, Smith, Thresher and Wang, J. Appl. Mech. 49 (1982) 197-202; docs/references.md).
 WRIGHT_1982 = {1: 3.6816, 2: 4.1373, 3: 4.7973, 4: 5.5850, 5: 6.4495, 10: 11.2023}
 
 #: the finite differences below are central with step H: truncation ~ H^2, rounding ~ 1e-16 / H
@@ -46,7 +46,7 @@ def cantilever_lambdas(n_el, EI=50.0, rhoA=0.8, L=1.0):
 
 def test_cantilever_one_and_two_elements_hermite_values():
     """One consistent-mass Hermite element: lambda_1 = 3.5327 (0.48 % high); two: 3.5177 and
-    22.2215 (DESIGN.md section 7 quotes it rounded, 22.222; e.g. Petyt, Introduction to Finite
+    22.2215 (docs/references.md quotes it rounded, 22.222; e.g. Petyt, Introduction to Finite
     Element Vibration Analysis, 2nd ed. 2010, ch. 3, cantilever with 1-4 beam elements)."""
     lam1 = cantilever_lambdas(1)
     assert lam1[0] == pytest.approx(3.5327, abs=5e-5)

@@ -14,8 +14,8 @@ References
   17, 145-153, 1981, Table 1). We also solve the elastica
   EI theta'' = -P cos theta, theta(0) = 0, theta'(L) = 0 by shooting.
 * First bending mode: omega_1 = 3.5160 sqrt(EI / (rhoA L^4)) (Euler-Bernoulli;
-  DESIGN.md section 7); with consistent Hermite mass one element gives 3.5327,
-  two give 3.5177 and 22.222 (DESIGN.md section 7; the classical consistent-mass
+  docs/references.md); with consistent Hermite mass one element gives 3.5327,
+  two give 3.5177 and 22.222 (docs/references.md; the classical consistent-mass
   results, e.g. Cook, Malkus and Plesha, Concepts and Applications of Finite
   Element Analysis, ch. on dynamics).
 """

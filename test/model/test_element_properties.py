@@ -1,6 +1,6 @@
 """Properties every element must have, checked over every element class.
 
-* Rigid-motion invariance (DESIGN.md section 3, "Elements"): deformations use
+* Rigid-motion invariance (docs/formulation.md, "Elements"): deformations use
   only lengths and dot products of element-fixed unit vectors with the chord,
   so a rigid motion of all nodes (positions p -> Q p + t, Euler parameters
   lam -> q (x) lam with R(q) = Q, planar angles phi -> phi + alpha) leaves

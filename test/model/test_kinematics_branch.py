@@ -4,7 +4,7 @@ The beam deformations (l - l0, l0 n_p . e_l, -l0 n_q . e_l) do not tell the
 chord direction e_l from -e_l: a rigid link turned through 180 degrees
 relative to its end frames satisfies D(x) = (0, q) as well. KIN predicts from
 its last solution (first-order Taylor), so a large jump in q can make Newton
-converge to that mirrored assembly. DESIGN.md section 3 (KIN): "Report
+converge to that mirrored assembly. the formulation (docs/formulation.md, KIN) asks to "report
 non-convergence and singular configurations as errors that name the
 configuration, never as silent garbage."
 """

@@ -1,4 +1,4 @@
-"""Mixed inputs (DESIGN.md section 3, DYN): a prescribed actuator coordinate and
+"""Mixed inputs (docs/formulation.md, DYN): a prescribed actuator coordinate and
 a force-driven one in the same model.
 
 Double pendulum (planar, rigid): the shoulder angle e1(t) is prescribed,

@@ -2,7 +2,7 @@
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
-from flexarm_planner.messages import QOS_LATCHED, QOS_STREAM
+from flexarm_ros.topics import QOS_LATCHED, QOS_STREAM
 
 
 class Probe(Node):
@@ -73,8 +73,8 @@ class Responder(Node):
 
 def zero_du(names):
     """reply function: du = 0 stamped with the measurement."""
-    from flexarm_sim.messages import delta_u_msg
-    from flexarm_planner.messages import stamp_ns
+    from flexarm_ros.joint_states import delta_u_msg
+    from flexarm_ros.messages import stamp_ns
 
     def reply(msg):
         return [delta_u_msg(names, [0.0] * len(names), stamp_ns(msg.header.stamp))]

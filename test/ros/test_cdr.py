@@ -1,4 +1,4 @@
-"""The serialized fast path (flexarm_planner.cdr): templates equal rclpy's messages, and
+"""The serialized fast path (flexarm_ros.cdr): templates equal rclpy's messages, and
 the raw readers treat every message exactly as the message path does."""
 import math
 
@@ -11,9 +11,9 @@ from rclpy.serialization import deserialize_message, serialize_message  # noqa: 
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from flexarm_planner import cdr  # noqa: E402
-from flexarm_planner.messages import BadMessage, time_msg  # noqa: E402
-from flexarm_sim.messages import (DeltaUReader, JointStateReader, delta_u_msg,  # noqa: E402
+from flexarm_ros import cdr  # noqa: E402
+from flexarm_ros.messages import BadMessage, time_msg# noqa: E402
+from flexarm_ros.joint_states import (DeltaUReader, JointStateReader, delta_u_msg,  # noqa: E402
                                   parse_delta_u)
 
 ACT = ["e1", "e2"]

@@ -2,7 +2,7 @@
 
 Reference: :func:`flexarm_bringup.closed_loop.run_closed_loop` with the cores built
 as the nodes build them (:class:`flexarm_bringup.closed_loop.LoopSetup`). The
-lock-step loop is deterministic by construction (DESIGN.md section 5), so the tip
+lock-step loop is deterministic by construction (docs/ros.md), so the tip
 trajectories agree bit for bit; the requirement is 1e-9 m.
 """
 import signal
@@ -22,11 +22,11 @@ from std_srvs.srv import Trigger  # noqa: E402
 from flexarm_bringup.closed_loop import LoopSetup  # noqa: E402
 from flexarm_control.node import ControllerNode  # noqa: E402
 from flexarm_model.models import load_model  # noqa: E402
-from flexarm_planner.messages import stamp_ns  # noqa: E402
+from flexarm_ros.messages import stamp_ns# noqa: E402
 from flexarm_planner.node import PlannerNode  # noqa: E402
 from flexarm_sim.node import SimNode  # noqa: E402
 
-from flexarm_planner import cdr  # noqa: E402
+from flexarm_ros import cdr  # noqa: E402
 
 from conftest import FLEX2, REPO, Ros  # noqa: E402
 from harness import Probe  # noqa: E402
@@ -65,7 +65,7 @@ def codecs(request):
     ids=["single", "events-lean", "events", "single-plain-messages"])
 def test_lockstep_through_three_nodes_equals_in_process_loop(executor, codecs, lean):
     """With either executor, lean or not, and with the serialized fast path of
-    flexarm_planner.cdr or rclpy messages only."""
+    flexarm_ros.cdr or rclpy messages only."""
     ros = Ros(executor)
     try:
         _lockstep_equals_in_process(ros, lean)

@@ -11,7 +11,7 @@ from sensor_msgs.msg import JointState  # noqa: E402
 
 from flexarm_control.core import PDCore, build_schedule  # noqa: E402
 from flexarm_control.node import ControllerNode  # noqa: E402
-from flexarm_planner.messages import stamp_ns, time_msg  # noqa: E402
+from flexarm_ros.messages import stamp_ns, time_msg# noqa: E402
 from flexarm_planner.node import PlannerNode  # noqa: E402
 
 from conftest import FLEX2  # noqa: E402

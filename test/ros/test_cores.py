@@ -4,7 +4,8 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from flexarm_model.models import load_model
-from flexarm_planner.core import PlanTable, period_ns, plan_table, to_ns, to_s
+from flexarm_model.timebase import period_ns, to_ns, to_s
+from flexarm_model.plan_table import PlanTable, plan_table
 from flexarm_model.integrators import jacobian_fd
 from flexarm_sim.core import SimCore, initial_state, stable_substeps, system_frequency_max
 

@@ -98,7 +98,7 @@ def test_a_node_process_with_an_unknown_executor_exits_with_the_reason():
 def test_matched_waits_for_every_known_counterpart(ros):
     """node_util.matched: a publisher nobody listens to is matched (nothing to wait for);
     one whose listener the graph knows is matched once that listener is."""
-    from flexarm_planner.node_util import matched
+    from flexarm_ros.node import matched
     from harness import Probe
     from sensor_msgs.msg import JointState
     a = ros.add(Probe(ros.context, "a"))

@@ -8,10 +8,11 @@ pytest.importorskip("rclpy")
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from flexarm_model.models import load_model  # noqa: E402
-from flexarm_planner.core import period_ns, plan_table  # noqa: E402
-from flexarm_planner.messages import (BadMessage, stamp_ns, table_from_trajectory,  # noqa: E402
-                                      time_msg, trajectory_msg)
-from flexarm_sim.messages import JointStateReader, delta_u_msg, parse_delta_u  # noqa: E402
+from flexarm_model.timebase import period_ns  # noqa: E402
+from flexarm_model.plan_table import plan_table  # noqa: E402
+from flexarm_ros.messages import (BadMessage, stamp_ns, table_from_trajectory,  # noqa: E402
+                                  time_msg, trajectory_msg)
+from flexarm_ros.joint_states import JointStateReader, delta_u_msg, parse_delta_u  # noqa: E402
 
 from conftest import FLEX2  # noqa: E402
 

@@ -11,7 +11,7 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 
 from flexarm_model import TrajectoryError  # noqa: E402
-from flexarm_planner.messages import stamp_ns, table_from_trajectory, time_msg  # noqa: E402
+from flexarm_ros.messages import stamp_ns, table_from_trajectory, time_msg# noqa: E402
 from flexarm_planner.node import PlannerNode  # noqa: E402
 
 from conftest import FLEX2  # noqa: E402

@@ -20,10 +20,10 @@ from sensor_msgs.msg import JointState  # noqa: E402
 
 from flexarm_bringup.closed_loop import run_closed_loop  # noqa: E402
 from flexarm_control.node import ControllerNode  # noqa: E402
-from flexarm_planner.messages import stamp_ns  # noqa: E402
+from flexarm_ros.messages import stamp_ns# noqa: E402
 from flexarm_planner.node import PlannerNode  # noqa: E402
 from flexarm_sim.core import SimCore, initial_state  # noqa: E402
-from flexarm_sim.messages import delta_u_msg  # noqa: E402
+from flexarm_ros.joint_states import delta_u_msg  # noqa: E402
 from flexarm_sim.node import SimNode  # noqa: E402
 
 from conftest import FLEX2  # noqa: E402

@@ -2,7 +2,7 @@
 
 This is the reference that the lock-step ROS loop must reproduce bit for bit:
 the same cores (:class:`flexarm_sim.core.SimCore`,
-:class:`flexarm_control.core.PDCore`, :class:`flexarm_planner.core.PlanTable`)
+:class:`flexarm_control.core.PDCore`, :class:`flexarm_model.plan_table.PlanTable`)
 called in the same order with the same numbers:
 
 1. measure the plant at t_k (the sim publishes joint_states, tip, /clock);
@@ -14,7 +14,8 @@ The loop ends with the measurement at the first t_k >= ``end_ns``.
 import numpy as np
 
 from flexarm_control.core import PDCore, build_schedule
-from flexarm_planner.core import period_ns, plan_table, to_ns
+from flexarm_model.timebase import period_ns, to_ns
+from flexarm_model.plan_table import plan_table
 from flexarm_sim.core import SimCore, initial_state
 
 

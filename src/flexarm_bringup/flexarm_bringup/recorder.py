@@ -15,8 +15,8 @@ from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, Q
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from flexarm_planner.messages import NS_PER_S
-from flexarm_planner.node_util import FlexarmNode
+from flexarm_ros.messages import NS_PER_S
+from flexarm_ros.node import FlexarmNode
 
 _CDR_LE, _CDR_BE = b"\x00\x01", b"\x00\x00"
 

@@ -33,10 +33,10 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from flexarm_control.node import ControllerNode
-from flexarm_planner import messages as topics
-from flexarm_planner.messages import QOS_LATCHED, QOS_STATUS, QOS_STREAM
+from flexarm_ros import topics
+from flexarm_ros.topics import QOS_LATCHED, QOS_STATUS, QOS_STREAM
 from flexarm_planner.node import PlannerNode
-from flexarm_planner.node_util import EXECUTORS, make_executor, matched  # noqa: F401
+from flexarm_ros.node import EXECUTORS, make_executor, matched  # noqa: F401
 from flexarm_sim.node import SimNode
 from .bagio import read_bag
 from .recorder import BagRecorder
@@ -93,7 +93,7 @@ class RunOptions:
     start_timeout_s : float
         Longest wait for the nodes to be ready (s).
     lean : bool
-        Lean nodes (:class:`flexarm_planner.node_util.FlexarmNode`): no parameter
+        Lean nodes (:class:`flexarm_ros.node.FlexarmNode`): no parameter
         services, type description services or QoS-event handlers in this
         process, which roughly halves rclpy's cost per step (default True).
     executor : {'events', 'single'}
@@ -304,7 +304,7 @@ def run_task(opts, progress=print, domain_id=None):
 def loop_matched(planner, controller, sim):
     """Every control-rate publisher and subscription of the three nodes is matched to every
     counterpart the ROS graph knows (the recorder's included), so that the first messages
-    of the run reach every listener (:func:`flexarm_planner.node_util.matched`)."""
+    of the run reach every listener (:func:`flexarm_ros.node.matched`)."""
     return (matched(sim, sim.pub_js, sim.pub_tip, sim.pub_clock, sim.sub_du)
             and matched(controller, controller.pub_du, controller.sub_js)
             and matched(planner, planner.pub_sp, planner.pub_tip, planner.sub_clock))

@@ -34,7 +34,8 @@ from flexarm_model.modelfile import build
 from flexarm_model.models import builtin_names, builtin_path
 from flexarm_model.schedule import assign_bandwidths
 from flexarm_model.linear import linearize_plan
-from flexarm_planner.core import period_ns, plan_table, to_ns
+from flexarm_model.timebase import period_ns, to_ns
+from flexarm_model.plan_table import plan_table
 from flexarm_sim.core import SimCore, initial_state
 
 from .closed_loop import run_closed_loop

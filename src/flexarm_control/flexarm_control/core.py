@@ -10,7 +10,7 @@ module only evaluates the control law at a time that is passed in.
 """
 import numpy as np
 
-from flexarm_planner.core import to_s
+from flexarm_model.timebase import to_s
 
 
 def build_schedule(mech, table, n_points=13, beta=0.8):
@@ -19,7 +19,7 @@ def build_schedule(mech, table, n_points=13, beta=0.8):
     Parameters
     ----------
     mech : Mechanism
-    table : flexarm_planner.core.PlanTable
+    table : flexarm_model.plan_table.PlanTable
     n_points : int
         Number of linearization points (the paper's 13).
     beta : float
@@ -46,7 +46,7 @@ class PDCore:
 
     Parameters
     ----------
-    table : flexarm_planner.core.PlanTable
+    table : flexarm_model.plan_table.PlanTable
         Nominal trajectory e0(t), e0_dot(t).
     schedule : object with ``gains(t) -> (Kp, Kv)``
         Gain matrices (n_m, n_m) at time t (s): N/m, N s/m (or N m/rad ...).

@@ -31,11 +31,12 @@ with the reason.
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from flexarm_planner import cdr
-from flexarm_planner.messages import (DELTA_U, JOINT_STATES, NAMESPACE, QOS_LATCHED, QOS_STREAM,
-                                      TRAJECTORY, BadMessage, table_from_trajectory)
-from flexarm_planner.node_util import FlexarmNode, accept, declare, reject, run_node
-from flexarm_sim.messages import JointStateReader, delta_u_msg
+from flexarm_ros import cdr
+from flexarm_ros.topics import (DELTA_U, JOINT_STATES, NAMESPACE, QOS_LATCHED, QOS_STREAM,
+                                TRAJECTORY)
+from flexarm_ros.messages import BadMessage, table_from_trajectory
+from flexarm_ros.node import FlexarmNode, accept, declare, reject, run_node
+from flexarm_ros.joint_states import JointStateReader, delta_u_msg
 from . import core
 
 
@@ -54,7 +55,7 @@ class ControllerNode(FlexarmNode):
         m = self.mech
         log = self.get_logger()
         # joint_states are taken raw and read at fixed offsets, du goes out as serialized
-        # bytes (flexarm_planner.cdr); plain messages if a codec fails its self-check
+        # bytes (flexarm_ros.cdr); plain messages if a codec fails its self-check
         self.reader = JointStateReader(m.input_names,
                                        tuple(m.input_names) + tuple(m.flexible_names), log)
         self._enc_du = cdr.make(cdr.JointStateCodec, m.input_names, "", 0, 0, m.n_m, logger=log)

@@ -1,17 +1,19 @@
-import os
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 """flexarm_model: nonlinear finite-element models of manipulators with flexible links.
 
-The SPACAR method (see ../shared/reference and DESIGN.md): nodal coordinates
+The SPACAR method (docs/formulation.md, docs/paper-arm.md): nodal coordinates
 x, deformations e = D(x) invariant under rigid motion, the geometric transfer
 function x = F(q) (KIN), reduced equations of motion (DYN, paper eq. 13),
 static equilibrium (STATIC). Pure Python (numpy, scipy, python-control);
-never imports rclpy.
+never imports rclpy. Importing it changes nothing outside it (no environment
+variables, no thread pools); the programs built on it limit BLAS to one thread
+themselves (:func:`flexarm_model.threads.single_threaded_blas`).
 """
 from .errors import ModelError, ConvergenceError, SingularConfigurationError, TrajectoryError
 from .mechanism import Mechanism, RIGID, RELEASED, INPUT, FLEXIBLE
 from .kinematics import Kinematics, KinematicResult
-from .dynamics import Dynamics, Hold, simulate, SimulationResult
+from .dynamics import Dynamics, Hold
+from .results import SimulationResult
+from .simulation import simulate
 from .statics import static_equilibrium, StaticResult
 
 __version__ = "0.1.0"

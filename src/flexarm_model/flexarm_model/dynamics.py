@@ -11,7 +11,6 @@ Mbar = DW^T M_w DW (eq. 10), B = [I; 0] (eq. 12). The state layout is
 ``state = [q, q_dot]`` everywhere (STYLE.md), with q = (e^m, eps^m).
 """
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from . import kernels
 from .errors import ModelError
@@ -63,7 +62,7 @@ class Dynamics:
     mech : Mechanism
     prescribed : dict, optional
         Actuator name -> callable ``f(t) -> (e, e_dot, e_dd)``: kinematic input
-        (mixed mode, DESIGN.md DYN). The other actuators are force driven by u.
+        (mixed mode, docs/formulation.md, DYN). The other actuators are force driven by u.
     kin_tol : float
         Newton tolerance of KIN (m or rad).
     backend : {'compiled', 'python'}
@@ -73,7 +72,7 @@ class Dynamics:
     def __init__(self, mech, prescribed=None, kin_tol=1e-11, backend="compiled"):
         self.mech = mech
         self.kin = Kinematics(mech, tol=kin_tol, backend=backend)
-        self._cm = mech.compiled(mass=True) if self.kin.backend == "compiled" else None
+        self.compiled_mass = mech.compiled(mass=True) if self.kin.backend == "compiled" else None
         self.n_q, self.n_m = mech.n_q, mech.n_m
         self.prescribed = {}
         for name, f in (prescribed or {}).items():
@@ -97,10 +96,10 @@ class Dynamics:
         """Mbar and h of eq. 13 at (q, q_dot)."""
         m = self.mech
         kin = self.kin.solve(q, q_dot, second=True)
-        if self._cm is not None:
+        if self.compiled_mass is not None:
             Mbar, h, DW, b_w = kernels.eom_terms(
                 kin.x, kin.x_dot, kin.DF, kin.D2F_qdqd, q, q_dot, m.n_m, m.dim,
-                self._cm.table, m.M_w, m.f_w, m.f_x, m.K_eps, m.C_eps)
+                self.compiled_mass.table, m.M_w, m.f_w, m.f_x, m.K_eps, m.C_eps)
         else:
             w, Dw, wjets = m.mass_coordinates(kin.x, second=True)
             s_w = m.mass_curvature(wjets, kin.x_dot)
@@ -161,7 +160,7 @@ class Dynamics:
         """State derivative d/dt [q, q_dot] (same signature as control.nlsys updfcn)."""
         n = self.n_q
         q, qd = state[:n].copy(), state[n:].copy()
-        if self._cm is None:
+        if self.compiled_mass is None:
             qdd = self.accelerations(t, q, qd, u)
         else:
             qdd = self._fast_accelerations(t, q, qd, u)
@@ -173,12 +172,13 @@ class Dynamics:
         qdd_p = self.apply_prescribed(t, q, qd)
         uu = self._u_zero if u is None else np.asarray(u, float)
         x = kin.predict(q)
-        have = kin._have_lu
-        kin._have_lu = False
+        have = kin.lu_valid
+        kin.lu_valid = False
         status, it, res, worst, e, DF, qdd = kernels.rhs_accelerations(
-            x, q, qd, uu, qdd_p, self.idx_d, self.idx_p, m.n_m, m.dim, kin._ce.table,
-            m.idx_sel, m.idx_c, m.n_o, kin._ang, kin.tol, kin.max_iter, kin._fac, have,
-            self._cm.table, m.M_w, m.f_w, m.f_x, m.K_eps, m.C_eps)
+            x, q, qd, uu, qdd_p, self.idx_d, self.idx_p, m.n_m, m.dim,
+            kin.compiled_elements.table, m.idx_sel, m.idx_c, m.n_o, kin.angular_mask, kin.tol,
+            kin.max_iter, kin.lu_factors, have, self.compiled_mass.table, m.M_w, m.f_w, m.f_x, m.K_eps,
+            m.C_eps)
         if status == 3:
             T = self.terms(q, qd)
             d = self.idx_d
@@ -257,13 +257,13 @@ class Dynamics:
         else:
             for k in range(substeps):
                 y = stepper.step(fun, t + k * h, y, h)
-        self._fix_prescribed(t + dt, y)
+        self.fix_prescribed(t + dt, y)
         return y
 
     @property
     def compiled_plant_ok(self):
         """True when the compiled plant applies: compiled backend, every prescribed input a :class:`Hold`."""
-        return self._cm is not None and all(isinstance(f, Hold) for f in self.prescribed.values())
+        return self.compiled_mass is not None and all(isinstance(f, Hold) for f in self.prescribed.values())
 
     def _compiled_plant(self, method):
         """The compiled TR-BDF2 stages, where they apply (compiled backend, no prescribed inputs)."""
@@ -281,7 +281,7 @@ class Dynamics:
             st = self._steppers[method] = STEPPERS[method]()
         return st
 
-    def _fix_prescribed(self, t, y):
+    def fix_prescribed(self, t, y):
         n = self.n_q
         for i in self.idx_p:
             e, ed, _ = self.prescribed[i](t)
@@ -303,32 +303,25 @@ class CompiledPlant:
         m, kin = dyn.mech, dyn.kin
         self.dyn, self.kin = dyn, kin
         self.u = np.zeros(m.n_m)
-        self._consts = (kin.max_jump, dyn.idx_d, dyn.idx_p, m.n_m, m.dim, kin._ce.table,
-                        m.idx_sel, m.idx_c, m.n_o, kin._ang, kin.tol, kin.max_iter,
-                        dyn._cm.table, m.M_w, m.f_w, m.f_x, m.K_eps, m.C_eps)
+        self.constants = (kin.max_jump, dyn.idx_d, dyn.idx_p, m.n_m, m.dim,
+                        kin.compiled_elements.table, m.idx_sel, m.idx_c, m.n_o,
+                        kin.angular_mask, kin.tol, kin.max_iter, dyn.compiled_mass.table,
+                        m.M_w, m.f_w, m.f_x, m.K_eps, m.C_eps)
 
     def set_input(self, u):
         self.u = self.u * 0.0 if u is None else np.asarray(u, float)
 
-    def _ws(self):
-        kin = self.kin
-        if kin._DF is None:
-            kin.solve(kin._q.copy(), second=False)
-        return (kin._x.copy(), kin._q.copy(), kin._DF.copy(), kin._e_last.copy(), kin._fac,
-                np.array([kin._have_lu]))
+    def workspace(self):
+        return self.kin.predictor_state()
 
-    def _commit(self, ws):
-        kin = self.kin
-        x, q, DF, e, _, have = ws
-        kin._unwrap(e, q)
-        kin._x, kin._q, kin._DF, kin._e_last = x, q, DF, e
-        kin._have_lu = bool(have[0])
+    def commit(self, ws):
+        self.kin.restore(ws)
 
     def f(self, y):
         """(status, [q_dot, q_dd]) at y with the held input."""
-        ws = self._ws()
-        st, f = kernels.plant_rhs(y, self.u, *ws, *self._consts)
-        self._commit(ws)
+        ws = self.workspace()
+        st, f = kernels.plant_rhs(y, self.u, *ws, *self.constants)
+        self.commit(ws)
         return st, f
 
     def trbdf2(self, y, f0, h, consts, Minv, eta_io, f_prev, atol, rtol, max_iter):
@@ -337,90 +330,14 @@ class CompiledPlant:
         ``consts = (gamma, d, c1, c0)``; ``f0`` None lets the kernel evaluate it; ``f_prev``
         None: no quadratic predictor term. Returns (status, y1, f0, n_rhs, its1, its2).
         """
-        ws = self._ws()
+        ws = self.workspace()
         have_f0 = f0 is not None
         use_prev = f_prev is not None
         out = kernels.plant_trbdf2(
             y, f0 if have_f0 else y, have_f0, h, *consts, Minv, eta_io,
-            f_prev if use_prev else y, use_prev, atol, rtol, max_iter, self.u, *ws, *self._consts)
-        self._commit(ws)
+            f_prev if use_prev else y, use_prev, atol, rtol, max_iter, self.u, *ws, *self.constants)
+        self.commit(ws)
         return out
-
-
-class SimulationResult:
-    """Time history of a simulation: t (N,), q and q_dot (N, n_q), solver stats.
-
-    ``stats`` holds the integrator's name ('integrator') and its counters (njev, nlu,
-    and for the compiled Radau also n_steps, n_accepted, n_rejected, n_newton).
-    """
-
-    def __init__(self, t, q, q_dot, nfev, message, success, stats=None):
-        self.t, self.q, self.q_dot = t, q, q_dot
-        self.nfev, self.message, self.success = nfev, message, success
-        self.stats = {} if stats is None else stats
-
-
-def simulate(dyn, t_end, state0, u=None, method="Radau", rtol=1e-8, atol=1e-10,
-             t_eval=None, max_step=np.inf, t0=0.0, compiled=None, newton_tol=None):
-    """Integrate eq. 13 from ``state0`` over [t0, t_end] with error control.
-
-    Parameters
-    ----------
-    dyn : Dynamics
-    t_end : float
-        Final time (s).
-    state0 : ndarray (2 n_q,)
-    u : None, ndarray (n_m,) or callable ``u(t, state) -> (n_m,)``
-        Actuator forces (N, N m).
-    method : str
-        A ``scipy.integrate.solve_ivp`` method; 'Radau' and 'BDF' are stiff-capable.
-    rtol, atol : float
-        Error tolerances (atol may also be an array, one entry per state component).
-    compiled : bool or None
-        'Radau' only: run the compiled RADAU5 (:func:`flexarm_model.radau.
-        simulate_compiled`, the whole integration in one compiled call) instead of
-        ``solve_ivp``. None (default): wherever it applies, i.e.
-        :attr:`Dynamics.compiled_plant_ok` and u None or a constant array; True: require
-        it; False: always ``solve_ivp``.
-    newton_tol : float, optional
-        Compiled Radau only: the Newton stopping tolerance (see
-        :func:`~flexarm_model.radau.simulate_compiled`).
-
-    Returns
-    -------
-    SimulationResult
-    """
-    valid = ("Radau", "BDF", "LSODA", "RK45", "DOP853", "RK23")
-    if method not in valid:
-        raise ValueError(f"unknown method {method!r}; valid: {', '.join(valid)}")
-    if compiled not in (None, True, False):
-        raise ValueError(f"compiled must be None, True or False, got {compiled!r}")
-    if compiled and method != "Radau":
-        raise ValueError(f"compiled=True needs method='Radau', got {method!r}")
-    if compiled or (compiled is None and method == "Radau" and dyn.compiled_plant_ok
-                    and not callable(u)):
-        from .radau import simulate_compiled
-        return simulate_compiled(dyn, t_end, state0, u=u, rtol=rtol, atol=atol, t_eval=t_eval,
-                                 t0=t0, max_step=max_step, newton_tol=newton_tol)
-    if newton_tol is not None:
-        raise ValueError("newton_tol applies to the compiled Radau integrator only")
-    state0 = np.asarray(state0, float).copy()
-    n = dyn.n_q
-    if state0.shape != (2 * n,):
-        raise ValueError(f"state0 has shape {state0.shape}, expected ({2 * n},)")
-    dyn._fix_prescribed(t0, state0)
-    if callable(u):
-        fun = lambda t, y: dyn.rhs(t, y, u(t, y))  # noqa: E731
-    else:
-        uu = None if u is None else np.asarray(u, float)
-        fun = lambda t, y: dyn.rhs(t, y, uu)  # noqa: E731
-    sol = solve_ivp(fun, (t0, t_end), state0, method=method, rtol=rtol, atol=atol,
-                    t_eval=t_eval, max_step=max_step)
-    y = sol.y.T.copy()
-    for k, tk in enumerate(sol.t):
-        dyn._fix_prescribed(tk, y[k])
-    stats = {"integrator": f"scipy {method}", "njev": int(sol.njev), "nlu": int(sol.nlu)}
-    return SimulationResult(sol.t, y[:, :n], y[:, n:], sol.nfev, sol.message, sol.success, stats)
 
 
 def _spd_solve(M, f, q, names=None):

@@ -1,7 +1,7 @@
 """INVDYN: rigid-link inverse kinematics and inverse dynamics along a trajectory.
 
 The nominal motion holds every flexible deformation at zero (eps = 0, rigid
-links; DESIGN.md section 3 INVDYN). The motion is given either as actuator
+links; docs/formulation.md, INVDYN). The motion is given either as actuator
 coordinates e^m(t) or as a tip path p(t); in the latter case the actuator
 coordinates follow from the same transfer functions (KIN):
 

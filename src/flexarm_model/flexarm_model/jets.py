@@ -3,7 +3,7 @@
 A :class:`Jet` holds the value ``v`` (m,), the gradient ``g`` (m, n) and,
 optionally, the Hessian ``H`` (m, n, n) of m functions of the n element
 coordinates. Element deformation functions e = D(x) are written once with
-these operations and give e, De and D^2 e together (DESIGN.md section 3),
+these operations and give e, De and D^2 e together (docs/formulation.md),
 exactly: no finite differences are involved. The operations are the few
 that deformation functions need (dot products, products, quotients, square
 root, atan2), so a leaf element stays as short as its formula.

@@ -75,9 +75,9 @@ class Kinematics:
         self.tol = float(tol)
         self.max_iter = int(max_iter)
         self.backend = _check_backend(backend)
-        self._ce = mech.compiled(mass=False) if self.backend == "compiled" else None
-        self._ang = np.zeros(mech.n_e, dtype=np.bool_)
-        self._ang[mech.idx_angular] = True
+        self.compiled_elements = mech.compiled(mass=False) if self.backend == "compiled" else None
+        self.angular_mask = np.zeros(mech.n_e, dtype=np.bool_)
+        self.angular_mask[mech.idx_angular] = True
         # where each angular deformation takes its turn count from: q index, -1 rigid (0), -2 last value
         qpos = {int(k): i for i, k in enumerate(np.concatenate((mech.idx_m, mech.idx_eps)))}
         rigid = set(int(k) for k in mech.idx_o)
@@ -93,15 +93,15 @@ class Kinematics:
     def reset(self, x=None, q=None):
         """Restart the predictor from x (default: the reference configuration)."""
         m = self.mech
-        self._x = (m.x0 if x is None else np.asarray(x, float)).copy()
-        self._q = np.zeros(m.n_q) if q is None else np.asarray(q, float).copy()
-        self._DF = None
-        self._e_last = np.zeros(m.n_e)
-        if self._ce is not None:
+        self.x_last = (m.x0 if x is None else np.asarray(x, float)).copy()
+        self.q_last = np.zeros(m.n_q) if q is None else np.asarray(q, float).copy()
+        self.DF_last = None
+        self.e_last = np.zeros(m.n_e)
+        if self.compiled_elements is not None:
             if getattr(self, "_pattern", None) is None:
                 self._pattern = constraint_pattern(m)
-            self._fac = kernels.new_factors(len(m.idx_c), *self._pattern)
-        self._have_lu = False
+            self.lu_factors = kernels.new_factors(len(m.idx_c), *self._pattern)
+        self.lu_valid = False
 
     def solve(self, q, q_dot=None, second=True, positions_only=False):
         """Solve x = F(q); DF; and, with ``q_dot``, x_dot and (D^2F q_dot) q_dot.
@@ -121,21 +121,21 @@ class Kinematics:
         if q.shape != (m.n_q,):
             raise ValueError(f"q has shape {q.shape}, expected ({m.n_q},) = mechanism.n_q")
         x = self.predict(q)
-        if self._ce is not None:
+        if self.compiled_elements is not None:
             return self._solve_compiled(x, q, q_dot, positions_only)
         target = self._target
         target[m.n_o:] = q
         idx_sel, idx_c = m.idx_sel, m.idx_c
         it = 0
         want_second = second and q_dot is not None
-        ce = self._ce
+        ce = self.compiled_elements
         while True:
             if ce is not None:
                 e, De, _ = ce(x, self._zero)
                 jets = None
             else:
                 e, De, jets = m.deformations(x, second=False)
-            self._unwrap(e, q)
+            self.unwrap(e, q)
             r = e[idx_sel] - target
             res = float(np.max(np.abs(r))) if r.size else 0.0
             A = De[np.ix_(idx_sel, idx_c)]
@@ -153,7 +153,7 @@ class Kinematics:
         if want_second and ce is None:
             # recompute with Hessians at the converged configuration
             e, De, jets = m.deformations(x, second=True)
-            self._unwrap(e, q)
+            self.unwrap(e, q)
         res_ = KinematicResult()
         res_.q = q.copy()
         res_.x, res_.e, res_.De, res_.jets, res_.lu = x, e, De, jets, lu
@@ -176,19 +176,42 @@ class Kinematics:
                 res_.D2F_qdqd = None
         else:
             res_.x_dot = res_.D2F_qdqd = None
-        self._x, self._q, self._DF = x, q.copy(), DF
-        self._e_last = e
+        self.x_last, self.q_last, self.DF_last = x, q.copy(), DF
+        self.e_last = e
         return res_
 
     def seed_from(self, other):
         """Take another workspace's last solution as this one's predictor (read only)."""
-        self._x, self._q, self._DF = other._x.copy(), other._q.copy(), other._DF
-        self._e_last = other._e_last.copy()
+        self.x_last, self.q_last = other.x_last.copy(), other.q_last.copy()
+        self.DF_last = other.DF_last
+        self.e_last = other.e_last.copy()
+
+    def predictor_state(self):
+        """The workspace as the compiled plant kernels take it (copies, but the LU factors).
+
+        Returns
+        -------
+        tuple
+            ``(x_last, q_last, DF_last, e_last, lu_factors, [lu_valid])``: the last
+            solution that predicts the next one, the sparse LU factors of A and whether
+            they belong to that solution (a one-element bool array the kernel updates).
+        """
+        if self.DF_last is None:
+            self.solve(self.q_last.copy(), second=False)
+        return (self.x_last.copy(), self.q_last.copy(), self.DF_last.copy(), self.e_last.copy(),
+                self.lu_factors, np.array([self.lu_valid]))
+
+    def restore(self, state):
+        """Take a :meth:`predictor_state` tuple that a kernel advanced as the last solution."""
+        x, q, DF, e, _, valid = state
+        self.unwrap(e, q)
+        self.x_last, self.q_last, self.DF_last, self.e_last = x, q, DF, e
+        self.lu_valid = bool(valid[0])
 
     def predict(self, q):
         """Newton predictor for q: x_last + DF_last (q - q_last), after continuation
         steps when q is more than ``max_jump`` away from the last solution."""
-        dq = q - self._q
+        dq = q - self.q_last
         jump = float(np.abs(dq).max()) if q.size else 0.0
         if not jump <= self.max_jump:  # also catches nan and inf
             if not np.all(np.isfinite(q)):
@@ -199,15 +222,15 @@ class Kinematics:
                     f"q = {np.array2string(q, precision=6)} is {jump:.3g} (m or rad) away from the "
                     f"last solution: more than {self.max_continuation} continuation steps; solve "
                     f"intermediate configurations first")
-            if self._DF is None:
-                self.solve(self._q.copy(), second=False)  # DF at the start of the continuation
-            q_start = self._q.copy()
+            if self.DF_last is None:
+                self.solve(self.q_last.copy(), second=False)  # DF at the start of the continuation
+            q_start = self.q_last.copy()
             for k in range(1, n):
                 self.solve(q_start + (k / n) * (q - q_start), second=False)
-            dq = q - self._q
-        if self._DF is None:
-            return self._x.copy()
-        return self._x + self._DF @ dq
+            dq = q - self.q_last
+        if self.DF_last is None:
+            return self.x_last.copy()
+        return self.x_last + self.DF_last @ dq
 
     def raise_failure(self, status, it, res, worst, q, x, De=None):
         """Raise the error that a compiled KIN status stands for."""
@@ -226,27 +249,27 @@ class Kinematics:
 
     def commit(self, x, q, DF, e):
         """Record a converged solution as the next predictor's base."""
-        self._have_lu = True
-        self._unwrap(e, q)
-        self._x, self._q, self._DF = x, q.copy(), DF
-        self._e_last = e
+        self.lu_valid = True
+        self.unwrap(e, q)
+        self.x_last, self.q_last, self.DF_last = x, q.copy(), DF
+        self.e_last = e
 
     def _solve_compiled(self, x, q, q_dot, positions_only=False):
         m = self.mech
         qd = self._zero[:m.n_q] if q_dot is None else np.asarray(q_dot, float)
-        have = self._have_lu
-        self._have_lu = False  # the factors are overwritten; valid again only on success
+        have = self.lu_valid
+        self.lu_valid = False  # the factors are overwritten; valid again only on success
         status, it, res, worst, e, De, DF, xd, z = kernels.kinematics_solve(
-            x, q, qd, m.dim, self._ce.table, m.idx_sel, m.idx_c, m.n_o, self._ang,
-            self.tol, self.max_iter, self._fac, have, positions_only)
+            x, q, qd, m.dim, self.compiled_elements.table, m.idx_sel, m.idx_c, m.n_o,
+            self.angular_mask, self.tol, self.max_iter, self.lu_factors, have, positions_only)
         if status != kernels.KIN_OK:
             self.raise_failure(status, it, res, worst, q, x, De)
         if positions_only:
             # factors from an earlier configuration or an intermediate iterate still serve
             # chord iterations; the last DF stays as the predictor's slope
-            self._have_lu = have or it > 0
-            self._unwrap(e, q)
-            self._x, self._q, self._e_last = x, q.copy(), e
+            self.lu_valid = have or it > 0
+            self.unwrap(e, q)
+            self.x_last, self.q_last, self.e_last = x, q.copy(), e
             r = KinematicResult()
             r.q, r.x, r.e, r.De, r.jets, r.lu = q.copy(), x, e, None, None, None
             r.DF = r.x_dot = r.D2F_qdqd = None
@@ -261,10 +284,10 @@ class Kinematics:
         r.D2F_qdqd = None if q_dot is None else z
         return r
 
-    def _unwrap(self, e, q):
+    def unwrap(self, e, q):
         """Keep angular deformations continuous: inputs at their target turn, others near the last value."""
         for k, src in self._ang_src:
-            ref = q[src] if src >= 0 else (0.0 if src == -1 else self._e_last[k])
+            ref = q[src] if src >= 0 else (0.0 if src == -1 else self.e_last[k])
             e[k] += TWO_PI * round((ref - e[k]) / TWO_PI)
 
     def _factor(self, A, q, x):

@@ -27,7 +27,7 @@ M0, C0, K0 and G0 are analytic: D^2F follows from A z_jk = -((D^2 D) DF_j) DF_k
 with the exact element Hessians (jets) at the KIN solution, and
 D^2Phi = D^2W (DF, DF) + W_x D^2F. The D^3Phi term of K0N is the only
 numerical derivative: central differences of (D^2Phi q0_dot) q0_dot with
-respect to q (DESIGN.md allows it), needed only when q0_dot != 0.
+respect to q (the formulation allows it, docs/formulation.md), needed only when q0_dot != 0.
 """
 import re
 

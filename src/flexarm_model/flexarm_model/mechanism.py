@@ -1,4 +1,4 @@
-"""Assembly of nodes and elements into a mechanism (DESIGN.md section 3, partition).
+"""Assembly of nodes and elements into a mechanism (docs/formulation.md, partition).
 
 A :class:`Mechanism` is built once (``add_*`` then :meth:`Mechanism.finalize`)
 and is never mutated by the algorithms (STYLE.md: model versus data).

@@ -6,14 +6,16 @@ Ordinary Differential Equations II, sec. IV.8) in one compiled call
 (:func:`flexarm_model.kernels.plant_rhs`): no Python per step. It applies where
 :attr:`Dynamics.compiled_plant_ok` holds (compiled backend, prescribed inputs only
 :class:`~flexarm_model.dynamics.Hold`) and the input u is constant;
-:func:`flexarm_model.dynamics.simulate` with ``method="Radau"`` uses it there. The
+:func:`flexarm_model.simulation.simulate` with ``method="Radau"`` uses it there. The
 tolerances mean what they mean for ``scipy.integrate.solve_ivp(method="Radau")``: the
 local error estimate, RMS over the components of err / (atol + rtol |y|), stays below 1.
 """
 import numpy as np
 
 from . import kernels
+from .dynamics import CompiledPlant
 from .errors import ConvergenceError
+from .results import SimulationResult
 
 #: Jacobian reuse threshold (RADAU5's THET): J is recomputed after an accepted step only
 #: when its Newton contraction exceeded this. A finite-difference Jacobian costs 2 n_q
@@ -136,7 +138,6 @@ def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=
         coordinate) at a state the step size control could not avoid: the error of
         :meth:`Dynamics.rhs` at that state.
     """
-    from .dynamics import CompiledPlant, SimulationResult
     if not dyn.compiled_plant_ok:
         raise ValueError("the compiled Radau integrator needs the compiled backend and "
                          "prescribed inputs that are all Hold (locked actuators); use "
@@ -199,19 +200,19 @@ def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=
     if not 0 <= thet < 1:
         raise ValueError(f"thet must be in [0, 1), got {thet!r}")
 
-    dyn._fix_prescribed(t0, state0)
+    dyn.fix_prescribed(t0, state0)
     # seat the KIN predictor at q0 (continuation for a far start is done here, in Python)
     dyn.kin.solve(state0[:n].copy(), second=False)
     plant = CompiledPlant(dyn)
     plant.set_input(uu)
-    ws = plant._ws()
+    ws = plant.workspace()
     frozen = np.zeros(2 * n, dtype=np.bool_)
     frozen[dyn.idx_p] = True
     frozen[n + dyn.idx_p] = True
     status, t, Y, stats, t_stop, y_fail, pst = kernels.radau5_plant(
         state0, t0, t_end, te, dense, rtol, atol_v, h1, max_step, int(max_steps), frozen,
-        thet, kappa, plant.u, TABLEAU, ws, plant._consts)
-    plant._commit(ws)  # the last successful plant evaluation: the next predictor
+        thet, kappa, plant.u, TABLEAU, ws, plant.constants)
+    plant.commit(ws)  # the last successful plant evaluation: the next predictor
     if status == kernels.RADAU_OK:
         message, success = "The solver successfully reached the end of the integration interval.", True
     elif status == kernels.RADAU_PLANT_FAILED:

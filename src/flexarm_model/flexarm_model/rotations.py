@@ -1,6 +1,6 @@
 """Euler parameters (unit quaternions) and planar rotations.
 
-Conventions (DESIGN.md section 3): a rotational node carries
+Conventions (docs/formulation.md): a rotational node carries
 ``lam = (l0, l1, l2, l3)`` with ``R(lam) = (l0^2 - v.v) I + 2 v v^T + 2 l0 [v x]``
 and ``v = (l1, l2, l3)``; the normalization ``lam.lam = 1`` is imposed as a
 rigid deformation of the node. ``R(lam)`` is a homogeneous quadratic form in
@@ -105,7 +105,7 @@ def frame_from_axis(e_x, e_y_hint=None):
     """Orthonormal frame (columns e_x, e_y, e_z) with e_x along ``e_x``.
 
     ``e_y`` is taken from ``e_y_hint`` (Gram-Schmidt) or, when absent, from
-    the global axis with the smallest component along e_x (DESIGN.md 3).
+    the global axis with the smallest component along e_x (docs/formulation.md).
     """
     ex = np.asarray(e_x, dtype=float)
     ex = ex / np.linalg.norm(ex)

@@ -1,4 +1,4 @@
-"""Piecewise-LTI gain schedule along a plan (paper eq. 19-23, DESIGN.md section 3).
+"""Piecewise-LTI gain schedule along a plan (paper eq. 19-23, docs/formulation.md).
 
 Linearization times (the midpoint rule). The motion time T is divided into
 n equal intervals and model i is linearized at the midpoint of interval i,

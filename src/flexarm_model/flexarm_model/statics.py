@@ -1,4 +1,4 @@
-"""STATIC: equilibrium under gravity, loads and given inputs (DESIGN.md section 3).
+"""STATIC: equilibrium under gravity, loads and given inputs (docs/formulation.md).
 
 At rest (q_dot = 0) eq. 13 reduces to ``0 = h(q) + B u``. With the actuator
 coordinates e^m held, Newton on the flexible coordinates solves

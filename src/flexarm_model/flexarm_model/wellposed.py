@@ -1,4 +1,4 @@
-"""Well-posedness check of a mechanism (DESIGN.md section 3, partition).
+"""Well-posedness check of a mechanism (docs/formulation.md, partition).
 
 A mechanism is well posed when dim x^c = dim e^o + dim e^m + dim eps^m and
 the square constraint Jacobian A = dD^(o,m,eps)/dx^c is regular. The SVD

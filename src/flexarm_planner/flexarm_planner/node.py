@@ -1,8 +1,8 @@
-"""The planner node: the nominal trajectory and the set-point stream (shell over :mod:`.core`).
+"""The planner node: the nominal trajectory and the set-point stream (a shell over the plan table).
 
 At start-up the planner plans the model's task (straight tip line A -> B with
 a trapezoidal velocity profile, paper Fig. 5; rigid-link inverse kinematics
-and INVDYN, :func:`flexarm_planner.core.plan_table`) and publishes the whole
+and INVDYN, :func:`flexarm_model.plan_table.plan_table`) and publishes the whole
 plan once. Then it follows the simulation clock and streams the set-point of
 each instant.
 
@@ -36,10 +36,13 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from . import cdr, core
-from .messages import (CLOCK, NAMESPACE, NOMINAL_TIP, QOS_LATCHED, QOS_STREAM, SETPOINT,
-                       TRAJECTORY, point_msg, setpoint_msg, stamp_ns, trajectory_msg)
-from .node_util import FlexarmNode, declare, run_node
+from flexarm_model.plan_table import plan_table
+from flexarm_model.timebase import period_ns
+from flexarm_ros import cdr
+from flexarm_ros.topics import (CLOCK, NAMESPACE, NOMINAL_TIP, QOS_LATCHED, QOS_STREAM, SETPOINT,
+                                TRAJECTORY)
+from flexarm_ros.messages import point_msg, setpoint_msg, stamp_ns, trajectory_msg
+from flexarm_ros.node import FlexarmNode, declare, run_node
 
 
 class PlannerNode(FlexarmNode):
@@ -77,13 +80,13 @@ class PlannerNode(FlexarmNode):
                                  f"task.{name}")
         task.update(A=list(A), B=list(B), duration=duration, t_acc=t_acc, tip=tip)
         self.task = task
-        self.table = core.plan_table(m, task, core.period_ns(self.rate_hz))
+        self.table = plan_table(m, task, period_ns(self.rate_hz))
         self.counts = {"trajectory": 0, "setpoint": 0, "nominal_tip": 0}
         self.pub_traj = self.create_publisher(JointTrajectory, TRAJECTORY, QOS_LATCHED)
         self.pub_sp = self.create_publisher(JointState, SETPOINT, QOS_STREAM)
         self.pub_tip = self.create_publisher(PointStamped, NOMINAL_TIP, QOS_STREAM)
         # the streams go out as serialized bytes from fixed templates, /clock comes in raw
-        # (flexarm_planner.cdr); plain messages if a codec fails its self-check
+        # (flexarm_ros.cdr); plain messages if a codec fails its self-check
         log = self.get_logger()
         self._enc_sp = cdr.make(cdr.JointStateCodec, self.table.names, logger=log)
         self._enc_tip = cdr.make(cdr.PointStampedCodec, self.frame_id, logger=log)

@@ -5,7 +5,7 @@ with a fixed-step method (:meth:`flexarm_model.Dynamics.step`: L-stable
 TR-BDF2 by default, or RK4) over one control
 period with u held (zero-order hold). The state is ``[q, q_dot]`` with
 q = (e^m, eps^m). Time is an integer step count times the period in ns
-(:mod:`flexarm_planner.core`), passed in, never read from a clock: the same
+(:mod:`flexarm_model.timebase`), passed in, never read from a clock: the same
 calls give the same bits, whether the core runs in a ROS node or in the
 in-process closed loop (:mod:`flexarm_bringup.closed_loop`).
 """
@@ -16,7 +16,7 @@ from scipy.linalg import eigh
 
 from flexarm_model import Dynamics, Kinematics, static_equilibrium
 from flexarm_model.integrators import jacobian_fd, rk4_stable_step
-from flexarm_planner.core import to_s
+from flexarm_model.timebase import to_s
 
 #: RK4 substeps are sized to RK4_SAFETY times the stability limit at the start.
 RK4_SAFETY = 0.7

@@ -72,14 +72,14 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 from geometry_msgs.msg import PointStamped
 
-from flexarm_planner import cdr
-from flexarm_planner.core import period_ns, to_ns, to_s
-from flexarm_planner.messages import (CLOCK, DELTA_U, JOINT_STATES, NAMESPACE, QOS_LATCHED,
-                                      QOS_STATUS, QOS_STREAM, SIM_STATUS, TIP, TRAJECTORY,
-                                      BadMessage, point_msg, table_from_trajectory, time_msg)
-from flexarm_planner.node_util import FlexarmNode, accept, declare, reject, run_node
+from flexarm_ros import cdr
+from flexarm_model.timebase import period_ns, to_ns, to_s
+from flexarm_ros.topics import (CLOCK, DELTA_U, JOINT_STATES, NAMESPACE, QOS_LATCHED, QOS_STATUS,
+                                QOS_STREAM, SIM_STATUS, TIP, TRAJECTORY)
+from flexarm_ros.messages import BadMessage, point_msg, table_from_trajectory, time_msg
+from flexarm_ros.node import FlexarmNode, accept, declare, reject, run_node
 from . import core
-from .messages import DeltaUReader, joint_state_msg
+from flexarm_ros.joint_states import DeltaUReader, joint_state_msg
 
 MODES = ("lockstep", "realtime")
 #: Longest wait (s) for every known joint_states/delta_u endpoint to match (controller_present).
@@ -165,7 +165,7 @@ class SimNode(FlexarmNode):
 
         self.names = tuple(m.input_names) + tuple(m.flexible_names)
         # the streams go out as serialized bytes from fixed templates, du comes in raw
-        # (flexarm_planner.cdr); None: a codec failed its self-check, plain messages
+        # (flexarm_ros.cdr); None: a codec failed its self-check, plain messages
         log = self.get_logger()
         self._enc_js = cdr.make(cdr.JointStateCodec, self.names, logger=log)
         self._enc_tip = cdr.make(cdr.PointStampedCodec, self.frame_id, logger=log)

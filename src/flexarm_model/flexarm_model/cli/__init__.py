@@ -6,10 +6,14 @@ Each subcommand lives in its own small module exposing
   ``set_defaults(func=run)``;
 * ``run(args) -> int``: do the work, print, return the exit status.
 
-Adding a subcommand is one line in :data:`SUBCOMMANDS` (a module name,
-relative to this package or absolute). Modules are imported when the parser
-is built, so they must import heavy or optional dependencies (rclpy via
-``flexarm_bringup``) lazily inside ``run``. Nothing here imports ROS code.
+The library's own subcommands are listed in :data:`SUBCOMMANDS`. Other
+installed packages add theirs through the entry-point group
+``flexarm.commands`` (:data:`ENTRY_POINT_GROUP`): each entry point names a
+module with the same two functions (flexarm_bringup registers ``run`` and
+``study`` that way), so ``flexarm --help`` lists what is installed and this
+package never imports the ROS packages. Modules are imported when the parser
+is built, so they must import heavy or optional dependencies lazily inside
+``run``.
 
 Errors a user can cause (a bad model file, a non-convergent solve, a missing
 file, a bad argument) print ``flexarm: error: <message>`` to stderr and exit
@@ -17,6 +21,7 @@ with status 2, without a traceback.
 """
 import argparse
 import importlib
+import importlib.metadata
 import sys
 
 from ..errors import ModelError, ConvergenceError, TrajectoryError
@@ -26,8 +31,6 @@ SUBCOMMANDS = [
     ".info",
     ".static",
     ".simulate",
-    ".run",
-    ".study",
     ".modes",
     ".linearize",
     ".invdyn",
@@ -38,6 +41,9 @@ USER_ERRORS = (ModelError, ConvergenceError, TrajectoryError, FileNotFoundError,
                IsADirectoryError, PermissionError, ValueError)
 
 PROG = "flexarm"
+
+#: Entry-point group through which installed packages add subcommands.
+ENTRY_POINT_GROUP = "flexarm.commands"
 
 
 class CommandError(Exception):
@@ -71,7 +77,24 @@ def build_parser():
     for name in SUBCOMMANDS:
         module = importlib.import_module(name, __package__)
         module.register(sub)
+    for module in installed_commands():
+        module.register(sub)
     return parser
+
+
+def installed_commands():
+    """Subcommand modules registered by installed packages (group ``flexarm.commands``),
+    sorted by entry-point name. A module that fails to import is reported on stderr in
+    one line and left out, so that one broken package does not break the command line."""
+    modules = []
+    eps = sorted(importlib.metadata.entry_points(group=ENTRY_POINT_GROUP), key=lambda e: e.name)
+    for ep in eps:
+        try:
+            modules.append(ep.load())
+        except Exception as exc:  # a broken plug-in must not break ``flexarm --help``
+            print(f"{PROG}: warning: subcommand {ep.name!r} ({ep.value}) is not available: "
+                  f"{type(exc).__name__}: {exc}", file=sys.stderr)
+    return modules
 
 
 def error(message):
@@ -88,6 +111,8 @@ def main(argv=None):
     argv : list of str, optional
         Arguments without the program name (default ``sys.argv[1:]``).
     """
+    from ..threads import single_threaded_blas
+    single_threaded_blas()
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

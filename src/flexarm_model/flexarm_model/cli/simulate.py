@@ -83,7 +83,8 @@ def register(subparsers):
 
 
 def run(args):
-    from ..dynamics import Dynamics, Hold, simulate
+    from ..dynamics import Dynamics, Hold
+    from ..simulation import simulate
     from ..kinematics import Kinematics
     from ..statics import static_equilibrium
     from . import CommandError

@@ -2,7 +2,7 @@
 
 The actuator coordinates e^m are held at their reference values (0, the
 geometry of the model file) unless given with ``--e NAME=VALUE``; Newton on
-the flexible coordinates gives eps (DESIGN.md STATIC), and the actuator
+the flexible coordinates gives eps (docs/formulation.md, STATIC), and the actuator
 forces u that hold the configuration (N or N m, dual to e^m, eq. 11-12).
 """
 from .common import add_model_argument, add_json_argument, load, print_json, named, fmt_vec

@@ -1,4 +1,4 @@
-"""Planar and spatial beam elements (DESIGN.md section 3).
+"""Planar and spatial beam elements (docs/formulation.md).
 
 Deformations use only the chord and unit vectors of the nodal frames, hence
 are invariant under rigid motion. The elongation carries the second-order
@@ -35,7 +35,7 @@ class _BeamMass:
     Optional rotary inertia of the section, lumped half at each end: with
     rhoIy, rhoIz (kg m) the section's mass moments per length, the kinetic
     energy of the end frames is (l0/4) (rhoIz |e_y_dot|^2 + rhoIy |e_z_dot|^2)
-    (second-moment form, DESIGN.md mass), appended as mass coordinates
+    (second-moment form, docs/formulation.md, mass), appended as mass coordinates
     (e_y^p, e_z^p, e_y^q, e_z^q); planar: rhoI with (l0/4) rhoI phi_dot^2 per end.
     """
 
@@ -141,7 +141,7 @@ class PlanarBeam(_BeamMass, Element):
 
 
 class SpatialBeam(_BeamMass, Element):
-    """Spatial beam with six deformations (DESIGN.md section 3).
+    """Spatial beam with six deformations (docs/formulation.md).
 
     e1 = l - l0 + (2 e3^2 + e3 e4 + 2 e4^2 + 2 e5^2 + e5 e6 + 2 e6^2) / (30 l0);
     e2 = l0 (e_z^p.e_y^q - e_y^p.e_z^q) / 2 (torsion);

@@ -1,4 +1,4 @@
-"""Hinge elements between two frame nodes (DESIGN.md section 3)."""
+"""Hinge elements between two frame nodes (docs/formulation.md)."""
 import numpy as np
 
 from ..jets import Jet, atan2, concat

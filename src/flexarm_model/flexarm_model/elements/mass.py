@@ -1,4 +1,4 @@
-"""Lumped masses and nodal inertias as mass coordinates (DESIGN.md section 3).
+"""Lumped masses and nodal inertias as mass coordinates (docs/formulation.md).
 
 Each mass element maps its node coordinates to mass coordinates w with a
 constant mass matrix M_w; the kinetic energy is w_dot^T M_w w_dot / 2.

@@ -31,7 +31,8 @@ import sys
 
 import numpy as np
 
-NS_PER_S = 1_000_000_000
+from flexarm_model.timebase import NS_PER_S
+
 #: Set to False (before the nodes are made) to make them use ordinary messages only.
 ENABLED = True
 #: Encapsulation header of little-endian plain CDR.

@@ -1,4 +1,4 @@
-"""ROS-free core of the planner: the plan table that the nodes exchange.
+"""The plan table that the nodes exchange (ROS-free; the planner node publishes it).
 
 The planner computes the nominal trajectory once (straight-line tip motion,
 inverse kinematics and rigid-link INVDYN, :func:`flexarm_model.invdyn.plan_task`)
@@ -18,29 +18,7 @@ node and in the in-process closed loop, so the loops agree bit for bit.
 """
 import numpy as np
 
-NS_PER_S = 1_000_000_000
-
-
-def to_ns(t):
-    """Seconds (float) -> integer nanoseconds, rounded to the nearest."""
-    return int(round(float(t) * NS_PER_S))
-
-
-def to_s(t_ns):
-    """Integer nanoseconds -> seconds (float), the one conversion used everywhere."""
-    return int(t_ns) / NS_PER_S
-
-
-def period_ns(rate_hz):
-    """Control period (integer ns) of a rate (Hz); the rate must give a whole number of ns."""
-    rate_hz = float(rate_hz)
-    if not (np.isfinite(rate_hz) and rate_hz > 0):
-        raise ValueError(f"rate must be positive and finite, got {rate_hz} Hz")
-    dt_ns = NS_PER_S / rate_hz
-    if abs(dt_ns - round(dt_ns)) > 1e-6 * dt_ns or round(dt_ns) < 1:
-        raise ValueError(f"rate {rate_hz} Hz does not give a whole number of nanoseconds "
-                         f"per period ({dt_ns} ns)")
-    return int(round(dt_ns))
+from .timebase import NS_PER_S, to_ns, to_s
 
 
 class Setpoint:
@@ -194,7 +172,7 @@ class PlanTable:
         INVDYN), so every node that starts from the same table gets the same
         plan, bit for bit, wherever the table came from.
         """
-        from flexarm_model.invdyn import Plan
+        from .invdyn import Plan
         if tuple(mech.input_names) != self.names:
             raise ValueError(f"plan actuators {list(self.names)} differ from the model's "
                              f"{list(mech.input_names)}")
@@ -243,7 +221,7 @@ def plan_table(mech, task, dt_ns):
     flexarm_model.TrajectoryError
         Unreachable, singular or otherwise infeasible task (the message says where).
     """
-    from flexarm_model.invdyn import plan_task
+    from .invdyn import plan_task
     plan = plan_task(mech, task, dt=to_s(dt_ns))
     table = PlanTable.from_plan(plan, mech.input_names)
     # The profile's last sample still carries the deceleration (e_dd = -a at t = T), and

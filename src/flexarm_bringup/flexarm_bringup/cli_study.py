@@ -9,9 +9,8 @@ and prints the table. The runner lives in flexarm_bringup and is imported
 only when the command runs.
 """
 import argparse
-import importlib
 
-from .common import nonnegative as _nonnegative, positive as _positive
+from flexarm_model.cli.common import nonnegative as _nonnegative, positive as _positive
 
 
 def register(subparsers):
@@ -39,9 +38,9 @@ def register(subparsers):
 
 
 def run(args):
-    from . import CommandError
+    from flexarm_model.cli import CommandError
     try:
-        study = importlib.import_module("flexarm_bringup.study")
+        from . import study as study
     except ImportError as exc:
         raise CommandError(f"flexarm study needs the flexarm node packages (flexarm_bringup, "
                            f"flexarm_sim, flexarm_control, flexarm_planner): {exc}") from None

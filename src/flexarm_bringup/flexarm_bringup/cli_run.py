@@ -7,9 +7,8 @@ output directory gets the bag and summary.json. ROS 2 (rclpy) is imported
 only when the command runs, so the rest of ``flexarm`` works without it.
 """
 import argparse
-import importlib
 
-from .common import nonnegative as _nonnegative, positive as _positive
+from flexarm_model.cli.common import nonnegative as _nonnegative, positive as _positive
 
 
 def register(subparsers):
@@ -57,11 +56,11 @@ def register(subparsers):
 
 
 def run(args):
-    from . import CommandError
+    from flexarm_model.cli import CommandError
     if args.n_points < 1:
         raise CommandError(f"--n-points must be >= 1, got {args.n_points}")
     try:
-        bringup = importlib.import_module("flexarm_bringup.run")
+        from . import run as bringup
     except ImportError as exc:
         raise CommandError(f"flexarm run needs ROS 2 (rclpy) and the flexarm node packages: "
                            f"{exc}") from None

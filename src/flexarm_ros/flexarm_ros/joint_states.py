@@ -13,7 +13,7 @@ in ``effort`` only, one entry per actuator (names = actuator names, or empty
 for the model order), stamped with the stamp of the measurement it answers.
 
 The nodes publish these streams as serialized bytes from fixed templates and
-take them raw (:mod:`flexarm_planner.cdr`); :meth:`JointStateReader.read_raw`
+take them raw (:mod:`flexarm_ros.cdr`); :meth:`JointStateReader.read_raw`
 and :meth:`DeltaUReader.read_raw` read a message of the expected layout at
 fixed offsets and hand anything else to rclpy's deserializer and the same
 checks as :meth:`JointStateReader.read` and :func:`parse_delta_u`.
@@ -23,8 +23,8 @@ import math
 import numpy as np
 from sensor_msgs.msg import JointState
 
-from flexarm_planner import cdr
-from flexarm_planner.messages import BadMessage, stamp_ns, time_msg
+from flexarm_ros import cdr
+from flexarm_ros.messages import BadMessage, stamp_ns, time_msg
 
 
 def joint_state_msg(names, meas, frame_id=""):

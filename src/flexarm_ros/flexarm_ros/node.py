@@ -11,6 +11,8 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from flexarm_model.threads import single_threaded_blas
+
 
 class FlexarmNode(Node):
     """rclpy Node with an optional *lean* mode for many nodes in one process.
@@ -151,7 +153,9 @@ def run_node(make_node, args=None, finished=None):
     The executor is rclpy's EventsExecutor, or the SingleThreadedExecutor if
     the environment variable ``FLEXARM_EXECUTOR`` is ``single``. Either way it
     spins with a 0.1 s timeout (never without one, see :func:`make_executor`).
+    BLAS is limited to one thread (:func:`flexarm_model.threads.single_threaded_blas`).
     """
+    single_threaded_blas()
     rclpy.init(args=args)
     node = None
     status = 0
