@@ -2,7 +2,7 @@
 """Benchmarks of the ROS 2 node suite (issue 4), written to bench/out/ros.json.
 
 For each model (default: ``paper_manipulator`` and the small test model
-``test/ros/models/flex2.yaml``) and a 500 Hz control rate:
+``test/support/models/flex2.yaml``) and a 500 Hz control rate:
 
 1. ``in_process``: the closed loop of the three cores without ROS
    (:func:`flexarm_bringup.closed_loop.run_closed_loop`): the plant's own cost.

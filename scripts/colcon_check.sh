@@ -67,7 +67,7 @@ set +u   # colcon's setup scripts read unset variables
 . "$work/install/setup.bash"
 set -u
 
-pkgs=(flexarm_model flexarm_planner flexarm_sim flexarm_control flexarm_bringup)
+pkgs=(flexarm_model flexarm_ros flexarm_planner flexarm_sim flexarm_control flexarm_bringup)
 python3_bin="$venv/bin/python"
 "$python3_bin" - "$work/install" "${pkgs[@]}" <<'PY' || fail "ament index"
 import os, sys
@@ -84,7 +84,7 @@ for dep in ("rclpy", "sensor_msgs", "trajectory_msgs", "rosgraph_msgs"):
     assert dep in known, f"{dep} is not in the ament index (is the venv on AMENT_PREFIX_PATH?)"
 PY
 
-model="$repo/test/ros/models/flex2.yaml"
+model="$repo/test/support/models/flex2.yaml"
 check_exe() {   # pkg exe "log line that says it started"
   local pkg=$1 exe=$2 ready=$3 path="$work/install/$1/lib/$1/$2" out="$work/$2.out"
   [ -x "$path" ] || fail "$path is missing or not executable"

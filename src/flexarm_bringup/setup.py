@@ -27,5 +27,9 @@ setup(
             'run = flexarm_bringup.cli_run',
             'study = flexarm_bringup.cli_study',
         ],
+        # fixtures for rclpy integration tests against the nodes (docs/testing.md)
+        'pytest11': [
+            'flexarm = flexarm_bringup.testing',
+        ],
     },
 )

@@ -12,7 +12,7 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from flexarm_ros import cdr  # noqa: E402
-from flexarm_ros.messages import BadMessage, time_msg# noqa: E402
+from flexarm_ros.messages import BadMessage, time_msg  # noqa: E402
 from flexarm_ros.joint_states import (DeltaUReader, JointStateReader, delta_u_msg,  # noqa: E402
                                   parse_delta_u)
 

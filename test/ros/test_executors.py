@@ -15,7 +15,7 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from conftest import FLEX2, REPO, fresh_domain_id  # noqa: E402
+from paths import FLEX2, REPO, fresh_domain_id  # noqa: E402
 
 pytestmark = pytest.mark.ros
 

@@ -14,7 +14,7 @@ from flexarm_ros.messages import (BadMessage, stamp_ns, table_from_trajectory,  
                                   time_msg, trajectory_msg)
 from flexarm_ros.joint_states import JointStateReader, delta_u_msg, parse_delta_u  # noqa: E402
 
-from conftest import FLEX2  # noqa: E402
+from paths import FLEX2  # noqa: E402
 
 ACT = ["e1", "e2"]
 KNOWN = ACT + ["upper.bending_q", "fore.bending_q"]

@@ -3,7 +3,7 @@
 Each case runs the closed loop of the same three cores that the ROS nodes
 wrap (:mod:`flexarm_bringup.closed_loop`: planner table, simulator core,
 PD core), lock-step in one Python loop, which is bit-for-bit what
-``flexarm run`` does through ROS (test/ros checks that) but without the
+``flexarm run`` does through ROS (test/bringup/test_closed_loop.py checks that) but without the
 message overhead, so the whole study takes a couple of minutes.
 
 Cases (one table row each; the baseline is the paper's set-up: flexible

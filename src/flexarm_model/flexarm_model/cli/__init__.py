@@ -64,8 +64,9 @@ class _Parser(argparse.ArgumentParser):
         raise _ArgumentError(f"{sub + ': ' if sub else ''}{message} ({hint})")
 
 
-def build_parser():
-    """The top-level parser with every registered subcommand."""
+def build_parser(plugins=True):
+    """The top-level parser with the library's subcommands and, with ``plugins``, those of
+    the installed packages (:func:`installed_commands`)."""
     parser = _Parser(
         prog=PROG,
         description="Nonlinear finite-element models of manipulators with flexible links "
@@ -77,8 +78,9 @@ def build_parser():
     for name in SUBCOMMANDS:
         module = importlib.import_module(name, __package__)
         module.register(sub)
-    for module in installed_commands():
-        module.register(sub)
+    if plugins:
+        for module in installed_commands():
+            module.register(sub)
     return parser
 
 
@@ -113,7 +115,11 @@ def main(argv=None):
     """
     from ..threads import single_threaded_blas
     single_threaded_blas()
-    parser = build_parser()
+    if argv is None:
+        argv = sys.argv[1:]
+    # the library's own subcommands need no other package: leave the plug-ins unloaded
+    own = {name.lstrip(".") for name in SUBCOMMANDS}
+    parser = build_parser(plugins=not (argv and argv[0] in own))
     try:
         args = parser.parse_args(argv)
     except _ArgumentError as exc:

@@ -1,6 +1,6 @@
 """``flexarm study``: one row per comparison case, study.json / study.md written.
 
-Runs on the small planar ROS test model (test/ros/models/flex2.yaml, 0.1 s task) so
+Runs on the small planar ROS test model (test/support/models/flex2.yaml, 0.1 s task) so
 that all 13 rows take seconds; the paper's table is in docs/results.md (from a real
 ``flexarm study`` run).
 """

@@ -7,7 +7,6 @@ was computed from the bag read back.
 import json
 import subprocess
 
-import numpy as np
 import pytest
 from scipy.io import loadmat
 

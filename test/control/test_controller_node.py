@@ -11,10 +11,10 @@ from sensor_msgs.msg import JointState  # noqa: E402
 
 from flexarm_control.core import PDCore, build_schedule  # noqa: E402
 from flexarm_control.node import ControllerNode  # noqa: E402
-from flexarm_ros.messages import stamp_ns, time_msg# noqa: E402
+from flexarm_ros.messages import stamp_ns, time_msg  # noqa: E402
 from flexarm_planner.node import PlannerNode  # noqa: E402
 
-from conftest import FLEX2  # noqa: E402
+from paths import FLEX2  # noqa: E402
 from harness import Probe, is_latched, is_reliable  # noqa: E402
 
 pytestmark = pytest.mark.ros

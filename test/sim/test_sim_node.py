@@ -20,13 +20,13 @@ from sensor_msgs.msg import JointState  # noqa: E402
 
 from flexarm_bringup.closed_loop import run_closed_loop  # noqa: E402
 from flexarm_control.node import ControllerNode  # noqa: E402
-from flexarm_ros.messages import stamp_ns# noqa: E402
+from flexarm_ros.messages import stamp_ns  # noqa: E402
 from flexarm_planner.node import PlannerNode  # noqa: E402
 from flexarm_sim.core import SimCore, initial_state  # noqa: E402
 from flexarm_ros.joint_states import delta_u_msg  # noqa: E402
 from flexarm_sim.node import SimNode  # noqa: E402
 
-from conftest import FLEX2  # noqa: E402
+from paths import FLEX2  # noqa: E402
 from harness import Probe, Responder, is_latched, is_reliable, zero_du  # noqa: E402
 
 pytestmark = pytest.mark.ros

@@ -11,10 +11,10 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 
 from flexarm_model import TrajectoryError  # noqa: E402
-from flexarm_ros.messages import stamp_ns, table_from_trajectory, time_msg# noqa: E402
+from flexarm_ros.messages import stamp_ns, table_from_trajectory, time_msg  # noqa: E402
 from flexarm_planner.node import PlannerNode  # noqa: E402
 
-from conftest import FLEX2  # noqa: E402
+from paths import FLEX2  # noqa: E402
 from harness import Probe, is_latched, is_reliable  # noqa: E402
 
 pytestmark = pytest.mark.ros

@@ -1,5 +1,5 @@
 """The paper's task end to end, in-process (the cores the ROS nodes wrap; bit-for-bit the
-lock-step ROS loop, test/ros/test_closed_loop.py): the closed loop converges.
+lock-step ROS loop, test/bringup/test_closed_loop.py): the closed loop converges.
 
 Task (paper_manipulator.yaml, docs/paper-arm.md): straight tip line A -> B in 2 s with a
 trapezoidal profile, initial disturbances de2 = -0.01 m, de3 = -0.005 rad, 13

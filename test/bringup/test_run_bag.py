@@ -20,7 +20,7 @@ from flexarm_bringup.closed_loop import LoopSetup  # noqa: E402
 from flexarm_bringup.run import RunOptions, run_task  # noqa: E402
 from flexarm_model.models import load_model  # noqa: E402
 
-from conftest import FLEX2, REPO, fresh_domain_id  # noqa: E402
+from paths import FLEX2, REPO, fresh_domain_id  # noqa: E402
 
 pytestmark = pytest.mark.ros
 TOPICS = {"/flexarm/trajectory", "/flexarm/setpoint", "/flexarm/nominal_tip",

@@ -367,7 +367,8 @@ def test_material_with_G_and_rectangle_with_shear():
 ])
 def test_bad_material_or_shape(material, shape, field, what):
     text = SPATIAL_TUBE.replace("MATERIAL", f"material: {material}").replace("SHAPE", shape)
-    with pytest.raises(ModelError, match=rf"<string>: elements\[0\] 'beam': field '{re.escape(field)}': .*{what}"):
+    expected = rf"<string>: elements\[0\] 'beam': field '{re.escape(field)}': .*{what}"
+    with pytest.raises(ModelError, match=expected):
         load_string(text)
 
 
@@ -380,7 +381,7 @@ def test_material_needs_a_shape():
 def test_docs_complete_example_loads():
     """The complete example of docs/model-files.md is a valid model (examples are tests)."""
     from pathlib import Path
-    doc = (Path(__file__).resolve().parents[1] / "docs" / "model-files.md").read_text()
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "model-files.md").read_text()
     section = doc.split("## A complete example", 1)[1]
     text = section.split("```yaml\n", 1)[1].split("```", 1)[0]
     mech = load_string(text, "docs/model-files.md")

@@ -22,13 +22,14 @@ from std_srvs.srv import Trigger  # noqa: E402
 from flexarm_bringup.closed_loop import LoopSetup  # noqa: E402
 from flexarm_control.node import ControllerNode  # noqa: E402
 from flexarm_model.models import load_model  # noqa: E402
-from flexarm_ros.messages import stamp_ns# noqa: E402
+from flexarm_ros.messages import stamp_ns  # noqa: E402
 from flexarm_planner.node import PlannerNode  # noqa: E402
 from flexarm_sim.node import SimNode  # noqa: E402
 
 from flexarm_ros import cdr  # noqa: E402
 
-from conftest import FLEX2, REPO, Ros  # noqa: E402
+from paths import FLEX2, REPO  # noqa: E402
+from flexarm_bringup.testing import RosSession as Ros  # noqa: E402
 from harness import Probe  # noqa: E402
 
 pytestmark = pytest.mark.ros

@@ -9,7 +9,7 @@ import subprocess
 
 import pytest
 
-from conftest import REPO
+from paths import REPO
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 

@@ -1,0 +1,25 @@
+"""Fixtures shared by the whole suite.
+
+The ROS fixtures (``ros_session``, ``probe``, ``flexarm_nodes``) come from flexarm's own
+pytest plugin, ``flexarm_bringup.testing``, the one users get (docs/testing.md); ``ros``
+is this suite's short name for ``ros_session``. Plain helpers are modules in
+test/support/ (on sys.path through pytest.ini): paths, modelkit, linear_models, harness,
+e2e_util.
+"""
+import numpy as np
+import pytest
+
+import paths  # noqa: F401  (sets the loopback DDS environment before any test runs)
+
+
+@pytest.fixture
+def rng(request):
+    """A generator seeded from the test's node id: reproducible, different per test."""
+    seed = sum(ord(c) * (i + 1) for i, c in enumerate(request.node.nodeid)) % (2 ** 32)
+    return np.random.default_rng(seed)
+
+
+@pytest.fixture
+def ros(ros_session):
+    """A private rclpy context on a leased domain with a SingleThreadedExecutor."""
+    return ros_session
