@@ -92,7 +92,7 @@ class FixedGains:
 
 def fixed_gains_at(mech, table, t=0.0, beta=0.8, bandwidth_ratio=0.5):
     """Eq. 20-23 gains from one linearization at time t of the plan (default: at rest at A)."""
-    lm = linearize_plan(mech, table.to_plan(mech), float(t))
+    lm = linearize_plan(mech, table, float(t))
     omega, _, _ = assign_bandwidths(lm, bandwidth_ratio)
     M0ee = lm.M0[:mech.n_m, :mech.n_m]
     beta = np.broadcast_to(np.asarray(beta, float), (mech.n_m,))

@@ -10,6 +10,7 @@ module only evaluates the control law at a time that is passed in.
 """
 import numpy as np
 
+from flexarm_model.schedule import gain_schedule
 from flexarm_model.timebase import to_s
 
 
@@ -26,8 +27,10 @@ def build_schedule(mech, table, n_points=13, beta=0.8):
         Relative damping of the servo loops (paper: 0.7 ... 0.9).
     """
     validate_settings(n_points, beta)
-    from flexarm_model.schedule import gain_schedule
-    return gain_schedule(mech, table.to_plan(mech), n_points=int(n_points), beta=float(beta))
+    if tuple(mech.input_names) != table.names:
+        raise ValueError(f"plan actuators {list(table.names)} differ from the model's "
+                         f"{list(mech.input_names)}")
+    return gain_schedule(mech, table, n_points=int(n_points), beta=float(beta))
 
 
 def validate_settings(n_points, beta):

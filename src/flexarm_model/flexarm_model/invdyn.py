@@ -221,8 +221,14 @@ class Plan:
 
     def nominal(self, t):
         """(q0, q0_dot, q0_dd) at time t (s): actuator values from :meth:`sample`, eps = 0."""
-        e, ed, edd, _, _ = self.sample(t)
+        e, ed, edd = self.nominal_actuators(t)
         return _q_rigid(self.mech, e), _q_rigid(self.mech, ed), _q_rigid(self.mech, edd)
+
+    def nominal_actuators(self, t):
+        """(e0, e0_dot, e0_dd) at time t (s), from :meth:`sample` (what LINEAR needs of a plan,
+        as :meth:`flexarm_model.plan_table.PlanTable.nominal_actuators` gives it too)."""
+        e, ed, edd, _, _ = self.sample(t)
+        return e, ed, edd
 
     def sample(self, t):
         """Nominal (e, e_dot, e_dd, u0, y0) at time t (s), clamped to [0, duration].
@@ -242,9 +248,7 @@ class Plan:
             e, ed, edd, u0, y0, _ = self._evaluator.at(tc, self.e[j], self.e_dot[j],
                                                        self.e_dd[j], tc - self.t[j])
         else:
-            e, ed, edd = _hermite5(self.t[k], self.t[k + 1], self.e[k], self.e_dot[k],
-                                   self.e_dd[k], self.e[k + 1], self.e_dot[k + 1],
-                                   self.e_dd[k + 1], tc)
+            e, ed, edd = interpolate_samples(self.t, self.e, self.e_dot, self.e_dd, tc)
             u0, y0 = invdyn_actuators(self.mech, e, ed, edd, tip=self.tip, dyn=self._workspace())
         if t != tc:  # at rest beyond the ends
             ed, edd = np.zeros_like(ed), np.zeros_like(edd)
@@ -257,6 +261,30 @@ class Plan:
         if self._dyn is None:
             self._dyn = Dynamics(self.mech)
         return self._dyn
+
+
+def interpolate_samples(t, e, e_dot, e_dd, time):
+    """(e, e_dot, e_dd) at ``time`` (s) from samples at times ``t`` (N,), quintic Hermite.
+
+    The one interpolation of a sampled nominal motion between its samples, used by
+    :class:`Plan` and :class:`flexarm_model.plan_table.PlanTable` alike. Outside
+    [t[0], t[-1]] the motion is at rest at the first or last sample (rates zero).
+    """
+    time = float(time)
+    if not np.isfinite(time):
+        raise ValueError(f"sample time must be finite, got {time}")
+    tc = min(max(time, t[0]), t[-1])
+    k = int(np.clip(np.searchsorted(t, tc) - 1, 0, len(t) - 2))
+    e_, ed, edd = _hermite5(t[k], t[k + 1], e[k], e_dot[k], e_dd[k], e[k + 1], e_dot[k + 1],
+                            e_dd[k + 1], tc)
+    if time != tc:  # at rest beyond the ends
+        ed, edd = np.zeros_like(ed), np.zeros_like(edd)
+    return e_, ed, edd
+
+
+def rigid_coordinates(mech, e):
+    """q with the actuator coordinates e and every flexible coordinate zero (eps = 0)."""
+    return _q_rigid(mech, e)
 
 
 def _hermite5(t0, t1, e0, v0, a0, e1, v1, a1, t):

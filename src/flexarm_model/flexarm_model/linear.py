@@ -35,6 +35,7 @@ import numpy as np
 from scipy.linalg import eig, eigh
 
 from .dynamics import Dynamics
+from .invdyn import rigid_coordinates
 
 ZERO_EIG = 1e-6
 """Eigenvalues below this fraction of the largest are rigid-body (zero) modes."""
@@ -457,8 +458,14 @@ def _d_convective(dyn, q0, qd, h):
 
 
 def linearize_plan(mech, plan, t, full=True, dyn=None):
-    """Linearize about the nominal of a :class:`~flexarm_model.invdyn.Plan` at time t (s)."""
-    q0, qd, qdd = plan.nominal(t)
+    """Linearize about the nominal of a plan at time t (s), eps = 0.
+
+    ``plan`` is anything with ``nominal_actuators(t) -> (e0, e0_dot, e0_dd)``: the plan
+    table the nodes exchange (:class:`~flexarm_model.plan_table.PlanTable`) or an INVDYN
+    :class:`~flexarm_model.invdyn.Plan`.
+    """
+    e, ed, edd = plan.nominal_actuators(t)
+    q0, qd, qdd = (rigid_coordinates(mech, v) for v in (e, ed, edd))
     return linearize(mech, q0, qd, qdd, full=full, t=float(t), dyn=dyn)
 
 

@@ -18,6 +18,7 @@ node and in the in-process closed loop, so the loops agree bit for bit.
 """
 import numpy as np
 
+from .invdyn import interpolate_samples, plan_task
 from .timebase import NS_PER_S, to_ns, to_s
 
 
@@ -165,22 +166,21 @@ class PlanTable:
         return Setpoint(t_ns, self.e[k].copy(), self.e_dot[k].copy(), self.e_dd[k].copy(),
                         self.u0[k].copy(), y0)
 
-    def to_plan(self, mech, tip="tip"):
-        """A :class:`flexarm_model.invdyn.Plan` with exactly these samples (for LINEAR).
+    @property
+    def duration(self):
+        """Time of the last sample (s): the plan is at rest from here on."""
+        return float(self.t[-1])
 
-        The plan interpolates between the samples (quintic Hermite, then
-        INVDYN), so every node that starts from the same table gets the same
-        plan, bit for bit, wherever the table came from.
+    def nominal_actuators(self, t):
+        """(e0, e0_dot, e0_dd) at time t (s) for LINEAR and the gain schedule.
+
+        Quintic Hermite interpolation of (e, e_dot, e_dd) between the samples
+        (:func:`flexarm_model.invdyn.interpolate_samples`, the same as an INVDYN
+        :class:`~flexarm_model.invdyn.Plan` uses), at rest beyond the ends: every node
+        that holds the same table gets the same nominal, bit for bit, wherever the table
+        came from.
         """
-        from .invdyn import Plan
-        if tuple(mech.input_names) != self.names:
-            raise ValueError(f"plan actuators {list(self.names)} differ from the model's "
-                             f"{list(mech.input_names)}")
-        n_y = len(mech.nodes[mech.outputs[tip]].index) if tip in mech.outputs else 0
-        N = len(self.t_ns)
-        y0 = self.y0[:, :n_y].copy() if self.y0 is not None else np.zeros((N, n_y))
-        return Plan(mech, self.t, self.e.copy(), self.e_dot.copy(), self.e_dd.copy(),
-                    self.u0.copy(), y0, np.zeros((N, n_y)), tip)
+        return interpolate_samples(self.t, self.e, self.e_dot, self.e_dd, t)
 
     def same_samples(self, other):
         """True if names, times, e, e_dot, e_dd and u0 are identical (what the trajectory
@@ -221,7 +221,6 @@ def plan_table(mech, task, dt_ns):
     flexarm_model.TrajectoryError
         Unreachable, singular or otherwise infeasible task (the message says where).
     """
-    from .invdyn import plan_task
     plan = plan_task(mech, task, dt=to_s(dt_ns))
     table = PlanTable.from_plan(plan, mech.input_names)
     # The profile's last sample still carries the deceleration (e_dd = -a at t = T), and

@@ -168,8 +168,11 @@ def gain_schedule(mech, plan, n_points=13, beta=0.8, bandwidth_ratio=0.5, omega=
     Parameters
     ----------
     mech : Mechanism
-    plan : Plan
-        Rigid-link nominal (INVDYN).
+    plan : PlanTable or Plan
+        Rigid-link nominal: the plan table the nodes exchange
+        (:class:`~flexarm_model.plan_table.PlanTable`, as the controller gets it) or an
+        INVDYN :class:`~flexarm_model.invdyn.Plan`; anything with ``duration`` and
+        ``nominal_actuators(t)``.
     n_points : int
         Number of linearization points (paper: 13).
     beta : float or array_like (n_m,)
