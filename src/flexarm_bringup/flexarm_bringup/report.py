@@ -425,7 +425,7 @@ def summary_rows(s):
 
 # ---------------------------------------------------------------------- a run's outputs
 def write_run_outputs(out_dir, bag_path, mech, table, schedule, rate_hz, band_m=1e-3,
-                      window_s=0.5, say=None):
+                      window_s=0.5, say=None, namespace="flexarm"):
     """What ``flexarm run`` leaves besides the bag: metrics, .mat, plots.
 
     Reads the bag back (:meth:`RunData.from_bag`), computes :func:`run_metrics`,
@@ -453,7 +453,7 @@ def write_run_outputs(out_dir, bag_path, mech, table, schedule, rate_hz, band_m=
         out["linear_models"] = str(mat)
         out["sampled_loop_radius"] = schedule_loop_radii(schedule, 1.0 / float(rate_hz)).tolist()
     say("reading the bag back for the metrics and plots ...")
-    data = RunData.from_bag(bag_path)
+    data = RunData.from_bag(bag_path, namespace=namespace)
     motion_end_s = table.end_ns / NS_PER_S
     y_s = static_target(mech, data.t, data.e0)
     out.update(run_metrics(data, mech, motion_end_s, band_m, window_s, y_s=y_s))

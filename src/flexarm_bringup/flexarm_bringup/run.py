@@ -39,11 +39,13 @@ from flexarm_planner.node import PlannerNode
 from flexarm_planner.node_util import EXECUTORS, make_executor, matched  # noqa: F401
 from flexarm_sim.node import SimNode
 from .bagio import read_bag
+from .isolation import ForeignWatch, Isolation
 from .recorder import BagRecorder
 
 
-def topic_list(namespace=topics.NAMESPACE):
-    """(absolute topic, message class, QoS) of every flexarm topic."""
+def topic_list(namespace=topics.NAMESPACE, clock=topics.CLOCK):
+    """(absolute topic, message class, QoS) of every flexarm topic (``clock``: the clock
+    topic, /clock unless remapped, :class:`flexarm_bringup.isolation.Isolation`)."""
     ns = "/" + namespace.strip("/")
     rel = [(topics.TRAJECTORY, JointTrajectory, QOS_LATCHED),
            (topics.SETPOINT, JointState, QOS_STREAM),
@@ -52,8 +54,7 @@ def topic_list(namespace=topics.NAMESPACE):
            (topics.TIP, PointStamped, QOS_STREAM),
            (topics.DELTA_U, JointState, QOS_STREAM),
            (topics.SIM_STATUS, DiagnosticArray, QOS_STATUS)]
-    return [(f"{ns}/{name}", cls, qos) for name, cls, qos in rel] + [(topics.CLOCK, Clock,
-                                                                      QOS_STREAM)]
+    return [(f"{ns}/{name}", cls, qos) for name, cls, qos in rel] + [(clock, Clock, QOS_STREAM)]
 
 
 class RunOptions:
@@ -96,6 +97,11 @@ class RunOptions:
         Lean nodes (:class:`flexarm_planner.node_util.FlexarmNode`): no parameter
         services, type description services or QoS-event handlers in this
         process, which roughly halves rclpy's cost per step (default True).
+    domain : int or None
+        ROS domain id (``--domain``); None: a free one, locked for the run
+        (:mod:`flexarm_bringup.isolation`).
+    namespace : str or None
+        Namespace of the nodes (``--namespace``); None: ``/flexarm``.
     executor : {'events', 'single'}
         ``events`` (default): rclpy's EventsExecutor (``rclpy.experimental``; C++,
         single-threaded: every callback runs in the spinning thread), several times
@@ -121,6 +127,8 @@ class RunOptions:
         self.start_timeout_s = 300.0
         self.executor = "events"
         self.lean = True
+        self.domain = None
+        self.namespace = None
         for k, v in kw.items():
             if not hasattr(self, k):
                 raise TypeError(f"unknown run option {k!r}")
@@ -182,39 +190,45 @@ def run_task(opts, progress=print, domain_id=None):
     progress : callable(str) or None
         Receives progress lines.
     domain_id : int, optional
-        ROS domain (default: ROS_DOMAIN_ID or 0).
+        ROS domain (default: ``opts.domain``, else a free one, see
+        :func:`isolate`).
 
     Returns
     -------
     RunResult
     """
     say = progress or (lambda s: None)
+    iso = isolate(opts, domain_id)        # first: a bad --namespace writes nothing
     out_dir = Path(opts.out) if opts.out else default_out_dir(opts.model)
     out_dir.mkdir(parents=True, exist_ok=True)
     bag_path = out_dir / "bag"
     if bag_path.exists():
         raise FileExistsError(f"{bag_path} exists already; choose another --out directory")
     p_over, c_over, s_over = opts.overrides()
+    say(iso.describe())
     ctx = rclpy.Context()
-    init_kw = {} if domain_id is None else {"domain_id": int(domain_id)}
-    rclpy.init(context=ctx, **init_kw)
-    nodes, executor, recorder = [], None, None
+    rclpy.init(context=ctx, domain_id=iso.domain_id)
+    node_kw = {"context": ctx, "namespace": iso.namespace.lstrip("/"),
+               "cli_args": iso.node_args()}
+    nodes, executor, recorder, watch = [], None, None, None
     t_begin = time.monotonic()
     state = "error"
     reason = ""
     try:
         executor = make_executor(opts.executor, ctx)
         lean = bool(opts.lean)
-        recorder = BagRecorder(str(bag_path), topic_list(), context=ctx, lean=lean)
+        recorder = BagRecorder(str(bag_path), topic_list(iso.namespace, iso.clock),
+                               context=ctx, lean=lean)
         nodes.append(recorder)
         executor.add_node(recorder)
         say(f"planning the task of {opts.model!r} ...")
-        planner = PlannerNode(context=ctx, parameter_overrides=p_over, lean=lean)
+        planner = PlannerNode(parameter_overrides=p_over, lean=lean, **node_kw)
         nodes.append(planner)
-        controller = ControllerNode(context=ctx, parameter_overrides=c_over, lean=lean)
+        controller = ControllerNode(parameter_overrides=c_over, lean=lean, **node_kw)
         nodes.append(controller)
-        sim = SimNode(context=ctx, parameter_overrides=s_over, lean=lean)
+        sim = SimNode(parameter_overrides=s_over, lean=lean, **node_kw)
         nodes.append(sim)
+        watch = watch_foreign(recorder, sim, iso)
         for n in (planner, controller, sim):
             executor.add_node(n)
         say(f"plan: {len(planner.table.t_ns)} samples over {planner.table.t[-1]:.4g} s; "
@@ -223,9 +237,10 @@ def run_task(opts, progress=print, domain_id=None):
 
         def ready():
             return (controller.ready and sim.core is not None and sim.controller_present()
-                    and recorder.matched() and recorder.counts[_abs(topics.TRAJECTORY)] >= 1
+                    and recorder.matched()
+                    and recorder.counts[iso.topic(topics.TRAJECTORY)] >= 1
                     and loop_matched(planner, controller, sim))
-        while not ready():
+        while not ready() and not sim.finished:
             if time.monotonic() > deadline:
                 raise RuntimeError(f"the nodes were not ready within {opts.start_timeout_s} s "
                                    f"(schedule: {controller.ready}, sim: {sim.core is not None}, "
@@ -242,7 +257,8 @@ def run_task(opts, progress=print, domain_id=None):
                 say(f"  t = {s['t_s']:.3f} / {s['t_end_s']:.3f} s "
                     f"({100 * s['t_s'] / s['t_end_s']:.0f} %), real-time factor {s['rtf']:.3g}")
         progress_timer = recorder.create_timer(1.0, report_progress)
-        sim.start()
+        if not sim.finished:
+            sim.start()
         spin_until_finished(executor, sim)
         recorder.destroy_timer(progress_timer)
         state, reason = sim.state, sim.reason
@@ -255,12 +271,16 @@ def run_task(opts, progress=print, domain_id=None):
                          or state != "done"))
         while not answered() and time.monotonic() < drain:
             executor.spin_once(timeout_sec=0.05)
-        published = _published(planner, controller, sim)
+        published = _published(planner, controller, sim, iso)
         while any(recorder.counts[t] < n for t, n in published.items()):
             if time.monotonic() > drain:
                 break
             executor.spin_once(timeout_sec=0.05)
         recorded = dict(recorder.counts)
+        watch.check()
+        watch.check_counts(published, recorded)
+        if watch.reason() and state == "done":
+            state, reason = "error", watch.reason()
         sim_summary = sim.summary()
         sched = {"n_points": controller.n_points, "beta": controller.beta,
                  "lowest_constrained_hz": None if lo is None else [float(v) for v in lo]}
@@ -280,20 +300,25 @@ def run_task(opts, progress=print, domain_id=None):
         if executor is not None:
             executor.shutdown()
         rclpy.try_shutdown(context=ctx)
+        iso.release()
     total_wall = time.monotonic() - t_begin
     summary = {"model": str(opts.model), "mode": opts.mode, "rate_hz": opts.rate_hz,
                "executor": opts.executor, "lean": bool(opts.lean),
                "state": state, "reason": reason, "out_dir": str(out_dir),
-               "bag": str(bag_path), "total_wall_s": total_wall}
+               "bag": str(bag_path), "total_wall_s": total_wall,
+               "isolation": iso.record()}
+    if watch is not None and watch.found:
+        summary["foreign_publishers"] = list(watch.found)
     if sim_summary is not None:
         summary.update(summarize(bag_path, table, sim_summary, published, recorded, sched,
-                                 out_of_order))
+                                 out_of_order, iso))
     if sim_summary is not None and artifacts is not None:
         # metrics from the bag read back, linear_models.mat and the plots (report.py)
         from .report import write_run_outputs
         try:
             summary.update(write_run_outputs(out_dir, bag_path, artifacts[0], table,
-                                             artifacts[1], opts.rate_hz, say=say))
+                                             artifacts[1], opts.rate_hz, say=say,
+                                             namespace=iso.namespace))
         except Exception as exc:  # a partial bag of a failed run: keep the summary
             summary["outputs_error"] = f"{type(exc).__name__}: {exc}"
     (out_dir / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
@@ -336,25 +361,56 @@ def spin_until_finished(executor, sim):
             executor.spin_until_future_complete(sim.finished_future, timeout_sec=EVENTS_SPIN_S)
 
 
-def _abs(name, namespace=topics.NAMESPACE):
-    return name if name.startswith("/") else f"/{namespace}/{name}"
+def isolate(opts, domain_id=None):
+    """The :class:`~flexarm_bringup.isolation.Isolation` of a run: ``domain_id`` (the
+    argument of :func:`run_task`), else ``opts.domain``, else a free domain id locked
+    for the run; ``opts.namespace`` or /flexarm."""
+    domain = domain_id if domain_id is not None else opts.domain
+    return Isolation(domain, opts.namespace, default_namespace=topics.NAMESPACE)
 
 
-def _published(planner, controller, sim):
+#: Period (s) of the foreign-publisher check during a run.
+FOREIGN_CHECK_S = 0.25
+
+
+def watch_foreign(node, sim, iso):
+    """A :class:`~flexarm_bringup.isolation.ForeignWatch` of the run's topics, checked every
+    FOREIGN_CHECK_S on a timer of ``node``: a foreign publisher stops the sim with the reason
+    (the run then ends ``error``)."""
+    own = {iso.topic(t): 1 for t in (topics.TRAJECTORY, topics.SETPOINT, topics.NOMINAL_TIP,
+                                     topics.JOINT_STATES, topics.TIP, topics.DELTA_U,
+                                     topics.SIM_STATUS, topics.CLOCK)}
+    watch = ForeignWatch(node, own)
+
+    def tick():
+        if watch.check() and not sim.finished:
+            sim.abort(watch.reason())
+    node.create_timer(FOREIGN_CHECK_S, tick)
+    return watch
+
+
+def _abs(name, iso=None):
+    if iso is not None:
+        return iso.topic(name)
+    return name if name.startswith("/") else f"/{topics.NAMESPACE}/{name}"
+
+
+def _published(planner, controller, sim, iso=None):
     out = {}
     for node in (planner, controller, sim):
         for name, n in node.counts.items():
-            out[_abs(topics.CLOCK if name == "clock" else name)] = n
+            out[_abs(topics.CLOCK if name == "clock" else name, iso)] = n
     return out
 
 
-def summarize(bag_path, table, sim_summary, published, recorded, schedule, out_of_order):
+def summarize(bag_path, table, sim_summary, published, recorded, schedule, out_of_order,
+              iso=None):
     """Headline figures of a run from its bag (read back) and the nodes' counters."""
     data = read_bag(bag_path)
-    js = data.joint.get(_abs(topics.JOINT_STATES))
-    sp = data.joint.get(_abs(topics.SETPOINT))
-    tip = data.point.get(_abs(topics.TIP))
-    y0 = data.point.get(_abs(topics.NOMINAL_TIP))
+    js = data.joint.get(_abs(topics.JOINT_STATES, iso))
+    sp = data.joint.get(_abs(topics.SETPOINT, iso))
+    tip = data.point.get(_abs(topics.TIP, iso))
+    y0 = data.point.get(_abs(topics.NOMINAL_TIP, iso))
     s = {"n_linearizations": schedule["n_points"], "beta": schedule["beta"],
          "lowest_constrained_hz": schedule["lowest_constrained_hz"]}
     if schedule["lowest_constrained_hz"]:
@@ -454,7 +510,9 @@ def main_from_args(args):
                       disturbance=args.disturbance, feedforward=not args.no_feedforward,
                       du_timeout_s=args.du_timeout, executor=args.executor,
                       integrator=getattr(args, "integrator", "trbdf2"),
-                      lean=not getattr(args, "no_lean", False))
+                      lean=not getattr(args, "no_lean", False),
+                      domain=getattr(args, "domain", None),
+                      namespace=getattr(args, "namespace", None))
     quiet = getattr(args, "quiet", False)
     res = run_task(opts, progress=None if quiet else print)
     print(f"flexarm run: {res.summary.get('state')}")

@@ -52,6 +52,12 @@ def register(subparsers):
     p.add_argument("--no-lean", action="store_true",
                    help="give the in-process nodes parameter services and QoS-event warnings "
                         "(slower; by default they are lean, see docs/ros.md)")
+    p.add_argument("--domain", type=_domain, metavar="N",
+                   help="ROS domain id of the run (default: a free one, locked for the run "
+                        "so that concurrent runs never share it; printed and in summary.json)")
+    p.add_argument("--namespace", metavar="NAME",
+                   help="namespace of the nodes and topics (default /flexarm; any other "
+                        "also moves /clock to NAME/clock)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=run)
 
@@ -66,6 +72,16 @@ def run(args):
         raise CommandError(f"flexarm run needs ROS 2 (rclpy) and the flexarm node packages: "
                            f"{exc}") from None
     return bringup.main_from_args(args)
+
+
+def _domain(text):
+    try:
+        d = int(text)
+    except ValueError:
+        d = -1
+    if not 0 <= d <= 232:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a ROS domain id (0..232)")
+    return d
 
 
 def _floats(text):
