@@ -2,7 +2,7 @@
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
-from flexarm_planner.messages import QOS_LATCHED, QOS_STREAM
+from flexarm_planner.messages import QOS_LATCHED, QOS_STATUS_ALL, QOS_STREAM
 
 
 class Probe(Node):
@@ -20,8 +20,10 @@ class Probe(Node):
 
     def listen(self, topic, cls, latched=False):
         self.msgs[topic] = []
+        # latched: a deep reader history (every sample that arrives is kept; a late
+        # joiner still gets only what the publisher keeps, depth 1 for sim_status)
         self._subs[topic] = self.create_subscription(
-            cls, topic, self.msgs[topic].append, QOS_LATCHED if latched else QOS_STREAM)
+            cls, topic, self.msgs[topic].append, QOS_STATUS_ALL if latched else QOS_STREAM)
         return self._subs[topic]
 
     def publisher(self, topic, cls, latched=False):

@@ -9,7 +9,7 @@ simulation time there, ``/clock`` in its ``clock`` field), as
 """
 import struct
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
                                 QosTime)
 from rosbags.rosbag2 import StoragePlugin, Writer
@@ -19,6 +19,8 @@ from flexarm_planner.messages import NS_PER_S
 from flexarm_planner.node_util import FlexarmNode
 
 _CDR_LE, _CDR_BE = b"\x00\x01", b"\x00\x00"
+#: Least history depth of the recorder's subscriptions (:func:`reader_qos`).
+READER_DEPTH = 100
 
 
 def ros_type_name(msg_class):
@@ -60,6 +62,16 @@ def _rosbags_qos(q):
                avoid_ros_namespace_conventions=False)
 
 
+def reader_qos(qos, depth=READER_DEPTH):
+    """The recorder's subscription QoS for publishers offering ``qos``: the same policies
+    with a history of at least ``depth`` (a latched status has depth 1 on the publisher's
+    side, for late joiners; the recorder keeps every sample that arrives between takes)."""
+    if qos.depth >= depth:
+        return qos
+    return QoSProfile(history=qos.history, depth=depth, reliability=qos.reliability,
+                      durability=qos.durability)
+
+
 class BagRecorder(FlexarmNode):
     """A node that writes every message of the given topics to a bag.
 
@@ -90,7 +102,7 @@ class BagRecorder(FlexarmNode):
             self.counts[topic] = 0
             self.out_of_order[topic] = 0
             self.subscriptions_by_topic[topic] = self.create_subscription(
-                cls, topic, self._writer_for(topic, conn), qos, raw=True)
+                cls, topic, self._writer_for(topic, conn), reader_qos(qos), raw=True)
         self.closed = False
 
     def _writer_for(self, topic, conn):

@@ -32,11 +32,18 @@ NAMESPACE = "flexarm"
 QOS_LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-#: Status: latched for late joiners, with a history deep enough that a recorder that is
-#: there from the start gets every state change (published on changes and once a second).
-QOS_STATUS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
+#: Status (the sim's publisher): latched with depth 1, so that a late joiner
+#: (``ros2 topic echo --once``) gets the current status and nothing older. Published on
+#: every change of state or counters (at most every STATUS_MIN_S) and once a second.
+QOS_STATUS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Status for a subscriber that wants every sample (a recorder): compatible with
+#: QOS_STATUS, a deeper history on the reader's side, so that two samples arriving
+#: between two takes are both kept (a late joiner still gets only the newest).
+QOS_STATUS_ALL = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                            reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: Streams at the control rate: reliable with a deep history (measured lossless at
 #: 0.5-1 kHz with depth 100, lossy with depth 10; ENVIRONMENT.md).
 QOS_STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
