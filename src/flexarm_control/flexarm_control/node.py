@@ -19,6 +19,14 @@ The joint_states subscription and the delta_u publisher are created only
 once the schedule exists, so a simulator that sees them knows the
 controller can answer.
 
+Bad messages are logged (one line a second) and dropped; a trajectory that
+differs from the one in use while measurements are coming in (within
+``ACTIVE_S``) is ignored (a second plan mid-run); a measurement older than
+the last one is answered and counted. The counters (``joint_states_dropped``,
+``joint_states_out_of_order``, ``trajectory_dropped``, ``trajectory_ignored``)
+are in ``counters`` and in the node's last log line (``message counters:
+...``).
+
 Parameters
 ----------
 model (string, read-only): built-in model name or YAML path (the same as the sim's).
@@ -28,6 +36,8 @@ Changing n_points or beta recomputes the schedule and swaps it in between two
 messages; a setting that is invalid, or for which LINEAR fails, is rejected
 with the reason.
 """
+import time
+
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -37,6 +47,10 @@ from flexarm_planner.messages import (DELTA_U, JOINT_STATES, NAMESPACE, QOS_LATC
 from flexarm_planner.node_util import FlexarmNode, accept, declare, reject, run_node
 from flexarm_sim.messages import JointStateReader, delta_u_msg
 from . import core
+
+#: A trajectory that arrives within this wall time (s) of the last measurement is a second
+#: plan mid-run and is ignored.
+ACTIVE_S = 1.0
 
 
 class ControllerNode(FlexarmNode):
@@ -65,6 +79,10 @@ class ControllerNode(FlexarmNode):
         self.sub_js = None
         self.counts = {"delta_u": 0}
         self.dropped = 0
+        self.counters = {"joint_states_dropped": 0, "joint_states_out_of_order": 0,
+                         "trajectory_dropped": 0, "trajectory_ignored": 0}
+        self._last_js_wall = None
+        self._last_stamp = None
         self.create_subscription(JointTrajectory, TRAJECTORY, self._on_trajectory, QOS_LATCHED)
         self.get_logger().info(f"model {m.name!r}: waiting for the trajectory")
 
@@ -103,7 +121,14 @@ class ControllerNode(FlexarmNode):
         try:
             table = table_from_trajectory(msg, self.mech.input_names)
         except BadMessage as exc:
-            self.get_logger().error(f"trajectory dropped: {exc}")
+            self.count("trajectory_dropped", f"trajectory dropped: {exc}", "error")
+            return
+        if self.table is not None and table.same_samples(self.table):
+            return                  # the same plan again (a restarted planner): nothing new
+        if (self.table is not None and self._last_js_wall is not None
+                and time.monotonic() - self._last_js_wall < ACTIVE_S):
+            self.count("trajectory_ignored", "a different trajectory arrived while "
+                       "measurements are coming in: ignored (a second plan mid-run)")
             return
         try:
             schedule = core.build_schedule(self.mech, table, self.n_points, self.beta)
@@ -132,8 +157,12 @@ class ControllerNode(FlexarmNode):
             t_ns, e, e_dot = self.reader.read_raw(data)
         except BadMessage as exc:
             self.dropped += 1
-            self.get_logger().warn(f"joint_states dropped: {exc}", throttle_duration_sec=1.0)
+            self.count("joint_states_dropped", f"joint_states dropped: {exc}")
             return
+        self._last_js_wall = time.monotonic()
+        if self._last_stamp is not None and t_ns < self._last_stamp:
+            self.count("joint_states_out_of_order")
+        self._last_stamp = t_ns
         du = ctrl.delta_u(t_ns, e, e_dot)
         if self._enc_du is not None:
             self.pub_du.publish(self._enc_du.encode(t_ns, effort=du))

@@ -19,6 +19,9 @@ Publishes
         the nominal tip position y0 (m) at each /clock tick.
 Subscribes
     ``/clock`` rosgraph_msgs/Clock, reliable, depth 100: the simulation time.
+    A message that cannot be read is dropped (``clock_dropped``); a time before
+    the last one is answered and counted (``clock_out_of_order``); both counters
+    are in ``counters`` and in the node's last log line (``message counters: ...``).
 
 Parameters (all read-only: restart the planner to plan another task)
 --------------------------------------------------------------------
@@ -79,6 +82,8 @@ class PlannerNode(FlexarmNode):
         self.task = task
         self.table = core.plan_table(m, task, core.period_ns(self.rate_hz))
         self.counts = {"trajectory": 0, "setpoint": 0, "nominal_tip": 0}
+        self.counters = {"clock_dropped": 0, "clock_out_of_order": 0}
+        self._last_clock = None
         self.pub_traj = self.create_publisher(JointTrajectory, TRAJECTORY, QOS_LATCHED)
         self.pub_sp = self.create_publisher(JointState, SETPOINT, QOS_STREAM)
         self.pub_tip = self.create_publisher(PointStamped, NOMINAL_TIP, QOS_STREAM)
@@ -102,8 +107,11 @@ class PlannerNode(FlexarmNode):
             try:
                 t_ns = stamp_ns(cdr.deserialize(data, Clock).clock)
             except ValueError as exc:
-                self.get_logger().warn(f"/clock dropped: {exc}", throttle_duration_sec=1.0)
+                self.count("clock_dropped", f"/clock dropped: {exc}")
                 return
+        if self._last_clock is not None and t_ns < self._last_clock:
+            self.count("clock_out_of_order")
+        self._last_clock = t_ns
         sp = self.table.sample(t_ns)
         if self._enc_sp is not None:
             self.pub_sp.publish(self._enc_sp.encode(t_ns, sp.e, sp.e_dot, sp.u0))

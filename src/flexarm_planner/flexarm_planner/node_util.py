@@ -35,6 +35,37 @@ class FlexarmNode(Node):
             kwargs["parameter_overrides"] = over
         super().__init__(node_name, **kwargs)
 
+    def count(self, key, text=None, level="warn"):
+        """Add one to the message counter ``key`` (e.g. ``joint_states_dropped``) and, with
+        ``text``, log it with the count so far (throttled to one line a second).
+
+        The counters are in ``self.counters`` and, if any is not zero, in one log line when
+        the node is destroyed (:meth:`counter_line`): what a node without a status topic
+        dropped."""
+        counters = self.__dict__.setdefault("counters", {})
+        n = counters[key] = counters.get(key, 0) + 1
+        if text is not None:
+            getattr(self.get_logger(), level)(f"{text} ({key}: {n} so far)",
+                                              throttle_duration_sec=1.0)
+        return n
+
+    def _has_sim_drops(self):
+        return False
+
+    def counter_line(self):
+        """'message counters: key=n ...' of every counter (``none`` if nothing was counted)."""
+        counters = getattr(self, "counters", {})
+        body = " ".join(f"{k}={v}" for k, v in sorted(counters.items())) or "none"
+        return f"message counters: {body}"
+
+    def destroy_node(self):
+        try:
+            if any(getattr(self, "counters", {}).values()) or self._has_sim_drops():
+                self.get_logger().info(self.counter_line())
+        except Exception:  # noqa: BLE001 - a logger gone at shutdown must not stop the cleanup
+            pass
+        return super().destroy_node()
+
     def declare_model(self):
         """Declare the read-only ``model`` parameter and load the mechanism it names."""
         from flexarm_model.models import load_model

@@ -15,6 +15,7 @@ import numpy as np
 from scipy.linalg import eigh
 
 from flexarm_model import Dynamics, Kinematics, static_equilibrium
+from flexarm_model.errors import ConvergenceError
 from flexarm_model.integrators import jacobian_fd, rk4_stable_step
 from flexarm_planner.core import to_s
 
@@ -22,6 +23,9 @@ from flexarm_planner.core import to_s
 RK4_SAFETY = 0.7
 #: Fixed-step methods of :meth:`flexarm_model.Dynamics.step`.
 INTEGRATORS = ("trbdf2", "rk4")
+#: A step that fails (Newton not converged, a state that is not finite) is redone from
+#: the same state with the substeps times each of these factors in turn.
+SPLIT_FACTORS = (2, 4, 8, 16, 32, 64)
 
 
 class Measurement:
@@ -169,6 +173,10 @@ class SimCore:
         self.names = tuple(mech.input_names) + tuple(mech.flexible_names)
         self.k = 0
         self.saturated_steps = 0
+        #: Steps that had to be split into more substeps (:data:`SPLIT_FACTORS`).
+        self.split_steps = 0
+        #: The largest split factor used so far (1: none).
+        self.max_split = 1
 
     def _limits(self, force_limit):
         if force_limit is None:
@@ -231,8 +239,35 @@ class SimCore:
             raise ValueError(f"u is not finite: {u.tolist()}")
         uc, sat = self.saturate(u)
         self.saturated_steps += sat
-        self.state = self.dyn.step(self.state, uc, self.dt, t=to_s(self.t_ns),
-                                   substeps=self.substeps, method=self.method)
+        self.state = self._step(uc)
         self.u_applied = uc
         self.k += 1
         return uc
+
+    def _step(self, uc):
+        """One period with the substeps; where that fails, split it further (the fast path
+        is the plain step, so a run that never fails is unchanged bit for bit)."""
+        t = to_s(self.t_ns)
+        try:
+            y = self.dyn.step(self.state, uc, self.dt, t=t, substeps=self.substeps,
+                              method=self.method)
+            if np.all(np.isfinite(y)):
+                return y
+            first = "the state is not finite"
+        except (ConvergenceError, np.linalg.LinAlgError, FloatingPointError) as exc:
+            first = str(exc)
+        for f in SPLIT_FACTORS:
+            try:
+                y = self.dyn.step(self.state, uc, self.dt, t=t, substeps=self.substeps * f,
+                                  method=self.method)
+            except (ConvergenceError, np.linalg.LinAlgError, FloatingPointError):
+                continue
+            if np.all(np.isfinite(y)):
+                self.split_steps += 1
+                self.max_split = max(self.max_split, f)
+                return y
+        raise ConvergenceError(
+            f"plant step from t = {t:.6g} s failed ({first}) and also when split into "
+            f"{self.substeps * SPLIT_FACTORS[-1]} substeps; |u| = "
+            f"{float(np.abs(uc).max()):.4g} N or N m, |q_dot| = "
+            f"{float(np.abs(self.state[self.n_q:]).max()):.4g}: the plant state diverged")

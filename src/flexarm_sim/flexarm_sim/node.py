@@ -14,10 +14,15 @@ Publishes
         the measured tip position p_WT (m), frame ``frame_id``.
     ``/clock`` rosgraph_msgs/Clock, reliable, volatile, depth 100:
         the simulation time, once per step (the sim owns time).
-    ``sim_status`` diagnostic_msgs/DiagnosticArray, reliable, transient_local, depth 50:
-        state (waiting / ready / running / done / error), step, time, and the
-        counters: missed, late, stale and dropped du messages, saturated
-        steps, timer overruns, wall time, real-time factor.
+    ``sim_status`` diagnostic_msgs/DiagnosticArray, reliable, transient_local, depth 1:
+        the current state (waiting / ready / running / holding / done / error)
+        and its reason, step, time, and the counters: missed, late, stale and
+        dropped du messages, dropped and ignored trajectories, saturated steps,
+        split steps, watchdog holds, timer overruns, wall time, real-time
+        factor. Published on every change of state, when a counter of dropped
+        or ignored messages changes (at most every ``STATUS_MIN_S``), and once
+        a second while running or holding; depth 1, so a late joiner
+        (``ros2 topic echo --once``) gets the current status.
 Subscribes
     ``trajectory`` trajectory_msgs/JointTrajectory, reliable, transient_local:
         the plan; u0 per sample is the feed-forward, the start e0(0) sets the
@@ -38,7 +43,19 @@ for bit to :func:`flexarm_bringup.closed_loop.run_closed_loop`. No du within
 ``realtime``: a wall-clock timer steps once per period with the newest du
 held; du for t_k not there (delivered to the ``delta_u`` subscription, its
 callback run or not) when the step from t_k starts counts as *missed*, one
-that arrives after that as *late*.
+that arrives after that as *late*. Watchdog: no fresh du (one answering the
+current or an earlier measurement newer than the held one) for
+``watchdog_s`` (wall) makes the sim *hold*: state ``holding`` with the
+reason, the plant frozen at the last step (no more steps; the last
+measurement is published again every ``watchdog_s`` so that a restarted
+controller can answer it). A du answering that measurement resumes the run;
+none within a further ``du_timeout_s`` stops it with an error.
+
+A plant step whose Newton iteration does not converge is redone from the
+same state with 2, 4, ... 64 times the substeps (counted as *split steps*);
+only if that fails too does the run stop with an error, which in real time
+names the missed and late du counts (a closed loop that diverged because its
+du came a period late).
 
 Parameters
 ----------
@@ -50,7 +67,9 @@ initial_disturbance (double[], read-only, m or rad): de^m added to the plan's st
     (default: the model's ``task.initial_disturbance``, else zeros).
 force_limit (double[], N or N m): |u_i| <= limit_i; .inf for no limit.
 feedforward (bool): apply u0 from the plan (false: u = du only).
-du_timeout_s (double, s): lock-step wait for du before stopping with an error.
+du_timeout_s (double, s): lock-step wait for du before stopping with an error; real time:
+    the longest hold of the watchdog before stopping with an error.
+watchdog_s (double, s): real time: no fresh du for this long (wall) holds the plant.
 integrator (string, read-only): fixed-step method, ``trbdf2`` (L-stable, default) or ``rk4``.
 substeps (int, read-only): integrator substeps per period, 0 = automatic (trbdf2: 1;
     rk4: enough for omega_max h <= 2).
@@ -84,9 +103,19 @@ from .messages import DeltaUReader, joint_state_msg
 MODES = ("lockstep", "realtime")
 #: Longest wait (s) for every known joint_states/delta_u endpoint to match (controller_present).
 MATCH_GRACE_S = 2.0
-WAITING, READY, RUNNING, DONE, ERROR = "waiting", "ready", "running", "done", "error"
+WAITING, READY, RUNNING, HOLDING, DONE, ERROR = ("waiting", "ready", "running", "holding",
+                                                 "done", "error")
 _LEVEL = {WAITING: DiagnosticStatus.OK, READY: DiagnosticStatus.OK, RUNNING: DiagnosticStatus.OK,
-          DONE: DiagnosticStatus.OK, ERROR: DiagnosticStatus.ERROR}
+          HOLDING: DiagnosticStatus.WARN, DONE: DiagnosticStatus.OK,
+          ERROR: DiagnosticStatus.ERROR}
+#: Shortest interval (s) between two sim_status messages sent for changed counters.
+STATUS_MIN_S = 0.2
+#: sim_status values (DiagnosticStatus.values keys), in this order.
+STATUS_KEYS = ("state", "mode", "steps", "t_s", "t_end_s", "wall_s", "rtf", "ticks", "missed",
+               "late", "stale", "dropped", "du_received", "trajectories_dropped",
+               "trajectories_ignored", "saturated_steps", "split_steps", "holds", "overruns")
+#: Counters whose change is published at once (at most every STATUS_MIN_S).
+_DROP_KEYS = ("dropped", "stale", "trajectories_dropped", "trajectories_ignored", "holds")
 
 
 def task_disturbance(mech):
@@ -141,7 +170,12 @@ class SimNode(FlexarmNode):
         self.feedforward = declare(self, "feedforward", True,
                                    "apply the planned feed-forward u0 (u = u0 + du)")
         self.du_timeout_s = declare(self, "du_timeout_s", 5.0, "lock-step: longest wait for du "
-                                    "before stopping with an error", "s", low=1e-3, high=3600.0)
+                                    "before stopping with an error; real time: longest "
+                                    "watchdog hold before stopping with an error", "s",
+                                    low=1e-3, high=3600.0)
+        self.watchdog_s = declare(self, "watchdog_s", 0.5, "real time: no fresh du for this "
+                                  "long holds the plant (frozen at the last step)", "s",
+                                  low=1e-3, high=3600.0)
         self.integrator = declare(self, "integrator", "trbdf2", "fixed-step integrator: "
                                   "trbdf2 (L-stable implicit) or rk4", read_only=True)
         if self.integrator not in core.INTEGRATORS:
@@ -193,7 +227,11 @@ class SimNode(FlexarmNode):
         self.finished_future = Future()
         self.counts = {"joint_states": 0, "tip": 0, "clock": 0, "sim_status": 0}
         self.stats = {"du_received": 0, "dropped": 0, "stale": 0, "missed": 0, "late": 0,
-                      "overruns": 0, "ticks": 0, "trajectories_dropped": 0}
+                      "overruns": 0, "ticks": 0, "trajectories_dropped": 0,
+                      "trajectories_ignored": 0, "holds": 0}
+        self._last_du_wall = None      # real time: wall time of the last fresh du
+        self._hold_since = self._last_republish = None
+        self._published_drops = None
         self.held_du = np.zeros(m.n_m)
         self.held_stamp = -1
         self.expect_ns = None
@@ -239,21 +277,28 @@ class SimNode(FlexarmNode):
                 self.feedforward = bool(p.value)
             elif p.name == "du_timeout_s":
                 self.du_timeout_s = float(p.value)
+            elif p.name == "watchdog_s":
+                self.watchdog_s = float(p.value)
             elif p.name == "autostart":
                 self.autostart = bool(p.value)
         return accept()
 
     # ------------------------------------------------------------------ inputs
     def _on_trajectory(self, msg):
-        if self.state in (RUNNING, DONE, ERROR):
+        if self.state in (RUNNING, HOLDING, DONE, ERROR):
+            self.stats["trajectories_ignored"] += 1
             self.get_logger().warn("a new trajectory arrived while the simulation is "
-                                   f"{self.state}: ignored (restart the sim to use it)")
+                                   f"{self.state}: ignored (restart the sim to use it; "
+                                   f"{self.stats['trajectories_ignored']} ignored so far)",
+                                   throttle_duration_sec=1.0)
             return
         try:
             table = table_from_trajectory(msg, self.mech.input_names)
         except BadMessage as exc:
             self.stats["trajectories_dropped"] += 1
-            self.get_logger().error(f"trajectory dropped: {exc}")
+            self.get_logger().error(f"trajectory dropped: {exc} "
+                                    f"({self.stats['trajectories_dropped']} dropped so far)",
+                                    throttle_duration_sec=1.0)
             return
         try:
             state0, u0 = core.initial_state(self.mech, table.e[0], self.disturbance)
@@ -286,7 +331,7 @@ class SimNode(FlexarmNode):
             self.get_logger().debug(f"warm-up step failed: {exc}")
 
     def _on_start(self, request, response):
-        if self.state in (RUNNING, DONE, ERROR):
+        if self.state in (RUNNING, HOLDING, DONE, ERROR):
             response.success = False
             response.message = f"cannot start: the simulation is {self.state}"
             return response
@@ -350,9 +395,15 @@ class SimNode(FlexarmNode):
         # first measurement (_on_delta_u), or after du_timeout_s without it (_supervise):
         # a step never begins before the loop is closed, whatever DDS's matching order
 
+    def abort(self, reason):
+        """End the run now with state ``error`` and ``reason`` (a supervisor's verdict, such
+        as ``flexarm run``'s foreign-publisher check); nothing if it has ended already."""
+        if not self.finished:
+            self._fail(reason)
+
     def _start_timer(self):
         if self._rt_timer is None and self.state == RUNNING:
-            self._last_tick = time.monotonic()
+            self._last_tick = self._last_du_wall = time.monotonic()
             self._rt_timer = self.create_timer(self.core.dt, self._rt_tick)
 
     def _on_delta_u(self, data):
@@ -360,8 +411,11 @@ class SimNode(FlexarmNode):
             t_ns, du = self._du_reader.read_raw(data)
         except BadMessage as exc:
             self.stats["dropped"] += 1
-            self.get_logger().warn(f"delta_u dropped: {exc}", throttle_duration_sec=1.0)
+            self.get_logger().warn(f"delta_u dropped: {exc} ({self.stats['dropped']} dropped "
+                                   f"so far)", throttle_duration_sec=1.0)
             return
+        if self.state == HOLDING and t_ns == self.expect_ns:
+            self._resume()
         if self.state != RUNNING:
             return
         self.stats["du_received"] += 1
@@ -374,12 +428,14 @@ class SimNode(FlexarmNode):
         else:
             if t_ns == self.expect_ns:
                 self.held_du, self.held_stamp = du, t_ns
+                self._last_du_wall = time.monotonic()
                 if self._rt_timer is None:
                     self._start_timer()
             elif t_ns < self.expect_ns:
                 self.stats["late"] += 1
                 if t_ns > self.held_stamp:
                     self.held_du, self.held_stamp = du, t_ns
+                    self._last_du_wall = time.monotonic()
             else:
                 self.stats["stale"] += 1
 
@@ -394,7 +450,8 @@ class SimNode(FlexarmNode):
         try:
             sim.advance(u)
         except Exception as exc:  # noqa: BLE001 - numerical failure: report, do not die
-            self._fail(f"integration failed at t = {to_s(t_k):.6g} s: {exc}")
+            self._fail(f"integration failed at t = {to_s(t_k):.6g} s: {exc}"
+                       + self._miss_note())
             return
         self._publish_measurement()
         if sim.t_ns >= self.end_ns:
@@ -410,12 +467,52 @@ class SimNode(FlexarmNode):
         if self._last_tick is not None and now - self._last_tick > 1.5 * self.core.dt:
             self.stats["overruns"] += 1
         self._last_tick = now
-        self.stats["ticks"] += 1
         if self.held_stamp != self.expect_ns:
             self._take_pending_du()
+            if self.state != RUNNING:
+                return
+        if self.held_stamp != self.expect_ns and now - self._last_du_wall > self.watchdog_s:
+            self._hold(now)
+            return
+        self.stats["ticks"] += 1
         if self.held_stamp != self.expect_ns:
             self.stats["missed"] += 1
         self._advance()
+
+    def _miss_note(self):
+        """Real time with misses: the closed loop ran on du a period old; say how often."""
+        if self.mode != "realtime" or not self.stats["missed"]:
+            return ""
+        s = self.stats
+        return (f"; the closed loop diverged in real time: {s['missed']} of {s['ticks']} steps "
+                f"missed their du ({s['late']} late), each applying a du one period old")
+
+    def _hold(self, now):
+        """Real-time watchdog: freeze the plant at the last step (the safe state) and say so."""
+        self.stats["holds"] += 1
+        self._hold_since = self._last_republish = now
+        if self._rt_timer is not None:
+            self._rt_timer.cancel()
+        last = ("none yet" if self.held_stamp < 0
+                else f"last du stamped t = {to_s(self.held_stamp):.6g} s")
+        self._set_state(HOLDING, (
+            f"real-time watchdog: no fresh delta_u for watchdog_s = {self.watchdog_s:g} s "
+            f"({last}); holding the safe state: plant frozen at t = "
+            f"{to_s(self.core.t_ns):.6g} s, step {self.core.k} (no more steps); a du for "
+            f"that measurement resumes, none within du_timeout_s = {self.du_timeout_s:g} s "
+            f"stops the run"))
+        self.get_logger().warn(self.reason)
+
+    def _resume(self):
+        now = time.monotonic()
+        held = now - self._hold_since
+        self._hold_since = None
+        self._last_du_wall = self._last_tick = now
+        self._set_state(RUNNING, f"running (resumed after holding {held:.3g} s at step "
+                                 f"{self.core.k})")
+        self.get_logger().info(self.reason)
+        if self._rt_timer is not None:
+            self._rt_timer.reset()
 
     def _take_pending_du(self):
         """Handle the delta_u messages that have reached this node's subscription but whose
@@ -479,8 +576,25 @@ class SimNode(FlexarmNode):
                     f"real time: no delta_u for the first measurement within du_timeout_s = "
                     f"{self.du_timeout_s:g} s; the timer starts without it")
                 self._start_timer()
-        if self.state == RUNNING and now - self._last_status >= 1.0:
+        elif self.state == HOLDING:
+            if now - self._hold_since > self.du_timeout_s:
+                self._fail(f"real-time watchdog: no delta_u for {now - self._hold_since:.3g} s "
+                           f"of holding (du_timeout_s = {self.du_timeout_s:g} s; controller "
+                           f"stopped or not answering); stopped at t = "
+                           f"{to_s(self.core.t_ns):.6g} s, step {self.core.k}"
+                           + self._miss_note())
+                return
+            if now - self._last_republish >= self.watchdog_s:
+                self._last_republish = now
+                self._publish_measurement()
+        if self.state in (RUNNING, HOLDING) and now - self._last_status >= 1.0:
             self._publish_status()
+        elif (now - self._last_status >= STATUS_MIN_S
+              and self._drop_counts() != self._published_drops):
+            self._publish_status()
+
+    def _drop_counts(self):
+        return tuple(self.stats[k] for k in _DROP_KEYS)
 
     def _finish(self):
         self.wall_end = time.monotonic()
@@ -525,9 +639,21 @@ class SimNode(FlexarmNode):
                "t_s": t_s, "t_end_s": to_s(self.end_ns) if self.end_ns is not None else None,
                "wall_s": wall, "rtf": t_s / wall if wall > 0 else 0.0,
                "saturated_steps": self.core.saturated_steps if self.core is not None else 0,
+               "split_steps": self.core.split_steps if self.core is not None else 0,
                "published": dict(self.counts)}
         out.update(self.stats)
         return out
+
+    def _has_sim_drops(self):
+        return any(self.stats[k] for k in _DROP_KEYS + ("late", "missed"))
+
+    def counter_line(self):
+        """'message counters: ...' of the sim's drop and timing counters (the last log line)."""
+        keys = ("dropped", "stale", "late", "missed", "trajectories_dropped",
+                "trajectories_ignored", "holds")
+        split = self.core.split_steps if self.core is not None else 0
+        return ("message counters: " + " ".join(f"{k}={self.stats[k]}" for k in keys)
+                + f" split_steps={split}")
 
     def _set_state(self, state, reason):
         self.state, self.reason = state, reason
@@ -535,12 +661,11 @@ class SimNode(FlexarmNode):
 
     def _publish_status(self):
         self._last_status = time.monotonic()
+        self._published_drops = self._drop_counts()
         s = self.summary()
         st = DiagnosticStatus(level=_LEVEL[self.state], name=self.get_fully_qualified_name(),
                               message=f"{self.state}: {self.reason}", hardware_id=self.mech.name)
-        keys = ("state", "mode", "steps", "t_s", "t_end_s", "wall_s", "rtf", "ticks", "missed",
-                "late", "stale", "dropped", "du_received", "saturated_steps", "overruns")
-        st.values = [KeyValue(key=k, value=str(s[k])) for k in keys]
+        st.values = [KeyValue(key=k, value=str(s[k])) for k in STATUS_KEYS]
         msg = DiagnosticArray()
         msg.header.stamp = time_msg(self.core.t_ns if self.core is not None else 0)
         msg.status = [st]
