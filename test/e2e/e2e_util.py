@@ -15,9 +15,17 @@ os.environ.setdefault("ROS_HOME", str(REPO / ".ros_home"))
 _domains = itertools.count()
 
 
+_leases = []
+
+
 def e2e_domain_id():
-    """A ROS domain id in 110..209, away from test/ros's 1..100, spread by pid."""
-    return 110 + (os.getpid() * 7 + next(_domains)) % 100
+    """A ROS domain id that no other process holds, locked for the rest of the session
+    (flexarm_bringup.isolation, the allocator of ``flexarm run``): concurrent test
+    sessions and runs never share one."""
+    from flexarm_bringup.isolation import acquire_domain
+    lease = acquire_domain(hint=next(_domains) * 37)
+    _leases.append(lease)
+    return lease.domain_id
 
 
 def png_ok(path, min_bytes=5000):

@@ -25,11 +25,23 @@ os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE",
 os.environ.setdefault("ROS_HOME", str(REPO / ".ros_home"))
 
 _domains = itertools.count()
+_leases = {}
 
 
 def fresh_domain_id():
-    """A domain id no other test of this session uses (1..100), spread by pid across sessions."""
-    return 1 + (os.getpid() * 13 + next(_domains)) % 100
+    """A domain id that no other process holds: locked (flexarm_bringup.isolation, the
+    allocator of ``flexarm run``) until :func:`release_domain_id` or the end of the session,
+    so that concurrent test sessions and runs never share one."""
+    from flexarm_bringup.isolation import acquire_domain
+    lease = acquire_domain(hint=next(_domains) * 37)
+    _leases[lease.domain_id] = lease
+    return lease.domain_id
+
+
+def release_domain_id(domain_id):
+    lease = _leases.pop(domain_id, None)
+    if lease is not None:
+        lease.release()
 
 
 class Ros:
@@ -73,6 +85,7 @@ class Ros:
             n.destroy_node()
         self.executor.shutdown()
         rclpy.try_shutdown(context=self.context)
+        release_domain_id(self.domain_id)
 
 
 @pytest.fixture

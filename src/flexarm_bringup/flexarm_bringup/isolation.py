@@ -85,11 +85,12 @@ def try_lock_domain(domain_id):
     return DomainLease(domain_id, fd, path)
 
 
-def acquire_domain(first=DOMAIN_FIRST, last=DOMAIN_LAST):
+def acquire_domain(first=DOMAIN_FIRST, last=DOMAIN_LAST, hint=0):
     """Lock a ROS domain id in first..last that no other process holds.
 
-    The search starts at a place spread by the process id (few collisions on the
-    locks themselves) and tries every id once.
+    The search starts at a place spread by the process id and ``hint`` (few
+    collisions on the locks themselves; a test session passes a counter, so that
+    it does not take a just-released id again at once) and tries every id once.
 
     Raises
     ------
@@ -97,7 +98,7 @@ def acquire_domain(first=DOMAIN_FIRST, last=DOMAIN_LAST):
         Every id in the range is held.
     """
     n = last - first + 1
-    start = (os.getpid() * 7919) % n
+    start = (os.getpid() * 7919 + int(hint)) % n
     for k in range(n):
         lease = try_lock_domain(first + (start + k) % n)
         if lease is not None:
