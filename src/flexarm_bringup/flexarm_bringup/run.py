@@ -469,6 +469,10 @@ def format_summary(s):
     """The summary table printed at the end of a run."""
     rows = [("state", s.get("state")), ("model", s.get("model")),
             ("mode", f"{s.get('mode')} at {s.get('rate_hz'):g} Hz")]
+    if s.get("isolation"):
+        iso = s["isolation"]
+        rows.append(("isolation", f"ROS domain {iso['domain_id']}, namespace "
+                                  f"{iso['namespace']}, clock {iso['clock_topic']}"))
 
     def num(key, label, unit="", fmt="{:.4g}"):
         if s.get(key) is not None:
