@@ -1,4 +1,5 @@
 """Small helpers the three flexarm nodes share: described parameters, lean nodes, ``main()``."""
+import math
 import os
 import sys
 import time
@@ -10,6 +11,10 @@ from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallba
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+
+
+#: Shortest interval (s) between two log lines of one message counter (FlexarmNode.count).
+COUNT_LOG_S = 1.0
 
 
 class FlexarmNode(Node):
@@ -45,8 +50,17 @@ class FlexarmNode(Node):
         counters = self.__dict__.setdefault("counters", {})
         n = counters[key] = counters.get(key, 0) + 1
         if text is not None:
-            getattr(self.get_logger(), level)(f"{text} ({key}: {n} so far)",
-                                              throttle_duration_sec=1.0)
+            # throttled per key here: rclpy's throttle is per call site, and one call site
+            # must not change its severity between calls (rclpy raises ValueError)
+            logged = self.__dict__.setdefault("_count_logged", {})
+            now = time.monotonic()
+            if now - logged.get(key, -math.inf) >= COUNT_LOG_S:
+                logged[key] = now
+                line = f"{text} ({key}: {n} so far)"
+                if level == "error":
+                    self.get_logger().error(line)
+                else:
+                    self.get_logger().warn(line)
         return n
 
     def _has_sim_drops(self):
