@@ -39,20 +39,3 @@ def test_the_docs_example_runs_from_the_installed_plugin(tmp_path):
                        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
     assert "1 passed" in r.stdout
-
-
-@pytest.mark.ros
-def test_domain_leases_are_exclusive_across_processes():
-    """A domain id leased here cannot be leased by another process until it is released."""
-    from flexarm_ros.domains import DomainLease
-    with DomainLease(150, 150) as lease:
-        code = ("from flexarm_ros.domains import DomainLease\n"
-                "try:\n    DomainLease(150, 150)\nexcept RuntimeError as e:\n"
-                "    print('taken:', e)\n")
-        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                             timeout=60).stdout
-        assert lease.domain_id == 150 and out.startswith("taken: domain id 150 is in use")
-    out = subprocess.run([sys.executable, "-c", "from flexarm_ros.domains import DomainLease;"
-                          "print(DomainLease(150, 150).domain_id)"],
-                         capture_output=True, text=True, timeout=60).stdout
-    assert out.strip() == "150"

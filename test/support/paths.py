@@ -12,14 +12,22 @@ os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE",
                       str(REPO / "config" / "fastdds_localhost.xml"))
 os.environ.setdefault("ROS_HOME", str(REPO / ".ros_home"))
 
-_leases = []
+_leases = {}
+_hints = iter(range(0, 10**6, 37))
 
 
 def fresh_domain_id():
-    """A ROS domain id that no other process on this machine holds, kept for the rest of this
-    test session (:class:`flexarm_ros.domains.DomainLease`), so two calls never return the
-    same id and a concurrent test session or ``flexarm run`` never shares it."""
-    from flexarm_ros.domains import DomainLease
-    lease = DomainLease(1, 200)
-    _leases.append(lease)
+    """A ROS domain id that no other process on this machine holds, locked until
+    :func:`release_domain_id` or the end of the test session
+    (:func:`flexarm_ros.domains.acquire_domain`, the allocator of ``flexarm run``), so
+    concurrent test sessions and runs never share one."""
+    from flexarm_ros.domains import acquire_domain
+    lease = acquire_domain(hint=next(_hints))
+    _leases[lease.domain_id] = lease
     return lease.domain_id
+
+
+def release_domain_id(domain_id):
+    lease = _leases.pop(domain_id, None)
+    if lease is not None:
+        lease.release()

@@ -5,8 +5,8 @@ suite in an environment with flexarm gets these fixtures without an import:
 
 ``ros_session``
     A :class:`RosSession`: a private rclpy Context on a ROS domain id that no
-    other process on the machine uses meanwhile (:class:`flexarm_ros.domains.
-    DomainLease`), DDS on loopback, an executor, :meth:`RosSession.spin_until`.
+    other process on the machine uses meanwhile (:func:`flexarm_ros.domains.
+    acquire_domain`), DDS on loopback, an executor, :meth:`RosSession.spin_until`.
 ``probe``
     A :class:`Probe` node on that session: records every message of the topics
     it listens to and publishes what a test injects.
@@ -66,10 +66,10 @@ class RosSession:
 
     def __init__(self, executor="single"):
         import rclpy
-        from flexarm_ros.domains import DomainLease
+        from flexarm_ros.domains import acquire_domain
         from flexarm_ros.node import make_executor
         _loopback_environment()
-        self._lease = DomainLease(1, 100)
+        self._lease = acquire_domain()
         self.domain_id = self._lease.domain_id
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=self.domain_id)
@@ -110,7 +110,7 @@ class RosSession:
 
 def _probe_class():
     from rclpy.node import Node
-    from flexarm_ros.topics import QOS_LATCHED, QOS_STREAM
+    from flexarm_ros.topics import QOS_LATCHED, QOS_STATUS_ALL, QOS_STREAM
 
     class Probe(Node):
         """Subscribes to topics and keeps every message; publishes on demand.
@@ -124,10 +124,13 @@ def _probe_class():
             self.msgs, self._subs, self._pubs = {}, {}, {}
 
         def listen(self, topic, cls, latched=False, qos=None):
+            """Record ``topic``; ``latched``: transient_local with a deep reader history
+            (every sample that arrives is kept; a late joiner still gets only what the
+            publisher keeps, e.g. the newest sim_status)."""
             self.msgs[topic] = []
             self._subs[topic] = self.create_subscription(
                 cls, topic, self.msgs[topic].append,
-                qos or (QOS_LATCHED if latched else QOS_STREAM))
+                qos or (QOS_STATUS_ALL if latched else QOS_STREAM))
             return self._subs[topic]
 
         def publisher(self, topic, cls, latched=False, qos=None):

@@ -1,4 +1,5 @@
 """Small helpers the three flexarm nodes share: described parameters, lean nodes, ``main()``."""
+import math
 import os
 import sys
 import time
@@ -12,6 +13,10 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from flexarm_model.threads import single_threaded_blas
+
+
+#: Shortest interval (s) between two log lines of one message counter (FlexarmNode.count).
+COUNT_LOG_S = 1.0
 
 
 class FlexarmNode(Node):
@@ -36,6 +41,46 @@ class FlexarmNode(Node):
                 over.append(Parameter("start_type_description_service", value=False))
             kwargs["parameter_overrides"] = over
         super().__init__(node_name, **kwargs)
+
+    def count(self, key, text=None, level="warn"):
+        """Add one to the message counter ``key`` (e.g. ``joint_states_dropped``) and, with
+        ``text``, log it with the count so far (throttled to one line a second).
+
+        The counters are in ``self.counters`` and, if any is not zero, in one log line when
+        the node is destroyed (:meth:`counter_line`): what a node without a status topic
+        dropped."""
+        counters = self.__dict__.setdefault("counters", {})
+        n = counters[key] = counters.get(key, 0) + 1
+        if text is not None:
+            # throttled per key here: rclpy's throttle is per call site, and one call site
+            # must not change its severity between calls (rclpy raises ValueError)
+            logged = self.__dict__.setdefault("_count_logged", {})
+            now = time.monotonic()
+            if now - logged.get(key, -math.inf) >= COUNT_LOG_S:
+                logged[key] = now
+                line = f"{text} ({key}: {n} so far)"
+                if level == "error":
+                    self.get_logger().error(line)
+                else:
+                    self.get_logger().warn(line)
+        return n
+
+    def _has_sim_drops(self):
+        return False
+
+    def counter_line(self):
+        """'message counters: key=n ...' of every counter (``none`` if nothing was counted)."""
+        counters = getattr(self, "counters", {})
+        body = " ".join(f"{k}={v}" for k, v in sorted(counters.items())) or "none"
+        return f"message counters: {body}"
+
+    def destroy_node(self):
+        try:
+            if any(getattr(self, "counters", {}).values()) or self._has_sim_drops():
+                self.get_logger().info(self.counter_line())
+        except Exception:  # noqa: BLE001 - a logger gone at shutdown must not stop the cleanup
+            pass
+        return super().destroy_node()
 
     def declare_model(self):
         """Declare the read-only ``model`` parameter and load the mechanism it names."""
