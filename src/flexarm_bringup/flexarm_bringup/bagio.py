@@ -10,6 +10,17 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
 NS_PER_S = 1_000_000_000
+MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
+
+
+def marker_array_stamp(raw):
+    """Stamp (ns) of the first marker of a serialized MarkerArray, None if it is empty."""
+    import struct
+    fmt = "<" if bytes(raw[1:2]) == b"\x01" else ">"
+    if struct.unpack_from(fmt + "I", raw, 4)[0] == 0:
+        return None
+    sec, nsec = struct.unpack_from(fmt + "iI", raw, 8)
+    return sec * NS_PER_S + nsec
 
 
 def _stamp(t):
@@ -79,6 +90,7 @@ class BagData:
     point : dict topic -> PointSeries (PointStamped topics)
     trajectory : JointTrajectory message or None (the last one)
     status : list of (stamp_ns, {key: value}, message) of sim_status
+    hardware_id : str or None (sim_status's hardware_id: the sim's model name)
     metadata : dict (the parsed metadata.yaml)
     storage : str (storage identifier)
     """
@@ -91,6 +103,7 @@ def read_bag(path):
     out = BagData()
     out.counts, out.bag_time_ns, out.stamps_ns = {}, {}, {}
     out.joint, out.point, out.trajectory, out.status = {}, {}, None, []
+    out.hardware_id = None
     import yaml
     out.metadata = yaml.safe_load((path / "metadata.yaml").read_text())
     info = out.metadata.get("rosbag2_bagfile_information", {})
@@ -100,9 +113,18 @@ def read_bag(path):
         types = {c.topic: c.msgtype for c in reader.connections}
         for conn, t_bag, raw in reader.messages():
             topic, mtype = conn.topic, conn.msgtype
+            if mtype == MARKER_ARRAY:
+                # counted and stamped from the bytes; read_markers deserializes them
+                st = marker_array_stamp(raw)
+                out.counts[topic] = out.counts.get(topic, 0) + 1
+                out.bag_time_ns.setdefault(topic, []).append(t_bag)
+                out.stamps_ns.setdefault(topic, []).append(t_bag if st is None else st)
+                continue
             msg = ts.deserialize_cdr(raw, mtype)
             clock = mtype == "rosgraph_msgs/msg/Clock"
-            st = _stamp(msg.clock) if clock else _stamp(msg.header.stamp)
+            head = getattr(msg, "header", None)
+            # a type without a header (a topic given to recorder_node): the bag time
+            st = _stamp(msg.clock) if clock else _stamp(head.stamp) if head is not None else t_bag
             out.counts[topic] = out.counts.get(topic, 0) + 1
             out.bag_time_ns.setdefault(topic, []).append(t_bag)
             out.stamps_ns.setdefault(topic, []).append(st)
@@ -115,6 +137,7 @@ def read_bag(path):
             elif mtype == "diagnostic_msgs/msg/DiagnosticArray":
                 for s in msg.status:
                     out.status.append((st, {kv.key: kv.value for kv in s.values}, s.message))
+                    out.hardware_id = s.hardware_id or out.hardware_id
     for topic in types:
         out.counts.setdefault(topic, 0)
     out.types = types

@@ -18,6 +18,8 @@ from rosbags.typesys import Stores, get_typestore
 from flexarm_planner.messages import NS_PER_S
 from flexarm_planner.node_util import FlexarmNode
 
+from .bagio import marker_array_stamp
+
 _CDR_LE, _CDR_BE = b"\x00\x01", b"\x00\x00"
 
 
@@ -27,18 +29,41 @@ def ros_type_name(msg_class):
     return f"{pkg}/msg/{msg_class.__name__}"
 
 
-def raw_stamp_ns(data):
+def raw_stamp_ns(data, offset=0):
     """Integer ns of the leading builtin_interfaces/Time of a CDR message (header.stamp, clock).
 
-    Every message type recorded here starts with a Time (a std_msgs/Header,
-    or rosgraph_msgs/Clock's ``clock``).
+    Every flexarm message type starts with a Time (a std_msgs/Header, or
+    rosgraph_msgs/Clock's ``clock``); ``offset`` (bytes after the 4-byte
+    encapsulation header) skips what comes before it (4 for a sequence of
+    stamped messages: its count).
     """
     kind = bytes(data[0:2])
     fmt = "<iI" if kind == _CDR_LE else ">iI" if kind == _CDR_BE else None
     if fmt is None:
         raise ValueError(f"not a plain CDR message (encapsulation {kind!r})")
-    sec, nsec = struct.unpack_from(fmt, data, 4)
+    sec, nsec = struct.unpack_from(fmt, data, 4 + offset)
     return sec * NS_PER_S + nsec
+
+
+def stamp_reader(type_name):
+    """Function serialized message -> header stamp (ns, or None if it has none) of a type
+    ('pkg/msg/Name'): the leading Time of the flexarm types, the first marker's stamp of a
+    MarkerArray, None for any other type (the caller uses its own clock)."""
+    if type_name == "visualization_msgs/msg/MarkerArray":
+        return marker_array_stamp
+    if type_name in STAMP_FIRST:
+        return raw_stamp_ns
+    return lambda data: None
+
+
+#: Types whose CDR starts with a builtin_interfaces/Time (a std_msgs/Header or the clock).
+STAMP_FIRST = frozenset((
+    "sensor_msgs/msg/JointState", "geometry_msgs/msg/PointStamped",
+    "trajectory_msgs/msg/JointTrajectory", "diagnostic_msgs/msg/DiagnosticArray",
+    "rosgraph_msgs/msg/Clock", "visualization_msgs/msg/Marker",
+    "geometry_msgs/msg/PoseStamped", "geometry_msgs/msg/TransformStamped",
+    "std_msgs/msg/Header", "sensor_msgs/msg/Imu", "nav_msgs/msg/Odometry",
+    "geometry_msgs/msg/WrenchStamped", "geometry_msgs/msg/TwistStamped"))
 
 
 def _rosbags_qos(q):
@@ -90,14 +115,17 @@ class BagRecorder(FlexarmNode):
             self.counts[topic] = 0
             self.out_of_order[topic] = 0
             self.subscriptions_by_topic[topic] = self.create_subscription(
-                cls, topic, self._writer_for(topic, conn), qos, raw=True)
+                cls, topic, self._writer_for(topic, conn, stamp_reader(ros_type_name(cls))),
+                qos, raw=True)
         self.closed = False
 
-    def _writer_for(self, topic, conn):
+    def _writer_for(self, topic, conn, stamp=raw_stamp_ns):
         def write(data):
             if self.closed:
                 return
-            t = raw_stamp_ns(data)
+            t = stamp(data)
+            if t is None:
+                t = self.last_stamp.get(topic, 0)
             if t < self.last_stamp.get(topic, t):
                 self.out_of_order[topic] += 1
             self.last_stamp[topic] = t

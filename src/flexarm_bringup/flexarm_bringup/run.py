@@ -31,21 +31,25 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
 
 from flexarm_control.node import ControllerNode
 from flexarm_planner import messages as topics
 from flexarm_planner.messages import QOS_LATCHED, QOS_STATUS, QOS_STREAM
 from flexarm_planner.node import PlannerNode
 from flexarm_planner.node_util import EXECUTORS, make_executor, matched  # noqa: F401
+from flexarm_sim.markers import MARKERS
 from flexarm_sim.node import SimNode
 from .bagio import read_bag
 from .recorder import BagRecorder
 
 
-def topic_list(namespace=topics.NAMESPACE):
-    """(absolute topic, message class, QoS) of every flexarm topic."""
+def topic_list(namespace=topics.NAMESPACE, markers=True):
+    """(absolute topic, message class, QoS) of every flexarm topic (``markers``: with the
+    sim's visualization_msgs/MarkerArray)."""
     ns = "/" + namespace.strip("/")
-    rel = [(topics.TRAJECTORY, JointTrajectory, QOS_LATCHED),
+    rel = [(MARKERS, MarkerArray, QOS_STREAM)] if markers else []
+    rel += [(topics.TRAJECTORY, JointTrajectory, QOS_LATCHED),
            (topics.SETPOINT, JointState, QOS_STREAM),
            (topics.NOMINAL_TIP, PointStamped, QOS_STREAM),
            (topics.JOINT_STATES, JointState, QOS_STREAM),
@@ -96,6 +100,13 @@ class RunOptions:
         Lean nodes (:class:`flexarm_planner.node_util.FlexarmNode`): no parameter
         services, type description services or QoS-event handlers in this
         process, which roughly halves rclpy's cost per step (default True).
+    markers : bool
+        The sim publishes ``markers`` (the deformed arm, :mod:`flexarm_sim.markers`),
+        recorded in the bag (default True).
+    marker_rate_hz, deflection_scale : float
+        Marker rate in simulated time (Hz, <= rate_hz) and deflection exaggeration.
+    animation : bool
+        Write ``animation.gif`` (and ``.mp4`` with ffmpeg) from the bag (default True).
     executor : {'events', 'single'}
         ``events`` (default): rclpy's EventsExecutor (``rclpy.experimental``; C++,
         single-threaded: every callback runs in the spinning thread), several times
@@ -121,6 +132,10 @@ class RunOptions:
         self.start_timeout_s = 300.0
         self.executor = "events"
         self.lean = True
+        self.markers = True
+        self.marker_rate_hz = 30.0
+        self.deflection_scale = 1.0
+        self.animation = True
         for k, v in kw.items():
             if not hasattr(self, k):
                 raise TypeError(f"unknown run option {k!r}")
@@ -146,11 +161,33 @@ class RunOptions:
                         P("substeps", value=int(self.substeps)),
                         P("integrator", value=str(self.integrator)),
                         P("autostart", value=False)]
+        sim += marker_overrides(self)
         if self.force_limit is not None:
             sim.append(P("force_limit", value=[float(v) for v in self.force_limit]))
         if self.disturbance is not None:
             sim.append(P("initial_disturbance", value=[float(v) for v in self.disturbance]))
         return planner, controller, sim
+
+
+def marker_summary(summary, opts):
+    """The ``markers`` entry of summary.json: topic, rate, scale and message counts."""
+    if not opts.markers:
+        return None
+    topic = _abs(MARKERS)
+    counts = (summary.get("messages") or {}).get(topic, {})
+    return {"topic": topic, "type": "visualization_msgs/msg/MarkerArray",
+            "rate_hz": float(opts.marker_rate_hz), "deflection_scale": float(opts.deflection_scale),
+            "published": counts.get("published"), "in_bag": counts.get("in_bag")}
+
+
+def marker_overrides(opts):
+    """Sim parameters of the markers (:mod:`flexarm_sim.markers`) from the run options."""
+    P = Parameter
+    out = [P("publish_markers", value=bool(opts.markers))]
+    if opts.markers:
+        out += [P("marker_rate_hz", value=float(opts.marker_rate_hz)),
+                P("deflection_scale", value=float(opts.deflection_scale))]
+    return out
 
 
 class RunResult:
@@ -205,7 +242,8 @@ def run_task(opts, progress=print, domain_id=None):
     try:
         executor = make_executor(opts.executor, ctx)
         lean = bool(opts.lean)
-        recorder = BagRecorder(str(bag_path), topic_list(), context=ctx, lean=lean)
+        recorder = BagRecorder(str(bag_path), topic_list(markers=bool(opts.markers)), context=ctx,
+                               lean=lean)
         nodes.append(recorder)
         executor.add_node(recorder)
         say(f"planning the task of {opts.model!r} ...")
@@ -296,6 +334,14 @@ def run_task(opts, progress=print, domain_id=None):
                                              artifacts[1], opts.rate_hz, say=say))
         except Exception as exc:  # a partial bag of a failed run: keep the summary
             summary["outputs_error"] = f"{type(exc).__name__}: {exc}"
+    if sim_summary is not None:
+        summary["markers"] = marker_summary(summary, opts)
+    if sim_summary is not None and artifacts is not None and opts.animation:
+        from .animate import animate   # animation.gif (and .mp4) from the bag
+        try:
+            summary.update(animate(out_dir, say=say))
+        except Exception as exc:  # noqa: BLE001 - the run's other outputs stand
+            summary["animation_error"] = f"{type(exc).__name__}: {exc}"
     (out_dir / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
     code = 0 if state == "done" else (130 if state == "interrupted" else 1)
     return RunResult(summary, out_dir, bag_path, code)
@@ -454,7 +500,11 @@ def main_from_args(args):
                       disturbance=args.disturbance, feedforward=not args.no_feedforward,
                       du_timeout_s=args.du_timeout, executor=args.executor,
                       integrator=getattr(args, "integrator", "trbdf2"),
-                      lean=not getattr(args, "no_lean", False))
+                      lean=not getattr(args, "no_lean", False),
+                      markers=not getattr(args, "no_markers", False),
+                      marker_rate_hz=getattr(args, "marker_rate", 30.0),
+                      deflection_scale=getattr(args, "deflection_scale", 1.0),
+                      animation=not getattr(args, "no_animation", False))
     quiet = getattr(args, "quiet", False)
     res = run_task(opts, progress=None if quiet else print)
     print(f"flexarm run: {res.summary.get('state')}")

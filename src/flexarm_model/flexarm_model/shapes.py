@@ -131,6 +131,19 @@ class ArmShape:
                 self._hinge_axes.append(None)
         self._masses = [(el.name, el.nodes[0], el.m) for el in mech.elements
                         if isinstance(el, PointMass)]
+        # gather tables for the vectorized evaluation (one numpy pass per quantity)
+        idx = lambda name: mech.nodes[name].index  # noqa: E731
+        self._beam_ends = np.array([[idx(el.nodes[0]), idx(el.nodes[2])]
+                                    for el, _ in self._beams]).reshape(len(self._beams), 2, -1)
+        self._beam_l0 = np.array([el.l0 for el, _ in self._beams])
+        self._beam_frames = np.array([[idx(el.nodes[1]), idx(el.nodes[3])]
+                                      for el, _ in self._beams]).reshape(len(self._beams), 2, -1)
+        if mech.dim == 3:
+            self._beam_basis = np.array([[el._bx_p, el._bx_q] for el, _ in self._beams]
+                                        ).reshape(len(self._beams), 2, 3, 4, 4)
+        else:
+            self._beam_basis = np.array([[el._bx_p, el._bx_q] for el, _ in self._beams]
+                                        ).reshape(len(self._beams), 2)
 
     def _hinge_point(self, hinge, frame_point):
         """The point node a hinge sits at: the point of a beam end that carries one of its
@@ -182,13 +195,20 @@ class ArmShape:
         g = ArmGeometry()
         g.q = q
         P = lambda name: self._point(x, name)  # noqa: E731
-        for el, is_flex in self._beams:
-            xp, xq = P(el.nodes[0]), P(el.nodes[2])
-            tp = el.l0 * self._direction(el, x, 1)
-            tq = el.l0 * self._direction(el, x, 3)
-            pts = self.W @ np.stack((xp, tp, xq, tq))
-            pts[0], pts[-1] = xp, xq   # exact ends (the weights are 1, 0, 0, 0 and 0, 0, 1, 0)
-            g.beams.append(BeamLine(el.name, pts, is_flex))
+        if self._beams:
+            ends = self._pad3(x[self._beam_ends])                  # (n_b, 2, 3)
+            lam = x[self._beam_frames]                             # (n_b, 2, 4) or (n_b, 2, 1)
+            if m.dim == 3:
+                ex = np.einsum("bkijl,bkj,bkl->bki", self._beam_basis, lam, lam)
+            else:
+                phi = lam[..., 0] + self._beam_basis
+                ex = np.stack((np.cos(phi), np.sin(phi), np.zeros_like(phi)), axis=-1)
+            tang = ex * self._beam_l0[:, None, None]
+            nodal = np.stack((ends[:, 0], tang[:, 0], ends[:, 1], tang[:, 1]), axis=1)
+            pts = np.einsum("sk,bkd->bsd", self.W, nodal)          # (n_b, n_s, 3)
+            pts[:, 0], pts[:, -1] = ends[:, 0], ends[:, 1]        # exact ends
+            for (el, is_flex), p in zip(self._beams, pts):
+                g.beams.append(BeamLine(el.name, p, is_flex))
         for h, point, a in zip(self._hinges, self._hinge_points, self._hinge_axes):
             pos = P(point) if point is not None else np.zeros(3)
             if a is None:
@@ -213,6 +233,12 @@ class ArmShape:
         if self.output is not None:
             g.tip = P(m.outputs[self.output])
         return g
+
+    @staticmethod
+    def _pad3(p):
+        if p.shape[-1] == 3:
+            return p
+        return np.concatenate((p, np.zeros(p.shape[:-1] + (1,))), axis=-1)
 
     def _point(self, x, name):
         p = x[self.mech.nodes[name].index]

@@ -14,6 +14,11 @@ Publishes
         the measured tip position p_WT (m), frame ``frame_id``.
     ``/clock`` rosgraph_msgs/Clock, reliable, volatile, depth 100:
         the simulation time, once per step (the sim owns time).
+    ``markers`` visualization_msgs/MarkerArray, reliable, volatile, depth 100:
+        the deformed arm in frame ``frame_id`` every 1/``marker_rate_hz`` of
+        simulated time (beams along their shape functions, hinges, cylinders,
+        masses, tip path, nominal rigid-link ghost, a text with the time and
+        ``deflection_scale``): :mod:`flexarm_sim.markers`.
     ``sim_status`` diagnostic_msgs/DiagnosticArray, reliable, transient_local, depth 50:
         state (waiting / ready / running / done / error), step, time, and the
         counters: missed, late, stale and dropped du messages, saturated
@@ -56,7 +61,10 @@ substeps (int, read-only): integrator substeps per period, 0 = automatic (trbdf2
     rk4: enough for omega_max h <= 2).
 autostart (bool): start once the plan and a controller are there.
 exit_when_done (bool, read-only): ``main()`` returns when the run ends (0 done, 1 error).
-frame_id (string, read-only): frame of ``tip``.
+frame_id (string, read-only): frame of ``tip`` and ``markers``.
+publish_markers (bool, read-only): publish ``markers`` (default true).
+marker_rate_hz (double, Hz of simulated time): 0 < rate <= rate_hz (default 30).
+deflection_scale (double): flexible deformations drawn times this in ``markers`` (>= 0).
 """
 import math
 import time
@@ -79,6 +87,7 @@ from flexarm_planner.messages import (CLOCK, DELTA_U, JOINT_STATES, NAMESPACE, Q
                                       BadMessage, point_msg, table_from_trajectory, time_msg)
 from flexarm_planner.node_util import FlexarmNode, accept, declare, reject, run_node
 from . import core
+from .markers import MarkerStream
 from .messages import DeltaUReader, joint_state_msg
 
 MODES = ("lockstep", "realtime")
@@ -162,6 +171,7 @@ class SimNode(FlexarmNode):
             raise ValueError(f"parameter output: model {m.name!r} has no output "
                              f"{self.output!r}; outputs: {', '.join(m.outputs) or 'none'}")
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.markers = MarkerStream(self, m, self.rate_hz, self.frame_id, self.output)
 
         self.names = tuple(m.input_names) + tuple(m.flexible_names)
         # the streams go out as serialized bytes from fixed templates, du comes in raw
@@ -192,6 +202,8 @@ class SimNode(FlexarmNode):
         #: Done (result: the final state) when the run ends; spin_until_future_complete on it.
         self.finished_future = Future()
         self.counts = {"joint_states": 0, "tip": 0, "clock": 0, "sim_status": 0}
+        if self.markers.enabled:
+            self.counts["markers"] = 0
         self.stats = {"du_received": 0, "dropped": 0, "stale": 0, "missed": 0, "late": 0,
                       "overruns": 0, "ticks": 0, "trajectories_dropped": 0}
         self.held_du = np.zeros(m.n_m)
@@ -457,6 +469,9 @@ class SimNode(FlexarmNode):
             else:
                 self.pub_tip.publish(point_msg(meas.p_WT, t_ns, self.frame_id))
             self.counts["tip"] += 1
+        if self.markers.due(t_ns) and self.markers.publish(t_ns, meas.q,
+                                                           self.table.sample(t_ns).e):
+            self.counts["markers"] += 1
 
     # ------------------------------------------------------------------ supervision
     def _supervise(self):
@@ -552,8 +567,10 @@ def main(args=None):
     """``ros2 run flexarm_sim sim_node [--ros-args -p name:=value ...]``."""
     def finished(node):
         if node.exit_when_done and node.finished:
-            for pub in (node.pub_js, node.pub_tip, node.pub_clock, node.pub_status):
-                pub.wait_for_all_acked(_seconds(2.0))
+            for pub in (node.pub_js, node.pub_tip, node.pub_clock, node.pub_status,
+                        node.markers.pub):
+                if pub is not None:
+                    pub.wait_for_all_acked(_seconds(2.0))
             return 0 if node.state == DONE else 1
         return None
     return run_node(lambda: SimNode(), args, finished)

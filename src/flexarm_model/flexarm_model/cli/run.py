@@ -52,6 +52,16 @@ def register(subparsers):
     p.add_argument("--no-lean", action="store_true",
                    help="give the in-process nodes parameter services and QoS-event warnings "
                         "(slower; by default they are lean, see docs/ros.md)")
+    p.add_argument("--no-markers", action="store_true",
+                   help="the sim publishes no visualization markers (the animation is then drawn "
+                        "from joint_states)")
+    p.add_argument("--marker-rate", type=_positive, default=30.0, metavar="HZ",
+                   help="marker rate in simulated time, <= --rate (default 30 Hz)")
+    p.add_argument("--deflection-scale", type=_nonnegative, default=1.0, metavar="X",
+                   help="draw the flexible deformations X times exaggerated in the markers and "
+                        "the animation (default 1: true size)")
+    p.add_argument("--no-animation", action="store_true",
+                   help="do not write animation.gif (see 'flexarm animate')")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=run)
 
@@ -60,6 +70,9 @@ def run(args):
     from . import CommandError
     if args.n_points < 1:
         raise CommandError(f"--n-points must be >= 1, got {args.n_points}")
+    if args.marker_rate > args.rate:
+        raise CommandError(f"--marker-rate must be <= the control rate --rate = {args.rate:g} "
+                           f"Hz, got {args.marker_rate:g}")
     try:
         bringup = importlib.import_module("flexarm_bringup.run")
     except ImportError as exc:
