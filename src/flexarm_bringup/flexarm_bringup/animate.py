@@ -195,7 +195,8 @@ class _Painter:
                     if art is None:
                         (art,) = ax.plot([], [], "o" if m.type == _SPHERE else "s",
                                          color=m.color[:3], alpha=m.color[3],
-                                         ms=max(3.0, 90.0 * float(m.scale[0])), zorder=3)
+                                         ms=max(3.0, 90.0 * float(m.scale[0])),
+                                         zorder=4 if m.type == _CYLINDER else 3)
                         self.artists[key] = art
                     art.set_data([pos[i]], [pos[j]])
                     art.set_visible(True)

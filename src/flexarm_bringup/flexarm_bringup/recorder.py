@@ -109,15 +109,23 @@ class BagRecorder(FlexarmNode):
         self.last_stamp = {}
         self.out_of_order = {}
         self.subscriptions_by_topic = {}
-        for topic, cls, qos in topics:
-            conn = self.writer.add_connection(topic, ros_type_name(cls), typestore=self.typestore,
-                                              offered_qos_profiles=[_rosbags_qos(qos)])
-            self.counts[topic] = 0
-            self.out_of_order[topic] = 0
-            self.subscriptions_by_topic[topic] = self.create_subscription(
-                cls, topic, self._writer_for(topic, conn, stamp_reader(ros_type_name(cls))),
-                qos, raw=True)
         self.closed = False
+        for topic, cls, qos in topics:
+            self.add_topic(topic, cls, qos)
+
+    def add_topic(self, topic, cls, qos):
+        """Record ``topic`` (absolute name) of message class ``cls``, subscribed with ``qos``."""
+        conn = self.writer.add_connection(topic, ros_type_name(cls), typestore=self.typestore,
+                                          offered_qos_profiles=[_rosbags_qos(qos)])
+        self.counts[topic] = 0
+        self.out_of_order[topic] = 0
+        self.subscriptions_by_topic[topic] = self.create_subscription(
+            cls, topic, self._writer_for(topic, conn, stamp_reader(ros_type_name(cls))),
+            qos, raw=True)
+
+    def fallback_stamp_ns(self, topic):
+        """Bag time of a message without a header stamp: the topic's last stamp."""
+        return self.last_stamp.get(topic, 0)
 
     def _writer_for(self, topic, conn, stamp=raw_stamp_ns):
         def write(data):
@@ -125,7 +133,7 @@ class BagRecorder(FlexarmNode):
                 return
             t = stamp(data)
             if t is None:
-                t = self.last_stamp.get(topic, 0)
+                t = self.fallback_stamp_ns(topic)
             if t < self.last_stamp.get(topic, t):
                 self.out_of_order[topic] += 1
             self.last_stamp[topic] = t

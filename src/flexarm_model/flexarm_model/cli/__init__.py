@@ -27,6 +27,8 @@ SUBCOMMANDS = [
     ".static",
     ".simulate",
     ".run",
+    ".record",
+    ".animate",
     ".study",
     ".modes",
     ".linearize",
