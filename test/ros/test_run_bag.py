@@ -23,10 +23,10 @@ from flexarm_model.models import load_model  # noqa: E402
 from conftest import FLEX2, REPO, fresh_domain_id  # noqa: E402
 
 pytestmark = pytest.mark.ros
-TOPICS = {"/flexarm/trajectory", "/flexarm/setpoint", "/flexarm/nominal_tip",
+TOPICS = {"/flexarm/trajectory", "/flexarm/setpoint", "/flexarm/nominal_tip", "/flexarm/markers",
           "/flexarm/joint_states", "/flexarm/tip", "/flexarm/delta_u", "/flexarm/sim_status",
           "/clock"}
-STREAMS = TOPICS - {"/flexarm/trajectory", "/flexarm/sim_status"}
+STREAMS = TOPICS - {"/flexarm/trajectory", "/flexarm/sim_status", "/flexarm/markers"}
 NAMES = {"/flexarm/joint_states": ["e1", "e2", "upper.bending_q", "fore.bending_q"],
          "/flexarm/setpoint": ["e1", "e2"], "/flexarm/delta_u": ["e1", "e2"]}
 
