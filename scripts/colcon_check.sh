@@ -6,6 +6,7 @@
 #   - `colcon build` into a temporary directory (or $1), `source install/setup.bash`;
 #   - the ament index resolves every flexarm package (and sensor_msgs from the venv);
 #   - install/<pkg>/lib/<pkg>/<exe> exists for planner_node, sim_node, controller_node,
+#     recorder_node,
 #     runs the installed code, starts, and stops cleanly on SIGINT (exit status 0).
 # Usage: scripts/colcon_check.sh [WORKDIR]     (default: a fresh mktemp -d, removed after)
 set -euo pipefail
@@ -85,14 +86,15 @@ for dep in ("rclpy", "sensor_msgs", "trajectory_msgs", "rosgraph_msgs"):
 PY
 
 model="$repo/test/ros/models/flex2.yaml"
-check_exe() {   # pkg exe "log line that says it started"
+check_exe() {   # pkg exe "log line that says it started" [more -p name:=value ...]
   local pkg=$1 exe=$2 ready=$3 path="$work/install/$1/lib/$1/$2" out="$work/$2.out"
+  shift 3
   [ -x "$path" ] || fail "$path is missing or not executable"
   # the executable must run the installed code, not the checkout's editable install
   "$python3_bin" -c "import $pkg, sys; p = $pkg.__file__; \
 print('colcon_check: $pkg from', p, file=sys.stderr); \
 sys.exit(0 if p.startswith('$work/install/') else 1)" || fail "$pkg is not imported from the install space"
-  "$path" --ros-args -p "model:=$model" >"$out" 2>&1 &
+  "$path" --ros-args -p "model:=$model" "$@" >"$out" 2>&1 &
   local pid=$!
   pids+=("$pid")
   local t=0
@@ -110,4 +112,5 @@ sys.exit(0 if p.startswith('$work/install/') else 1)" || fail "$pkg is not impor
 check_exe flexarm_planner planner_node "planned"
 check_exe flexarm_control controller_node "waiting for the trajectory"
 check_exe flexarm_sim sim_node "waiting for the trajectory"
+check_exe flexarm_bringup recorder_node "recording to" -p "bag:=$work/recorder_bag"
 log "OK"

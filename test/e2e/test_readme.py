@@ -48,6 +48,9 @@ def test_parameter_table_matches_the_nodes():
         declared[node] = set(re.findall(r'declare\(self,\s*"(\w+)"', src))
         if "self.declare_model()" in src:   # node_util.FlexarmNode.declare_model: "model"
             declared[node].add("model")
+    # the sim's marker parameters are declared by flexarm_sim.markers.MarkerStream
+    src = (REPO / "src" / "flexarm_sim/flexarm_sim/markers.py").read_text()
+    declared["sim"] |= set(re.findall(r'declare\(node,\s*"(\w+)"', src))
     section = README[README.index("### Parameters"):README.index("## Your own arm")]
     listed = {k: set() for k in declared}
     for row in re.findall(r"^\| ([a-z, ]+) \| ((?:`\w+`(?:, )?)+) \|", section, re.M):

@@ -22,5 +22,5 @@ def test_colcon_build_index_and_executables():
     out = p.stdout + p.stderr
     assert p.returncode == 0, out[-4000:]
     assert "colcon_check: OK" in out
-    for exe in ("planner_node", "controller_node", "sim_node"):
+    for exe in ("planner_node", "controller_node", "sim_node", "recorder_node"):
         assert f"/{exe}: started, stopped cleanly on SIGINT" in out, exe
