@@ -30,7 +30,7 @@ from .bagio import MARKER_ARRAY, NS_PER_S  # noqa: E402
 
 #: Default frames per second and most frames of an animation (every k-th marker message).
 FPS = 15
-MAX_FRAMES = 90
+MAX_FRAMES = 60
 #: Marker types drawn (visualization_msgs/Marker constants).
 _SPHERE, _CYLINDER, _LINE_STRIP, _LINE_LIST, _TEXT, _DELETEALL = 2, 3, 4, 5, 9, 3
 _VIEWS = (("side view (x-z)", 0, 2, "z (m)"), ("top view (x-y)", 0, 1, "y (m)"))
@@ -235,6 +235,27 @@ def render_frame(frames, k, path, dpi=80):
     return Path(path)
 
 
+def write_gif(painter, frames, path, fps):
+    """Draw every frame and save them as a looping GIF (Pillow). Each frame is reduced to
+    64 colours with Pillow's fast octree quantizer without dithering (the pictures are
+    flat lines and text): about ten times faster than matplotlib's PillowWriter, whose
+    median-cut palette per frame took most of the time."""
+    from PIL import Image
+    images = []
+    canvas = painter.fig.canvas
+    for f in frames:
+        painter.draw(f)
+        canvas.draw()
+        rgba = Image.frombuffer("RGBA", canvas.get_width_height(), canvas.buffer_rgba(),
+                                "raw", "RGBA", 0, 1)
+        images.append(rgba.convert("RGB").quantize(colors=64,
+                                                   method=Image.Quantize.FASTOCTREE,
+                                                   dither=Image.Dither.NONE))
+    images[0].save(path, save_all=True, append_images=images[1:],
+                   duration=int(round(1000.0 / fps)), loop=0)
+    return Path(path)
+
+
 def animate(source, out=None, fps=FPS, max_frames=MAX_FRAMES, model=None, mp4=True, dpi=80,
             say=None):
     """Write the animation of a run (``animation.gif``, and ``.mp4`` where ffmpeg exists).
@@ -259,7 +280,7 @@ def animate(source, out=None, fps=FPS, max_frames=MAX_FRAMES, model=None, mp4=Tr
         (why no mp4), ``animation_frames``, ``animation_source`` ('markers' or
         'joint_states').
     """
-    from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
+    from matplotlib.animation import FFMpegWriter, FuncAnimation
     say = say or (lambda s: None)
     if not fps > 0:
         raise ValueError(f"fps must be > 0, got {fps}")
@@ -276,13 +297,13 @@ def animate(source, out=None, fps=FPS, max_frames=MAX_FRAMES, model=None, mp4=Tr
         raise ValueError(f"--out {gif}: the animation is a GIF; give a file name ending in .gif")
     gif.parent.mkdir(parents=True, exist_ok=True)
     painter = _Painter(frames, dpi)
-    anim = FuncAnimation(painter.fig, lambda k: painter.draw(frames[k]), frames=len(frames),
-                         blit=False)
-    anim.save(str(gif), writer=PillowWriter(fps=fps))
+    write_gif(painter, frames, gif, fps)
     result = {"animation": str(gif), "animation_frames": len(frames),
               "animation_source": how, "animation_mp4": None, "animation_note": None}
     if mp4 and shutil.which("ffmpeg"):
         path = gif.with_suffix(".mp4")
+        anim = FuncAnimation(painter.fig, lambda k: painter.draw(frames[k]),
+                             frames=len(frames), blit=False)
         anim.save(str(path), writer=FFMpegWriter(fps=fps))
         result["animation_mp4"] = str(path)
     elif mp4:

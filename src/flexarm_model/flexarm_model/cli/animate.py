@@ -23,8 +23,8 @@ def register(subparsers):
                    help="a rosbag2 directory or a 'flexarm run' output directory")
     p.add_argument("--out", metavar="FILE", help="GIF to write (name ends in .gif)")
     p.add_argument("--fps", type=_positive, default=15.0, help="frames per second (default 15)")
-    p.add_argument("--max-frames", type=int, default=90, metavar="N",
-                   help="most frames, evenly picked (default 90)")
+    p.add_argument("--max-frames", type=int, default=60, metavar="N",
+                   help="most frames, evenly picked (default 60)")
     p.add_argument("--model", help="model of a bag without markers (default: from sim_status)")
     p.add_argument("--no-mp4", action="store_true", help="no mp4 even where ffmpeg exists")
     p.set_defaults(func=run)
