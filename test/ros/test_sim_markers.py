@@ -154,3 +154,18 @@ def test_animation_written(run):
     from PIL import Image
     with Image.open(gif) as im:
         assert im.n_frames == s["animation_frames"] > 1
+
+
+def test_run_without_markers_animates_from_joint_states(tmp_path):
+    """--no-markers: no markers topic in the bag, the summary says so, and the animation is
+    drawn from joint_states with the model (flexarm animate on such a bag too)."""
+    res = run_task(RunOptions(model=FLEX2, out=str(tmp_path / "run"), tail_s=0.05, n_points=3,
+                              markers=False), progress=None, domain_id=fresh_domain_id())
+    assert res.exit_code == 0, res.summary.get("reason")
+    s = res.summary
+    assert s["markers"] is None and "/flexarm/markers" not in s["messages"]
+    assert s["animation_source"] == "joint_states", s.get("animation_error")
+    from flexarm_bringup.animate import animate
+    again = animate(res.bag_path, out=tmp_path / "again.gif", model=FLEX2, max_frames=4,
+                    mp4=False)
+    assert again["animation_frames"] == 4 and again["animation_source"] == "joint_states"

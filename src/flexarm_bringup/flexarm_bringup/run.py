@@ -339,7 +339,7 @@ def run_task(opts, progress=print, domain_id=None):
     if sim_summary is not None and artifacts is not None and opts.animation:
         from .animate import animate   # animation.gif (and .mp4) from the bag
         try:
-            summary.update(animate(out_dir, say=say))
+            summary.update(animate(out_dir, model=str(opts.model), say=say))
         except Exception as exc:  # noqa: BLE001 - the run's other outputs stand
             summary["animation_error"] = f"{type(exc).__name__}: {exc}"
     (out_dir / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
