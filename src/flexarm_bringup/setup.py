@@ -21,9 +21,12 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'recorder_node = flexarm_bringup.recorder_node:main',
         ],
         # subcommands of the `flexarm` command line (flexarm_model.cli)
         'flexarm.commands': [
+            'animate = flexarm_bringup.cli_animate',
+            'record = flexarm_bringup.cli_record',
             'run = flexarm_bringup.cli_run',
             'study = flexarm_bringup.cli_study',
         ],

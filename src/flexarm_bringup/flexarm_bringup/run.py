@@ -31,23 +31,27 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
 
 from flexarm_control.node import ControllerNode
 from flexarm_ros import topics
 from flexarm_ros.topics import QOS_LATCHED, QOS_STATUS, QOS_STREAM
 from flexarm_planner.node import PlannerNode
 from flexarm_ros.node import EXECUTORS, make_executor, matched  # noqa: F401
+from flexarm_sim.markers import MARKERS
 from flexarm_sim.node import SimNode
 from .bagio import read_bag
 from .isolation import ForeignWatch, Isolation
 from .recorder import BagRecorder
 
 
-def topic_list(namespace=topics.NAMESPACE, clock=topics.CLOCK):
+def topic_list(namespace=topics.NAMESPACE, clock=topics.CLOCK, markers=True):
     """(absolute topic, message class, QoS) of every flexarm topic (``clock``: the clock
-    topic, /clock unless remapped, :class:`flexarm_bringup.isolation.Isolation`)."""
+    topic, /clock unless remapped, :class:`flexarm_bringup.isolation.Isolation`;
+    ``markers``: with the sim's visualization_msgs/MarkerArray)."""
     ns = "/" + namespace.strip("/")
-    rel = [(topics.TRAJECTORY, JointTrajectory, QOS_LATCHED),
+    rel = [(MARKERS, MarkerArray, QOS_STREAM)] if markers else []
+    rel += [(topics.TRAJECTORY, JointTrajectory, QOS_LATCHED),
            (topics.SETPOINT, JointState, QOS_STREAM),
            (topics.NOMINAL_TIP, PointStamped, QOS_STREAM),
            (topics.JOINT_STATES, JointState, QOS_STREAM),
@@ -102,6 +106,13 @@ class RunOptions:
         (:mod:`flexarm_bringup.isolation`).
     namespace : str or None
         Namespace of the nodes (``--namespace``); None: ``/flexarm``.
+    markers : bool
+        The sim publishes ``markers`` (the deformed arm, :mod:`flexarm_sim.markers`),
+        recorded in the bag (default True).
+    marker_rate_hz, deflection_scale : float
+        Marker rate in simulated time (Hz, <= rate_hz) and deflection exaggeration.
+    animation : bool
+        Write ``animation.gif`` (and ``.mp4`` with ffmpeg) from the bag (default True).
     executor : {'events', 'single'}
         ``events`` (default): rclpy's EventsExecutor (``rclpy.experimental``; C++,
         single-threaded: every callback runs in the spinning thread), several times
@@ -129,6 +140,10 @@ class RunOptions:
         self.lean = True
         self.domain = None
         self.namespace = None
+        self.markers = True
+        self.marker_rate_hz = 30.0
+        self.deflection_scale = 1.0
+        self.animation = True
         for k, v in kw.items():
             if not hasattr(self, k):
                 raise TypeError(f"unknown run option {k!r}")
@@ -154,11 +169,33 @@ class RunOptions:
                         P("substeps", value=int(self.substeps)),
                         P("integrator", value=str(self.integrator)),
                         P("autostart", value=False)]
+        sim += marker_overrides(self)
         if self.force_limit is not None:
             sim.append(P("force_limit", value=[float(v) for v in self.force_limit]))
         if self.disturbance is not None:
             sim.append(P("initial_disturbance", value=[float(v) for v in self.disturbance]))
         return planner, controller, sim
+
+
+def marker_summary(summary, opts):
+    """The ``markers`` entry of summary.json: topic, rate, scale and message counts."""
+    if not opts.markers:
+        return None
+    topic = _abs(MARKERS)
+    counts = (summary.get("messages") or {}).get(topic, {})
+    return {"topic": topic, "type": "visualization_msgs/msg/MarkerArray",
+            "rate_hz": float(opts.marker_rate_hz), "deflection_scale": float(opts.deflection_scale),
+            "published": counts.get("published"), "in_bag": counts.get("in_bag")}
+
+
+def marker_overrides(opts):
+    """Sim parameters of the markers (:mod:`flexarm_sim.markers`) from the run options."""
+    P = Parameter
+    out = [P("publish_markers", value=bool(opts.markers))]
+    if opts.markers:
+        out += [P("marker_rate_hz", value=float(opts.marker_rate_hz)),
+                P("deflection_scale", value=float(opts.deflection_scale))]
+    return out
 
 
 class RunResult:
@@ -217,7 +254,8 @@ def run_task(opts, progress=print, domain_id=None):
     try:
         executor = make_executor(opts.executor, ctx)
         lean = bool(opts.lean)
-        recorder = BagRecorder(str(bag_path), topic_list(iso.namespace, iso.clock),
+        recorder = BagRecorder(str(bag_path), topic_list(iso.namespace, iso.clock,
+                                                         markers=bool(opts.markers)),
                                context=ctx, lean=lean)
         nodes.append(recorder)
         executor.add_node(recorder)
@@ -321,6 +359,14 @@ def run_task(opts, progress=print, domain_id=None):
                                              namespace=iso.namespace))
         except Exception as exc:  # a partial bag of a failed run: keep the summary
             summary["outputs_error"] = f"{type(exc).__name__}: {exc}"
+    if sim_summary is not None:
+        summary["markers"] = marker_summary(summary, opts)
+    if sim_summary is not None and artifacts is not None and opts.animation:
+        from .animate import animate   # animation.gif (and .mp4) from the bag
+        try:
+            summary.update(animate(out_dir, model=str(opts.model), say=say))
+        except Exception as exc:  # noqa: BLE001 - the run's other outputs stand
+            summary["animation_error"] = f"{type(exc).__name__}: {exc}"
     (out_dir / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
     code = 0 if state == "done" else (130 if state == "interrupted" else 1)
     return RunResult(summary, out_dir, bag_path, code)
@@ -516,7 +562,11 @@ def main_from_args(args):
                       integrator=getattr(args, "integrator", "trbdf2"),
                       lean=not getattr(args, "no_lean", False),
                       domain=getattr(args, "domain", None),
-                      namespace=getattr(args, "namespace", None))
+                      namespace=getattr(args, "namespace", None),
+                      markers=not getattr(args, "no_markers", False),
+                      marker_rate_hz=getattr(args, "marker_rate", 30.0),
+                      deflection_scale=getattr(args, "deflection_scale", 1.0),
+                      animation=not getattr(args, "no_animation", False))
     quiet = getattr(args, "quiet", False)
     res = run_task(opts, progress=None if quiet else print)
     print(f"flexarm run: {res.summary.get('state')}")
