@@ -81,6 +81,9 @@ class BagRecorder(FlexarmNode):
         self.writer = Writer(path, version=8, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
         self.counts = {}
+        #: topic -> callable(stamp_ns), called after each message of that topic is written
+        #: (flexarm run's progress follows the recorded /clock)
+        self.stamp_hooks = {}
         self.last_stamp = {}
         self.out_of_order = {}
         self.subscriptions_by_topic = {}
@@ -103,6 +106,9 @@ class BagRecorder(FlexarmNode):
             self.last_stamp[topic] = t
             self.writer.write(conn, t, data)
             self.counts[topic] += 1
+            hook = self.stamp_hooks.get(topic)
+            if hook is not None:
+                hook(t)
         return write
 
     def matched(self):

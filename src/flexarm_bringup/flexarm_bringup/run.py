@@ -16,9 +16,11 @@ default, or the SingleThreadedExecutor; no launch files). The run:
 :func:`run_task` does all that and returns a :class:`RunResult`; the command
 line (``flexarm run``) is :func:`main_from_args`.
 """
-import datetime
 import json
 import math
+import re
+import signal
+import sys
 import time
 from pathlib import Path
 
@@ -26,6 +28,7 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -33,13 +36,16 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from flexarm_control.node import ControllerNode
+from flexarm_model.errors import ConvergenceError
 from flexarm_planner import messages as topics
 from flexarm_planner.messages import QOS_LATCHED, QOS_STATUS, QOS_STREAM
 from flexarm_planner.node import PlannerNode
 from flexarm_planner.node_util import EXECUTORS, make_executor, matched  # noqa: F401
 from flexarm_sim.node import SimNode
 from .bagio import read_bag
+from .outdir import StagedOutput, default_out_dir  # noqa: F401 (default_out_dir re-exported)
 from .recorder import BagRecorder
+from .stop import StopRequest, StopSignals
 
 
 def topic_list(namespace=topics.NAMESPACE):
@@ -162,114 +168,118 @@ class RunResult:
                                                                      exit_code)
 
 
-def default_out_dir(model, base="results"):
-    name = Path(str(model)).stem
-    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
-    out = Path(base) / f"{name}-{stamp}"
-    k = 1
-    while out.exists():
-        k += 1
-        out = Path(base) / f"{name}-{stamp}-{k}"
-    return out
+class RunRefused(ValueError):
+    """The settings were refused before anything was written (a node could not be built
+    from them: unknown model, a vector of the wrong length, a model without a task ...)."""
 
 
-def run_task(opts, progress=print, domain_id=None):
+class RunFailed(RuntimeError):
+    """The run could not start: a node reported an error, or the nodes were not ready in
+    time. Nothing is left in the output directory."""
+
+
+#: Exceptions of a node's constructor that mean "bad settings" (one line, nothing written).
+_REFUSALS = (ValueError, ConvergenceError, ParameterException)
+
+
+def run_task(opts, progress=print, domain_id=None, stop=None):
     """Run the closed loop through the three nodes; record; summarize.
+
+    The nodes are built first (each checks its parameters), so bad settings are
+    refused (:class:`RunRefused`) before anything is written. Then the bag and,
+    at the end, summary.json are written into a staging directory beside the
+    output directory, which is moved into place when summary.json is there
+    (:class:`~flexarm_bringup.outdir.StagedOutput`). A node's error during
+    start-up, or nodes not ready within ``start_timeout_s``, raise
+    :class:`RunFailed` at once and leave nothing. A stop request (``stop``, set
+    by SIGINT, SIGTERM or SIGHUP in ``flexarm run``) ends the run as
+    ``interrupted``: the simulator stops, the bag is drained and closed, and
+    summary.json holds the steps and message counts so far.
 
     Parameters
     ----------
     opts : RunOptions
     progress : callable(str) or None
-        Receives progress lines.
+        Receives progress lines (one at every 10 % of the simulated time, and a last one).
     domain_id : int, optional
         ROS domain (default: ROS_DOMAIN_ID or 0).
+    stop : flexarm_bringup.stop.StopRequest, optional
+        Polled between callbacks; :class:`~flexarm_bringup.stop.StopSignals` sets it.
 
     Returns
     -------
     RunResult
+        ``out_dir`` and ``bag_path`` are None for a run interrupted before anything was
+        written.
+
+    Raises
+    ------
+    RunRefused, RunFailed, flexarm_bringup.outdir.OutputExists
     """
     say = progress or (lambda s: None)
-    out_dir = Path(opts.out) if opts.out else default_out_dir(opts.model)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    bag_path = out_dir / "bag"
-    if bag_path.exists():
-        raise FileExistsError(f"{bag_path} exists already; choose another --out directory")
+    stop = stop if stop is not None else StopRequest()
+    staged = StagedOutput(opts.out or default_out_dir(opts.model), default=not opts.out)
     p_over, c_over, s_over = opts.overrides()
     ctx = rclpy.Context()
     init_kw = {} if domain_id is None else {"domain_id": int(domain_id)}
+    # a non-default context: rclpy installs no signal handlers of its own (stop.py)
     rclpy.init(context=ctx, **init_kw)
     nodes, executor, recorder = [], None, None
     t_begin = time.monotonic()
-    state = "error"
-    reason = ""
+    state, reason = "error", ""
+    collected = None
+    failed = None
     try:
         executor = make_executor(opts.executor, ctx)
         lean = bool(opts.lean)
+        say(f"planning the task of {opts.model!r} ...")
+        try:
+            planner = PlannerNode(context=ctx, parameter_overrides=p_over, lean=lean)
+            nodes.append(planner)
+            controller = ControllerNode(context=ctx, parameter_overrides=c_over, lean=lean)
+            nodes.append(controller)
+            sim = SimNode(context=ctx, parameter_overrides=s_over, lean=lean)
+            nodes.append(sim)
+        except _REFUSALS as exc:
+            raise RunRefused(str(exc)) from None
+        if stop.requested:
+            state, reason = "interrupted", stop.reason + " before anything was written"
+            return RunResult({"model": str(opts.model), "state": state, "reason": reason},
+                             None, None, stop.exit_code)
+        bag_path = staged.open() / "bag"
         recorder = BagRecorder(str(bag_path), topic_list(), context=ctx, lean=lean)
         nodes.append(recorder)
-        executor.add_node(recorder)
-        say(f"planning the task of {opts.model!r} ...")
-        planner = PlannerNode(context=ctx, parameter_overrides=p_over, lean=lean)
-        nodes.append(planner)
-        controller = ControllerNode(context=ctx, parameter_overrides=c_over, lean=lean)
-        nodes.append(controller)
-        sim = SimNode(context=ctx, parameter_overrides=s_over, lean=lean)
-        nodes.append(sim)
-        for n in (planner, controller, sim):
+        for n in (recorder, planner, controller, sim):
             executor.add_node(n)
         say(f"plan: {len(planner.table.t_ns)} samples over {planner.table.t[-1]:.4g} s; "
             f"computing the gain schedule ({opts.n_points} linearizations) ...")
-        deadline = time.monotonic() + opts.start_timeout_s
-
-        def ready():
-            return (controller.ready and sim.core is not None and sim.controller_present()
-                    and recorder.matched() and recorder.counts[_abs(topics.TRAJECTORY)] >= 1
-                    and loop_matched(planner, controller, sim))
-        while not ready():
-            if time.monotonic() > deadline:
-                raise RuntimeError(f"the nodes were not ready within {opts.start_timeout_s} s "
-                                   f"(schedule: {controller.ready}, sim: {sim.core is not None}, "
-                                   f"recorder matched: {recorder.matched()})")
-            executor.spin_once(timeout_sec=0.05)
-        t_ready = time.monotonic()
-        lo = getattr(controller.schedule, "lowest_constrained_hz", None)
-        say(f"ready after {t_ready - t_begin:.1f} s; simulating {sim.end_ns / 1e9:.4g} s "
-            f"({opts.mode}, {opts.rate_hz:g} Hz, {sim.core.substeps} {opts.integrator} "
-            f"substep(s) per step)")
-        def report_progress():
-            s = sim.summary()
-            if s["state"] == "running":
-                say(f"  t = {s['t_s']:.3f} / {s['t_end_s']:.3f} s "
-                    f"({100 * s['t_s'] / s['t_end_s']:.0f} %), real-time factor {s['rtf']:.3g}")
-        progress_timer = recorder.create_timer(1.0, report_progress)
-        sim.start()
-        spin_until_finished(executor, sim)
-        recorder.destroy_timer(progress_timer)
+        if wait_until_ready(executor, planner, controller, sim, recorder, opts.start_timeout_s,
+                            stop):
+            say(f"ready after {time.monotonic() - t_begin:.1f} s; simulating "
+                f"{sim.end_ns / 1e9:.4g} s ({opts.mode}, {opts.rate_hz:g} Hz, "
+                f"{sim.core.substeps} {opts.integrator} substep(s) per step)")
+            report = SimTimeProgress(say, sim)
+            recorder.stamp_hooks[topics.CLOCK] = report
+            watch_stop(recorder, stop, sim)
+            sim.start()
+            spin_until_finished(executor, sim, stop)
+            if not sim.finished:
+                sim.stop(stop.reason)
+            report.last()
+        elif not sim.finished:
+            sim.stop(stop.reason + " during start-up")
         state, reason = sim.state, sim.reason
-        # Planner and controller still answer the last tick (unless the loop broke), then
-        # everything published must be in the bag before it is closed.
-        drain = time.monotonic() + 10.0
-        def answered():
-            return (planner.counts["setpoint"] >= sim.counts["clock"]
-                    and (controller.counts["delta_u"] >= sim.counts["joint_states"]
-                         or state != "done"))
-        while not answered() and time.monotonic() < drain:
-            executor.spin_once(timeout_sec=0.05)
-        published = _published(planner, controller, sim)
-        while any(recorder.counts[t] < n for t, n in published.items()):
-            if time.monotonic() > drain:
-                break
-            executor.spin_once(timeout_sec=0.05)
-        recorded = dict(recorder.counts)
-        sim_summary = sim.summary()
-        sched = {"n_points": controller.n_points, "beta": controller.beta,
-                 "lowest_constrained_hz": None if lo is None else [float(v) for v in lo]}
-        table = planner.table
-        out_of_order = dict(recorder.out_of_order)
-        artifacts = (sim.core.mech, controller.schedule)
+        if stop.requested:
+            state, reason = "interrupted", stop.reason + ("" if sim.wall_start is not None
+                                                          else " during start-up")
+        drain(executor, planner, controller, sim, recorder)
+        collected = collect(planner, controller, sim, recorder)
+    except RunFailed as exc:
+        failed = exc
     except (KeyboardInterrupt, ExternalShutdownException):
-        state, reason = "interrupted", "interrupted by the user"
-        published = recorded = sim_summary = sched = table = out_of_order = artifacts = None
+        # without StopSignals (run_task called from Python): Ctrl-C lands anywhere
+        stop.request(signal.SIGINT)
+        state, reason = "interrupted", stop.reason
     finally:
         if recorder is not None:
             recorder.close()
@@ -280,25 +290,137 @@ def run_task(opts, progress=print, domain_id=None):
         if executor is not None:
             executor.shutdown()
         rclpy.try_shutdown(context=ctx)
-    total_wall = time.monotonic() - t_begin
+    if failed is not None:
+        staged.discard()
+        raise failed
     summary = {"model": str(opts.model), "mode": opts.mode, "rate_hz": opts.rate_hz,
                "executor": opts.executor, "lean": bool(opts.lean),
-               "state": state, "reason": reason, "out_dir": str(out_dir),
-               "bag": str(bag_path), "total_wall_s": total_wall}
-    if sim_summary is not None:
-        summary.update(summarize(bag_path, table, sim_summary, published, recorded, sched,
-                                 out_of_order))
-    if sim_summary is not None and artifacts is not None:
-        # metrics from the bag read back, linear_models.mat and the plots (report.py)
-        from .report import write_run_outputs
-        try:
-            summary.update(write_run_outputs(out_dir, bag_path, artifacts[0], table,
-                                             artifacts[1], opts.rate_hz, say=say))
-        except Exception as exc:  # a partial bag of a failed run: keep the summary
-            summary["outputs_error"] = f"{type(exc).__name__}: {exc}"
-    (out_dir / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
-    code = 0 if state == "done" else (130 if state == "interrupted" else 1)
-    return RunResult(summary, out_dir, bag_path, code)
+               "state": state, "reason": reason}
+    if stop.signal_name is not None:
+        summary["signal"] = stop.signal_name
+    stage = staged.path
+    if stage is None:                  # Ctrl-C (KeyboardInterrupt) while building the nodes
+        summary["reason"] = reason + " before anything was written"
+        return RunResult(summary, None, None, stop.exit_code)
+    bag_path = stage / "bag"
+    c = collected
+    if c is not None:
+        summary.update(summarize(bag_path, c["table"], c["sim_summary"], c["published"],
+                                 c["recorded"], c["schedule"], c["out_of_order"]))
+        if state != "interrupted" and c["gains"] is not None:
+            # metrics from the bag read back, linear_models.mat and the plots (report.py)
+            from .report import write_run_outputs
+            try:
+                summary.update(write_run_outputs(
+                    stage, bag_path, c["mech"], c["table"], c["gains"], opts.rate_hz,
+                    say=lambda line: say(line.replace(str(stage), str(staged.out)))))
+            except Exception as exc:  # a partial bag of a failed run: keep the summary
+                summary["outputs_error"] = f"{type(exc).__name__}: {exc}"
+    summary["total_wall_s"] = time.monotonic() - t_begin
+
+    def write_summary(final):
+        s = _relocate(summary, str(stage), str(final))
+        s.update(out_dir=str(final), bag=str(final / "bag"))
+        (stage / "summary.json").write_text(json.dumps(_jsonable(s), indent=2) + "\n")
+        summary.clear()
+        summary.update(s)
+    out_dir = staged.commit(write_summary)
+    code = 0 if state == "done" else (stop.exit_code if state == "interrupted" else 1)
+    return RunResult(summary, out_dir, out_dir / "bag", code)
+
+
+def wait_until_ready(executor, planner, controller, sim, recorder, timeout_s, stop):
+    """Spin until the plan is out, the controller has its schedule, the sim is set up and
+    every endpoint is matched (True), or a stop is requested (False).
+
+    Raises
+    ------
+    RunFailed
+        At once when the sim or the controller reports an error (the sim cannot set up
+        from the trajectory, the gain schedule fails), or after ``timeout_s``.
+    """
+    deadline = time.monotonic() + timeout_s
+
+    def ready():
+        return (controller.ready and sim.core is not None and sim.controller_present()
+                and recorder.matched() and recorder.counts[_abs(topics.TRAJECTORY)] >= 1
+                and loop_matched(planner, controller, sim))
+    while not ready():
+        if stop.requested:
+            return False
+        if sim.state == "error":
+            raise RunFailed(f"the simulator could not start: {sim.reason}")
+        if getattr(controller, "error", None):
+            raise RunFailed(f"the controller could not start: {controller.error}")
+        if time.monotonic() > deadline:
+            raise RunFailed(f"the nodes were not ready within {timeout_s:g} s "
+                            f"(schedule: {controller.ready}, sim: {sim.core is not None}, "
+                            f"recorder matched: {recorder.matched()})")
+        executor.spin_once(timeout_sec=0.05)
+    return True
+
+
+def drain(executor, planner, controller, sim, recorder, timeout_s=10.0):
+    """After the loop: planner and controller answer the last tick (unless the loop broke),
+    then spin until the bag holds every message that was published (or ``timeout_s``)."""
+    deadline = time.monotonic() + timeout_s
+
+    def answered():   # a controller that broke the loop (sim error) may never answer
+        return (planner.counts["setpoint"] >= sim.counts["clock"]
+                and (controller.counts["delta_u"] >= sim.counts["joint_states"]
+                     or sim.state == "error"))
+
+    def recorded():
+        published = _published(planner, controller, sim)
+        return all(recorder.counts[t] >= n for t, n in published.items())
+    while not answered() and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+    while not recorded() and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+
+
+def collect(planner, controller, sim, recorder):
+    """What the summary needs from the nodes (a dict), taken before they are destroyed."""
+    lo = getattr(controller.schedule, "lowest_constrained_hz", None)
+    sched = {"n_points": controller.n_points, "beta": controller.beta,
+             "lowest_constrained_hz": None if lo is None else [float(v) for v in lo]}
+    return {"table": planner.table, "sim_summary": sim.summary(),
+            "published": _published(planner, controller, sim),
+            "recorded": dict(recorder.counts), "schedule": sched,
+            "out_of_order": dict(recorder.out_of_order),
+            "mech": sim.mech,
+            "gains": controller.schedule}
+
+
+class SimTimeProgress:
+    """Progress lines at every 10 % of the SIMULATED time (a /clock stamp hook of the
+    recorder), and a last line when the loop ends: the same lines on a fast or a slow
+    machine."""
+
+    def __init__(self, say, sim, parts=10):
+        self.say, self.sim = say, sim
+        self.end_ns = int(sim.end_ns)
+        self.marks = [self.end_ns * k // parts for k in range(1, parts)]
+        self.i = 0
+        self.t_ns = 0
+
+    def __call__(self, t_ns):
+        self.t_ns = t_ns
+        if self.i < len(self.marks) and t_ns >= self.marks[self.i]:
+            while self.i < len(self.marks) and t_ns >= self.marks[self.i]:
+                self.i += 1
+            self.line(t_ns)
+
+    def line(self, t_ns, tail=""):
+        s = self.sim.summary()
+        t, end = t_ns / 1e9, self.end_ns / 1e9
+        self.say(f"  t = {t:.3f} / {end:.3f} s ({100 * t / end:.0f} %), "
+                 f"real-time factor {s['rtf']:.3g}{tail}")
+
+    def last(self):
+        """The closing line: where the loop ended, and how."""
+        t_ns = self.sim.core.t_ns if self.sim.core is not None else self.t_ns
+        self.line(t_ns, f"; {self.sim.state}")
 
 
 def loop_matched(planner, controller, sim):
@@ -314,8 +436,8 @@ def loop_matched(planner, controller, sim):
 EVENTS_SPIN_S = 0.5
 
 
-def spin_until_finished(executor, sim):
-    """Spin until the sim's run ends.
+def spin_until_finished(executor, sim, stop=None):
+    """Spin until the sim's run ends, or ``stop.requested`` (a StopRequest).
 
     SingleThreadedExecutor: spin_until_future_complete without a timeout (a
     timeout makes rclpy build a timer on every spin_once).
@@ -327,13 +449,37 @@ def spin_until_finished(executor, sim):
     message from another process, a stop request) then starve, so a real-time
     run never gets its first timer tick and the process livelocks at 100 % CPU.
     With a finite deadline it waits properly (test/ros/test_executors.py). Each
-    call runs callbacks until the run ends or ``EVENTS_SPIN_S`` passes.
+    call runs callbacks until the run ends or, when it runs out of work, until
+    ``EVENTS_SPIN_S`` has passed: a busy lock-step loop stays inside one call, so a
+    stop request reaches the loop through :func:`watch_stop` (a timer that stops
+    the sim, which completes ``sim.finished_future``), not through this loop.
     """
+    if stop is None:
+        stop = StopRequest()
     if isinstance(executor, SingleThreadedExecutor):
         executor.spin_until_future_complete(sim.finished_future)
     else:
-        while not sim.finished:
+        while not sim.finished and not stop.requested:
             executor.spin_until_future_complete(sim.finished_future, timeout_sec=EVENTS_SPIN_S)
+
+
+#: Period (s, wall) of the stop-request check of :func:`watch_stop`.
+STOP_CHECK_S = 0.05
+
+
+def watch_stop(node, stop, sim, period_s=STOP_CHECK_S):
+    """A timer on ``node`` that stops ``sim`` (:meth:`SimNode.stop`) once ``stop`` is
+    requested.
+
+    The signal handler only sets a flag (:mod:`flexarm_bringup.stop`); the stop itself
+    runs here, as an ordinary callback of the executor, between two other callbacks.
+    Timers get their turn on both executors even while the lock-step loop keeps them
+    busy (rclpy's EventsExecutor supports no guard conditions, which would otherwise do).
+    """
+    def check():
+        if stop.requested and not sim.finished:
+            sim.stop(stop.reason)
+    return node.create_timer(period_s, check)
 
 
 def _abs(name, namespace=topics.NAMESPACE):
@@ -396,6 +542,17 @@ def summarize(bag_path, table, sim_summary, published, recorded, schedule, out_o
     return s
 
 
+def _relocate(obj, old, new):
+    """``obj`` with every string that starts with the path ``old`` moved to ``new``."""
+    if isinstance(obj, dict):
+        return {k: _relocate(v, old, new) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_relocate(v, old, new) for v in obj]
+    if isinstance(obj, str) and (obj == old or obj.startswith(old + "/")):
+        return new + obj[len(old):]
+    return obj
+
+
 def _jsonable(obj):
     if isinstance(obj, dict):
         return {str(k): _jsonable(v) for k, v in obj.items()}
@@ -446,18 +603,64 @@ def format_summary(s):
     return "\n".join(f"  {k:<{w}}  {v}" for k, v in rows)
 
 
+#: ``flexarm run`` option of each node parameter, to name it in a refusal.
+_OPTION_OF = {"force_limit": "--force-limit", "initial_disturbance": "--disturbance",
+              "duration": "--duration", "t_acc": "--t-acc", "rate_hz": "--rate",
+              "tail_s": "--tail", "n_points": "--n-points", "beta": "--beta",
+              "du_timeout_s": "--du-timeout", "integrator": "--integrator", "mode": "--mode",
+              "model": "MODEL"}
+
+
+def refusal_message(exc):
+    """A node's parameter error in the words of the command line, on one line:
+    ``parameter force_limit:`` becomes ``--force-limit (parameter force_limit):``, and
+    rclpy's range errors name the parameter first."""
+    text = " ".join(str(exc).split())
+    m = re.search(r"Parameter (\w+) out of range\. Min: (\S+), Max: (\S+), value: (\S+?):", text)
+    if m:
+        text = f"parameter {m.group(1)}: {m.group(4)} is out of range [{m.group(2)}, {m.group(3)}]"
+    # the planner's hint for ros2 run; flexarm run has no option for the task's points
+    text = re.sub(r": set it with -p \w+:=\[\.\.\.\]\)", "; give the model a task: section)",
+                  text)
+
+    def name(m):
+        opt = _OPTION_OF.get(m.group(1))
+        return f"{opt} (parameter {m.group(1)})" if opt else m.group(0)
+    return re.sub(r"\bparameter (\w+)", name, text, count=1)
+
+
+def _say(line):
+    print(line, flush=True)     # progress reaches a pipe (tee, a supervisor's log) at once
+
+
 def main_from_args(args):
-    """Handler of ``flexarm run`` (arguments parsed by ``flexarm_model.cli.run``)."""
+    """Handler of ``flexarm run`` (arguments parsed by ``flexarm_model.cli.run``).
+
+    SIGINT, SIGTERM and SIGHUP end the run as an interrupt (:mod:`flexarm_bringup.stop`);
+    the exit status is then 128 + the signal number.
+    """
     opts = RunOptions(model=args.model, out=args.out, mode=args.mode, rate_hz=args.rate,
                       tail_s=args.tail, duration=args.duration, t_acc=args.t_acc,
                       n_points=args.n_points, beta=args.beta, force_limit=args.force_limit,
                       disturbance=args.disturbance, feedforward=not args.no_feedforward,
                       du_timeout_s=args.du_timeout, executor=args.executor,
                       integrator=getattr(args, "integrator", "trbdf2"),
-                      lean=not getattr(args, "no_lean", False))
+                      lean=not getattr(args, "no_lean", False),
+                      start_timeout_s=getattr(args, "start_timeout", 300.0))
     quiet = getattr(args, "quiet", False)
-    res = run_task(opts, progress=None if quiet else print)
+    with StopSignals() as stop:
+        try:
+            res = run_task(opts, progress=None if quiet else _say, stop=stop)
+        except RunRefused as exc:
+            raise RunRefused(refusal_message(exc)) from None
+        except RunFailed as exc:
+            print(f"flexarm run: error: {' '.join(str(exc).split())}", file=sys.stderr,
+                  flush=True)
+            return 1
     print(f"flexarm run: {res.summary.get('state')}")
+    if res.out_dir is None:
+        print(f"  reason  {res.summary.get('reason')}")
+        return res.exit_code
     print(format_summary(res.summary))
     print(f"  summary: {res.out_dir / 'summary.json'}")
     return res.exit_code

@@ -65,6 +65,9 @@ class ControllerNode(FlexarmNode):
         self.sub_js = None
         self.counts = {"delta_u": 0}
         self.dropped = 0
+        #: Why the last trajectory could not be used (None: no error); flexarm run fails
+        #: at once on it instead of waiting for a schedule that will not come.
+        self.error = None
         self.create_subscription(JointTrajectory, TRAJECTORY, self._on_trajectory, QOS_LATCHED)
         self.get_logger().info(f"model {m.name!r}: waiting for the trajectory")
 
@@ -103,13 +106,16 @@ class ControllerNode(FlexarmNode):
         try:
             table = table_from_trajectory(msg, self.mech.input_names)
         except BadMessage as exc:
-            self.get_logger().error(f"trajectory dropped: {exc}")
+            self.error = f"trajectory dropped: {exc}"
+            self.get_logger().error(self.error)
             return
         try:
             schedule = core.build_schedule(self.mech, table, self.n_points, self.beta)
         except Exception as exc:  # noqa: BLE001 - keep running, report
-            self.get_logger().error(f"cannot compute the gain schedule from the trajectory: {exc}")
+            self.error = f"cannot compute the gain schedule from the trajectory: {exc}"
+            self.get_logger().error(self.error)
             return
+        self.error = None
         self._use(table, schedule)
         lo = getattr(schedule, "lowest_constrained_hz", None)
         extra = ""

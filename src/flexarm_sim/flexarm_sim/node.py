@@ -15,7 +15,7 @@ Publishes
     ``/clock`` rosgraph_msgs/Clock, reliable, volatile, depth 100:
         the simulation time, once per step (the sim owns time).
     ``sim_status`` diagnostic_msgs/DiagnosticArray, reliable, transient_local, depth 50:
-        state (waiting / ready / running / done / error), step, time, and the
+        state (waiting / ready / running / done / stopped / error), step, time, and the
         counters: missed, late, stale and dropped du messages, saturated
         steps, timer overruns, wall time, real-time factor.
 Subscribes
@@ -85,8 +85,12 @@ MODES = ("lockstep", "realtime")
 #: Longest wait (s) for every known joint_states/delta_u endpoint to match (controller_present).
 MATCH_GRACE_S = 2.0
 WAITING, READY, RUNNING, DONE, ERROR = "waiting", "ready", "running", "done", "error"
+#: Ended on request (:meth:`SimNode.stop`: flexarm run interrupted by a signal).
+STOPPED = "stopped"
+ENDED = (DONE, STOPPED, ERROR)
 _LEVEL = {WAITING: DiagnosticStatus.OK, READY: DiagnosticStatus.OK, RUNNING: DiagnosticStatus.OK,
-          DONE: DiagnosticStatus.OK, ERROR: DiagnosticStatus.ERROR}
+          DONE: DiagnosticStatus.OK, STOPPED: DiagnosticStatus.WARN,
+          ERROR: DiagnosticStatus.ERROR}
 
 
 def task_disturbance(mech):
@@ -245,7 +249,7 @@ class SimNode(FlexarmNode):
 
     # ------------------------------------------------------------------ inputs
     def _on_trajectory(self, msg):
-        if self.state in (RUNNING, DONE, ERROR):
+        if self.state in (RUNNING,) + ENDED:
             self.get_logger().warn("a new trajectory arrived while the simulation is "
                                    f"{self.state}: ignored (restart the sim to use it)")
             return
@@ -286,7 +290,7 @@ class SimNode(FlexarmNode):
             self.get_logger().debug(f"warm-up step failed: {exc}")
 
     def _on_start(self, request, response):
-        if self.state in (RUNNING, DONE, ERROR):
+        if self.state in (RUNNING,) + ENDED:
             response.success = False
             response.message = f"cannot start: the simulation is {self.state}"
             return response
@@ -493,6 +497,17 @@ class SimNode(FlexarmNode):
         self._resolve()
         self.get_logger().info(self.reason)
 
+    def stop(self, reason):
+        """End the run now on request (an interrupt): no further step, state ``stopped``
+        with ``reason``; the counters keep what was done so far."""
+        if self.state in ENDED:
+            return
+        self.wall_end = time.monotonic()
+        self._stop_timer()
+        self._set_state(STOPPED, reason)
+        self._resolve()
+        self.get_logger().warn(f"stopped at step {self.core.k if self.core else 0}: {reason}")
+
     def _fail(self, reason):
         self.wall_end = time.monotonic()
         self._stop_timer()
@@ -512,7 +527,7 @@ class SimNode(FlexarmNode):
 
     @property
     def finished(self):
-        return self.state in (DONE, ERROR)
+        return self.state in ENDED
 
     def summary(self):
         """Counters and timing of the run so far (a dict)."""

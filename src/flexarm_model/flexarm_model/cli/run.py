@@ -3,8 +3,13 @@
 Planner, simulator and controller run in one process on one rclpy executor
 (flexarm_bringup); the closed loop runs the model's task to its end plus a
 settling tail, every topic is recorded to a rosbag2 bag (MCAP), and the
-output directory gets the bag and summary.json. ROS 2 (rclpy) is imported
-only when the command runs, so the rest of ``flexarm`` works without it.
+output directory gets the bag and summary.json. Progress lines follow the
+simulated time (every 10 %, and a last line). Exit status: 0 done, 1 the run
+failed (a node's error: summary.json says why; or it could not start: nothing
+written), 2 bad arguments (nothing written), 130 / 143 / 129 interrupted by
+SIGINT / SIGTERM / SIGHUP (summary.json with state interrupted and the bag so
+far). ROS 2 (rclpy) is imported only when the command runs, so the rest of
+``flexarm`` works without it.
 """
 import argparse
 import importlib
@@ -52,6 +57,8 @@ def register(subparsers):
     p.add_argument("--no-lean", action="store_true",
                    help="give the in-process nodes parameter services and QoS-event warnings "
                         "(slower; by default they are lean, see docs/ros.md)")
+    p.add_argument("--start-timeout", type=_positive, default=300.0, metavar="S",
+                   help="longest wait for the nodes to be ready (default 300 s)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=run)
 
