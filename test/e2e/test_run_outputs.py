@@ -69,7 +69,12 @@ def test_full_paper_run_through_ros(tmp_path):
                   "lowest constrained freq.", "wall time", "real-time factor",
                   "tip deviation of the disturbance"):
         assert label in proc.stdout, label
-    assert "t = " in proc.stdout          # progress lines
+    # progress follows simulated time: one line at every 10 % of it, and a last one
+    # (the same on a fast or a slow machine)
+    progress = [line for line in proc.stdout.splitlines() if line.startswith("  t = ")]
+    assert [line.split("(")[1].split(")")[0] for line in progress] == \
+        [f"{k} %" for k in range(10, 100, 10)] + ["100 %"], progress
+    assert progress[-1].endswith("; done")
     s = json.loads((out / "summary.json").read_text())
     assert s["state"] == "done" and s["bag_complete"]
     _check_outputs(out, s, 13, ["e1", "e2", "e3"])
