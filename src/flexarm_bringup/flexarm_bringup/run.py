@@ -5,13 +5,17 @@ one rclpy Context and one single-threaded executor (rclpy's EventsExecutor by
 default, or the SingleThreadedExecutor; no launch files). The run:
 
 1. builds the nodes from :class:`RunOptions` (as ROS parameter overrides, so
-   the nodes see exactly what ``--ros-args -p`` would give them);
-2. spins until the plan is published, the controller has its gain schedule,
-   and the recorder is matched to every topic;
-3. starts the simulator and spins until it is done (or fails), printing
-   progress;
+   the nodes see exactly what ``--ros-args -p`` would give them); each checks
+   its parameters, so bad settings are refused before anything is written;
+2. opens the bag in a staging directory beside the output directory
+   (:mod:`.outdir`) and spins until the plan is published, the controller has
+   its gain schedule, and the recorder is matched to every topic; a node's
+   error ends the run here at once (:class:`RunFailed`);
+3. starts the simulator and spins until it is done, fails or is asked to stop
+   (:mod:`.stop`: SIGINT, SIGTERM, SIGHUP), printing progress at every 10 % of
+   the simulated time (:class:`SimTimeProgress`);
 4. spins until the bag holds every message that was published, closes it,
-   reads it back and writes ``summary.json``.
+   reads it back, writes ``summary.json`` and moves the directory into place.
 
 :func:`run_task` does all that and returns a :class:`RunResult`; the command
 line (``flexarm run``) is :func:`main_from_args`.
@@ -204,7 +208,8 @@ def run_task(opts, progress=print, domain_id=None, stop=None):
     domain_id : int, optional
         ROS domain (default: ROS_DOMAIN_ID or 0).
     stop : flexarm_bringup.stop.StopRequest, optional
-        Polled between callbacks; :class:`~flexarm_bringup.stop.StopSignals` sets it.
+        Checked between start-up callbacks and by a timer in the loop
+        (:func:`watch_stop`); :class:`~flexarm_bringup.stop.StopSignals` sets it.
 
     Returns
     -------

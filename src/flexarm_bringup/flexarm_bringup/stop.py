@@ -60,8 +60,10 @@ class StopSignals(StopRequest):
     """Context manager: while inside, SIGINT, SIGTERM and SIGHUP only :meth:`request` a stop.
 
     The handler does nothing else (no exception, no I/O), so it is safe wherever the
-    main thread is interrupted. The previous handlers are restored on exit. Must be
-    entered in the main thread (Python's rule for signal handlers).
+    main thread is interrupted. A second signal while the first is being handled ends
+    the process as that signal does by default (the bag is then not closed). The
+    previous handlers are restored on exit. Must be entered in the main thread
+    (Python's rule for signal handlers).
     """
 
     def __init__(self, names=STOP_SIGNALS):
@@ -70,6 +72,11 @@ class StopSignals(StopRequest):
         self._previous = {}
 
     def _handle(self, signum, frame):   # noqa: ARG002 - signal handler signature
+        if self.requested:
+            # a second signal: the user insists (a stuck drain, say); end as the signal says
+            signal.signal(signum, signal.SIG_DFL)
+            signal.raise_signal(signum)
+            return
         self.request(signum)
 
     def __enter__(self):
