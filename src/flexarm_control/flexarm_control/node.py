@@ -84,6 +84,9 @@ class ControllerNode(FlexarmNode):
                          "trajectory_dropped": 0, "trajectory_ignored": 0}
         self._last_js_wall = None
         self._last_stamp = None
+        #: Why the last trajectory could not be used (None: no error); flexarm run fails
+        #: at once on it instead of waiting for a schedule that will not come.
+        self.error = None
         self.create_subscription(JointTrajectory, TRAJECTORY, self._on_trajectory, QOS_LATCHED)
         self.get_logger().info(f"model {m.name!r}: waiting for the trajectory")
 
@@ -122,7 +125,8 @@ class ControllerNode(FlexarmNode):
         try:
             table = table_from_trajectory(msg, self.mech.input_names)
         except BadMessage as exc:
-            self.count("trajectory_dropped", f"trajectory dropped: {exc}", "error")
+            self.error = f"trajectory dropped: {exc}"
+            self.count("trajectory_dropped", self.error, "error")
             return
         if self.table is not None and table.same_samples(self.table):
             return                  # the same plan again (a restarted planner): nothing new
@@ -134,8 +138,10 @@ class ControllerNode(FlexarmNode):
         try:
             schedule = core.build_schedule(self.mech, table, self.n_points, self.beta)
         except Exception as exc:  # noqa: BLE001 - keep running, report
-            self.get_logger().error(f"cannot compute the gain schedule from the trajectory: {exc}")
+            self.error = f"cannot compute the gain schedule from the trajectory: {exc}"
+            self.get_logger().error(self.error)
             return
+        self.error = None
         self._use(table, schedule)
         lo = getattr(schedule, "lowest_constrained_hz", None)
         extra = ""

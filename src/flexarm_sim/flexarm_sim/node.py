@@ -20,7 +20,8 @@ Publishes
         masses, tip path, nominal rigid-link ghost, a text with the time and
         ``deflection_scale``): :mod:`flexarm_sim.markers`.
     ``sim_status`` diagnostic_msgs/DiagnosticArray, reliable, transient_local, depth 1:
-        the current state (waiting / ready / running / holding / done / error)
+        the current state (waiting / ready / running / holding / done / stopped /
+        error)
         and its reason, step, time, and the counters: missed, late, stale and
         dropped du messages, dropped and ignored trajectories, saturated steps,
         split steps, watchdog holds, timer overruns, wall time, real-time
@@ -91,6 +92,7 @@ import time
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterType
+from rclpy.duration import Duration as RclpyDuration
 from rclpy.exceptions import InvalidHandle
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
@@ -114,11 +116,16 @@ MODES = ("lockstep", "realtime")
 MATCH_GRACE_S = 2.0
 WAITING, READY, RUNNING, HOLDING, DONE, ERROR = ("waiting", "ready", "running", "holding",
                                                  "done", "error")
+#: Ended on request (:meth:`SimNode.stop`: flexarm run interrupted by a signal).
+STOPPED = "stopped"
+ENDED = (DONE, STOPPED, ERROR)
 _LEVEL = {WAITING: DiagnosticStatus.OK, READY: DiagnosticStatus.OK, RUNNING: DiagnosticStatus.OK,
           HOLDING: DiagnosticStatus.WARN, DONE: DiagnosticStatus.OK,
-          ERROR: DiagnosticStatus.ERROR}
+          STOPPED: DiagnosticStatus.WARN, ERROR: DiagnosticStatus.ERROR}
 #: Shortest interval (s) between two sim_status messages sent for changed counters.
 STATUS_MIN_S = 0.2
+#: Longest wait for the readers to acknowledge the last sim_status before the next one.
+STATUS_ACK_WAIT = RclpyDuration(seconds=0.05)
 #: sim_status values (DiagnosticStatus.values keys), in this order.
 STATUS_KEYS = ("state", "mode", "steps", "t_s", "t_end_s", "wall_s", "rtf", "ticks", "missed",
                "late", "stale", "dropped", "du_received", "trajectories_dropped",
@@ -297,7 +304,7 @@ class SimNode(FlexarmNode):
 
     # ------------------------------------------------------------------ inputs
     def _on_trajectory(self, msg):
-        if self.state in (RUNNING, HOLDING, DONE, ERROR):
+        if self.state in (RUNNING, HOLDING) + ENDED:
             self.stats["trajectories_ignored"] += 1
             self.get_logger().warn("a new trajectory arrived while the simulation is "
                                    f"{self.state}: ignored (restart the sim to use it; "
@@ -343,7 +350,7 @@ class SimNode(FlexarmNode):
             self.get_logger().debug(f"warm-up step failed: {exc}")
 
     def _on_start(self, request, response):
-        if self.state in (RUNNING, HOLDING, DONE, ERROR):
+        if self.state in (RUNNING, HOLDING) + ENDED:
             response.success = False
             response.message = f"cannot start: the simulation is {self.state}"
             return response
@@ -622,6 +629,17 @@ class SimNode(FlexarmNode):
         self._resolve()
         self.get_logger().info(self.reason)
 
+    def stop(self, reason):
+        """End the run now on request (an interrupt): no further step, state ``stopped``
+        with ``reason``; the counters keep what was done so far."""
+        if self.state in ENDED:
+            return
+        self.wall_end = time.monotonic()
+        self._stop_timer()
+        self._set_state(STOPPED, reason)
+        self._resolve()
+        self.get_logger().warn(f"stopped at step {self.core.k if self.core else 0}: {reason}")
+
     def _fail(self, reason):
         self.wall_end = time.monotonic()
         self._stop_timer()
@@ -641,7 +659,7 @@ class SimNode(FlexarmNode):
 
     @property
     def finished(self):
-        return self.state in (DONE, ERROR)
+        return self.state in ENDED
 
     def summary(self):
         """Counters and timing of the run so far (a dict)."""
@@ -684,6 +702,12 @@ class SimNode(FlexarmNode):
         msg = DiagnosticArray()
         msg.header.stamp = time_msg(self.core.t_ns if self.core is not None else 0)
         msg.status = [st]
+        # The status writer keeps one sample (late joiners get the current status only), so
+        # a sample that a reader has not acknowledged yet would be replaced by this one:
+        # give the readers (a recorder wants every sample) a short time to acknowledge the
+        # last one first. Acknowledgements come from DDS's own threads, not this executor.
+        if self.counts["sim_status"] and self.pub_status.get_subscription_count():
+            self.pub_status.wait_for_all_acked(STATUS_ACK_WAIT)
         self.counts["sim_status"] += 1
         self.pub_status.publish(msg)
 
