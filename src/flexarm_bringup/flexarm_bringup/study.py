@@ -109,6 +109,11 @@ def model_data(model):
 def rigid_variant(model):
     """The model with every flexible deformation rigid (and no structural damping)."""
     data, path = model_data(model)
+    return build(rigid_data(data), f"{path} (rigid variant)")
+
+
+def rigid_data(data):
+    """A copy of parsed model data with every flexible deformation rigid, no damping."""
     data = copy.deepcopy(data)
     data["name"] = f"{data.get('name', 'model')}_rigid"
     for el in data.get("elements") or []:
@@ -118,12 +123,13 @@ def rigid_variant(model):
             if role == "flexible":
                 del defs[key]
         el.pop("damping", None)
-    return build(data, f"{path} (rigid variant)")
+    return data
 
 
-def task_disturbance(mech):
-    """The task's initial disturbance (n_m,) in actuator order (zeros if none)."""
-    d = (getattr(mech, "task", None) or {}).get("initial_disturbance")
+def task_disturbance(mech, task=None):
+    """The initial disturbance (n_m,) of ``task`` (default mech.task) in actuator order."""
+    task = getattr(mech, "task", None) if task is None else task
+    d = (task or {}).get("initial_disturbance")
     if d is None:
         return np.zeros(mech.n_m)
     if isinstance(d, dict):
