@@ -278,6 +278,85 @@ def write_study(result, out_dir):
     return pj, pm
 
 
+def study_spec(model, cases=None, rate_hz=500.0, tail_s=1.0, task=None):
+    """The study as a sweep spec (:mod:`flexarm_bringup.sweep.spec`): one case per
+    distinct setting of ``cases`` (default all; baseline-equal cases share one row).
+
+    Returns
+    -------
+    (dict, dict)
+        The spec mapping and {case key: sweep case key}.
+    """
+    cases = all_cases() if cases is None else list(cases)
+    base = {"loop.rate_hz": float(rate_hz), "loop.tail_s": float(tail_s)}
+    for k, v in (task or {}).items():
+        base[f"task.{k}"] = v
+    rows, key_of = {}, {}
+    for c in cases:
+        sig = tuple(sorted(c.settings().items()))
+        if sig not in rows:
+            rows[sig] = {"key": c.key, "group": c.group, "label": c.label,
+                         "set": {"plant": c.plant, "controller.gains": c.gains,
+                                 "controller.feedforward": c.feedforward,
+                                 "controller.n_points": c.n_points, "controller.beta": c.beta}}
+        key_of[c.key] = rows[sig]["key"]
+    return ({"name": "study", "model": str(model), "base": base,
+             "cases": list(rows.values())}, key_of)
+
+
+def run_as_sweep(study, cases=None, out_dir=None, workers=None, scheduler=None, say=print):
+    """Run the study's cases as one sweep on Dask; the result of :meth:`Study.run`."""
+    import shutil
+    import tempfile
+    from .sweep import load_spec, run_sweep
+    cases = all_cases() if cases is None else list(cases)
+    task = {k: study.task[k] for k in ("duration", "t_acc") if k in study.task
+            and study.task[k] != (study.mech.task or {}).get(k)}
+    data, key_of = study_spec(study.model, cases, study.rate_hz, study.tail_s, task)
+    data["base"].update({"metrics.band_m": study.band_m, "metrics.window_s": study.window_s,
+                         "metrics.track_from_s": study.track_from_s})
+    spec = load_spec(data, source="flexarm study")
+    tmp = None
+    if out_dir is None:
+        tmp = out_dir = tempfile.mkdtemp(prefix="flexarm-study-")
+    out = Path(out_dir)
+    if (out / "sweep.json").exists():      # our own earlier study output: replaced
+        shutil.rmtree(out)
+    records = {}
+
+    def keep(rec, flat, client):
+        records[rec["row"]["key"]] = rec
+        if say:
+            m = rec["metrics"]
+            if m is None:
+                say(f"  {rec['row']['group']}: {rec['row']['label']}: {rec['error']}")
+            else:
+                say(f"  {rec['row']['group']}: {rec['row']['label']}: max tip error "
+                    f"{m['max_tip_error_m']:.4g} m, tracking {_fmt(m['max_tracking_error_m'])}"
+                    f" m, residual vibration {_fmt(m['residual_vibration_m'])} m "
+                    f"({m['wall_s']:.1f} s)")
+    t0 = time.monotonic()
+    try:
+        res = run_sweep(spec, out, workers=workers, scheduler=scheduler, progress=False,
+                        dashboard=":0", on_record=keep, say=say)
+    finally:
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+    bad = [r for r in records.values() if r["status"] != "ok"]
+    if bad:
+        raise RuntimeError(f"study row {bad[0]['row']['key']!r} failed: {bad[0]['error']}")
+    rows = [{"group": c.group, "label": c.label, "key": c.key, "settings": c.settings(),
+             "metrics": records[key_of[c.key]]["metrics"]} for c in cases]
+    return {"model": str(study.model), "rate_hz": study.rate_hz, "tail_s": study.tail_s,
+            "task": {k: study.task[k] for k in ("A", "B", "duration", "t_acc")
+                     if k in study.task},
+            "disturbance": study.disturbance.tolist(), "band_m": study.band_m,
+            "window_s": study.window_s, "track_from_s": study.track_from_s,
+            "loop": "in-process (flexarm_bringup.closed_loop), lock-step, ROS-free; "
+                    f"one sweep on Dask ({res['ran']} distinct rows)",
+            "rows": rows, "wall_s": time.monotonic() - t0}
+
+
 def main_from_args(args):
     """Handler of ``flexarm study`` (arguments parsed by ``flexarm_model.cli.study``)."""
     import datetime
@@ -289,7 +368,6 @@ def main_from_args(args):
     if args.t_acc is not None:
         task["t_acc"] = args.t_acc
     say = None if args.quiet else print
-    study = Study(args.model, rate_hz=args.rate, tail_s=args.tail, task=task)
     keys = None
     if args.cases:
         valid = {c.key: c for c in all_cases()}
@@ -297,10 +375,12 @@ def main_from_args(args):
         if bad:
             raise ValueError(f"unknown case(s) {', '.join(bad)}; valid: {', '.join(valid)}")
         keys = [valid[k] for k in args.cases]
+    study = Study(args.model, rate_hz=args.rate, tail_s=args.tail, task=task)
     if say:
         say(f"flexarm study: {args.model}, in-process closed loop (ROS-free, the same cores "
             f"as the nodes), {len(keys or all_cases())} rows")
-    result = study.run(keys, progress=say)
+    result = run_as_sweep(study, keys, Path(out) / "sweep", workers=args.workers,
+                          scheduler=args.scheduler, say=say)
     pj, pm = write_study(result, out)
     print(markdown_table(result))
     print(f"study: {pj} and {pm} ({result['wall_s']:.0f} s)")

@@ -144,8 +144,9 @@ def run_sweep(spec, out_dir, workers=None, scheduler=None, resume=False, progres
         The terminal progress bar (None: when stderr is a terminal).
     client : dask.distributed.Client, optional
         Use this client (and leave it open).
-    on_record : callable(flat_row, client), optional
-        Called in this process after each row is written.
+    on_record : callable(record, flat_row, client), optional
+        Called in this process after each row is written (the record of
+        :func:`~flexarm_bringup.sweep.job.run_row` and its Parquet columns).
     say : callable or None
         Messages (the dashboard address, the summary line).
 
@@ -157,13 +158,21 @@ def run_sweep(spec, out_dir, workers=None, scheduler=None, resume=False, progres
     """
     say = say or (lambda s: None)
     store = Store(out_dir)
-    finished = store.open(spec, resume)
-    todo = [r for r in spec.rows if finished.get(r.index) != "ok"]
-    skipped = len(spec.rows) - len(todo)
+    store.check(spec, resume)              # before a cluster starts: nothing to undo
     own = client is None
     cluster = None
     if own:
         client, cluster = open_client(scheduler, workers, dashboard)
+    try:
+        finished = store.open(spec, resume)
+    except BaseException:
+        if own:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+        raise
+    todo = [r for r in spec.rows if finished.get(r.index) != "ok"]
+    skipped = len(spec.rows) - len(todo)
     t0 = time.monotonic()
     ran = failed = 0
     lost = None
@@ -205,7 +214,7 @@ def run_sweep(spec, out_dir, workers=None, scheduler=None, resume=False, progres
                     ran += 1
                     failed += rec["status"] != "ok"
                     if on_record is not None:
-                        on_record(flat, client)
+                        on_record(rec, flat, client)
                 bar.update(len(done), _running(client, keys, nthreads), failed)
             lost = _lost_and_rerun(client, keys)
         finally:

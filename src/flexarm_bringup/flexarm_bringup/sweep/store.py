@@ -76,17 +76,15 @@ class Store:
     def part(self, index):
         return self.rows_dir / f"row-{int(index):05d}.parquet"
 
-    def open(self, spec, resume):
-        """Prepare the directory; returns {row_index: status} of rows already there.
+    def check(self, spec, resume):
+        """Raise :class:`StoreError` if the directory cannot take ``spec`` (nothing written).
 
-        Raises
-        ------
-        StoreError
-            Results of a sweep are there and ``resume`` is False, or they belong to a
-            different sweep (another spec, model or rows).
+        That is: results of a sweep are there and ``resume`` is False, or they belong
+        to a different sweep (another spec, model or rows).
         """
-        ident = spec.identity()
-        ident_digest = digest(ident)
+        ident_digest = digest(spec.identity())
+        if self.dir.exists() and not self.dir.is_dir():
+            raise StoreError(f"--out {self.dir} is a file, not a directory")
         if self.meta.exists():
             old = json.loads(self.meta.read_text())
             if not resume:
@@ -98,6 +96,11 @@ class Store:
                                  f"same sweep, use another --out")
         elif resume and self.rows_dir.is_dir() and any(self.rows_dir.iterdir()):
             raise StoreError(f"{self.dir}: rows/ without sweep.json: not a sweep directory")
+        return ident_digest
+
+    def open(self, spec, resume):
+        """Prepare the directory; returns {row_index: status} of rows already there."""
+        ident_digest = self.check(spec, resume)
         self.rows_dir.mkdir(parents=True, exist_ok=True)
         tmp = self.meta.with_suffix(".json.tmp")
         tmp.write_text(json.dumps({"name": spec.name, "source": str(spec.source),

@@ -28,6 +28,7 @@ SUBCOMMANDS = [
     ".simulate",
     ".run",
     ".study",
+    ".sweep",
     ".modes",
     ".linearize",
     ".invdyn",

@@ -4,7 +4,8 @@ Rigid versus flexible plant, scheduled versus fixed gains, with and without
 the feed-forward u0, 1, 5, 13 and 25 linearizations, beta 0.7, 0.8 and 0.9.
 The cases run in-process (the same planner, simulator and controller cores
 as the ROS nodes, lock-step in one loop, no ROS), which keeps the study to a
-couple of minutes. Writes study.json and study.md into the output directory
+couple of minutes; the study is one sweep (flexarm sweep, docs/sweep.md) on
+Dask, whose Parquet results also land in DIR/sweep/. Writes study.json and study.md into the output directory
 and prints the table. The runner lives in flexarm_bringup and is imported
 only when the command runs.
 """
@@ -12,6 +13,7 @@ import argparse
 import importlib
 
 from .common import nonnegative as _nonnegative, positive as _positive
+from .sweep import _workers as _positive_int
 
 
 def register(subparsers):
@@ -34,6 +36,11 @@ def register(subparsers):
     p.add_argument("--cases", nargs="+", metavar="KEY",
                    help="run only these cases (keys: baseline-equal ones reuse one run), e.g. "
                         "plant_rigid gains_fixed ff_off n1 n5 n25 beta07 beta09")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=_positive_int, metavar="N",
+                       help="Dask worker processes of the local cluster (default: the cores)")
+    where.add_argument("--scheduler", metavar="tcp://HOST:8786",
+                       help="run the rows on the Dask cluster of this scheduler")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=run)
 
