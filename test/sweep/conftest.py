@@ -1,0 +1,33 @@
+"""A LocalCluster of 2 worker processes (one thread each) shared by the sweep tests."""
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "e2e"))
+
+from e2e_util import FLEX2  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def warm_kernels():
+    """Run a short loop here first, so that the numba cache on disk is filled (compiled
+    once, in this process) before any worker starts: the workers must then only load it."""
+    from flexarm_bringup.sweep.job import warm_up
+    from flexarm_bringup.sweep.spec import load_spec
+    spec = load_spec({"model": FLEX2, "cases": [{"key": "a"}]})
+    warm_up(spec.job, spec.model_data, spec.settings(spec.rows[0]), FLEX2)
+    for integrator in ("rk4",):
+        warm_up(spec.job, spec.model_data, {"loop.integrator": integrator}, FLEX2)
+
+
+@pytest.fixture(scope="module")
+def client(warm_kernels):
+    from dask.distributed import Client, LocalCluster
+    import logging
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=logging.ERROR)
+    c = Client(cluster)
+    yield c
+    c.close()
+    cluster.close()
