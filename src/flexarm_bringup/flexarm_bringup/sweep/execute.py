@@ -128,7 +128,7 @@ def _lost_and_rerun(client, keys):
 
 
 def run_sweep(spec, out_dir, workers=None, scheduler=None, resume=False, progress=None,
-              client=None, dashboard=":8787", on_record=None, say=print):
+              client=None, dashboard=":8787", on_record=None, say=print, summary=True):
     """Run ``spec`` (:func:`~flexarm_bringup.sweep.spec.load_spec`) into ``out_dir``.
 
     Parameters
@@ -149,6 +149,8 @@ def run_sweep(spec, out_dir, workers=None, scheduler=None, resume=False, progres
         :func:`~flexarm_bringup.sweep.job.run_row` and its Parquet columns).
     say : callable or None
         Messages (the dashboard address, the summary line).
+    summary : bool
+        Write summary.md and the plots at the end.
 
     Returns
     -------
@@ -226,7 +228,7 @@ def run_sweep(spec, out_dir, workers=None, scheduler=None, resume=False, progres
         wall = time.monotonic() - t0
         try:
             from .summary import write_summary
-            if table is not None:
+            if table is not None and summary:
                 write_summary(spec, table, store.dir)
         finally:
             if own:

@@ -1,0 +1,123 @@
+#!/usr/bin/env python3
+"""Benchmark of ``flexarm sweep`` on Dask (issue 15), written to bench/out/sweep.json.
+
+The same rows (the paper's arm, a grid of end-effector mass and beta, short tail) run
+
+1. directly: :func:`flexarm_bringup.sweep.job.closed_loop_metrics` in this process,
+   one after the other (the model built once, as a worker does);
+2. through :func:`flexarm_bringup.sweep.run_sweep` on a LocalCluster of 1 and of 2
+   worker processes (one thread each).
+
+Reported: rows per minute (wall clock, the sweep's whole time after the cluster is up:
+warm-up, submission, writing the Parquet parts) with 1 and 2 workers and their ratio
+(aim: >= 1.8), and the per-row overhead of Dask against the direct calls in CPU time
+(aim: < 5 %): (CPU of the workers and of this process, which also runs the scheduler,
+during the sweep - CPU of the direct calls) / CPU of the direct calls (the sweep's
+summary and plots are left out; its warm-up of the kernels on a worker is in). CPU time is used
+because the machine may be shared; the load average is recorded beside the figures.
+
+Usage: ``.venv/bin/python bench/bench_sweep.py [--rows N] [--tail S]`` (from the repo
+root, ``scripts/env.sh`` sourced).
+"""
+import argparse
+import json
+import logging
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "bench" / "out"
+
+
+def spec_of(n_rows, tail_s):
+    from flexarm_bringup.sweep import load_spec
+    betas = [0.7 + 0.2 * i / max(1, n_rows // 2 - 1) for i in range(max(1, n_rows // 2))]
+    return load_spec({"name": "bench", "model": "paper_manipulator",
+                      "base": {"loop.tail_s": tail_s},
+                      "grid": {"masses.end_effector.mass": [28.0, 32.0],
+                               "controller.beta": betas}}, source="bench")
+
+
+def direct(spec):
+    from flexarm_bringup.sweep.job import closed_loop_metrics, warm_up
+    warm_up(spec.job, spec.model_data, spec.settings(spec.rows[0]), "bench")
+    cpu, wall = [], []
+    for r in spec.rows:
+        c0, t0 = time.process_time(), time.perf_counter()
+        closed_loop_metrics(spec.model_data, spec.settings(r), "bench")
+        cpu.append(time.process_time() - c0)
+        wall.append(time.perf_counter() - t0)
+    return {"rows": len(spec.rows), "cpu_s": sum(cpu), "wall_s": sum(wall),
+            "median_row_cpu_s": statistics.median(cpu),
+            "median_row_wall_s": statistics.median(wall),
+            "rows_per_min_wall": 60.0 * len(cpu) / sum(wall)}
+
+
+def on_dask(spec, n_workers):
+    from dask.distributed import Client, LocalCluster
+    from flexarm_bringup.sweep import run_sweep
+    cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=logging.ERROR)
+    client = Client(cluster)
+    try:
+        client.wait_for_workers(n_workers)
+        with tempfile.TemporaryDirectory() as out:
+            w0 = client.run(time.process_time)
+            c0, t0 = time.process_time(), time.perf_counter()
+            res = run_sweep(spec, out, client=client, progress=False, say=None, summary=False)
+            wall = time.perf_counter() - t0
+            cpu_client = time.process_time() - c0
+            w1 = client.run(time.process_time)
+            import pyarrow.parquet as pq
+            rows = pq.read_table(Path(out) / "results.parquet").to_pylist()
+    finally:
+        client.close()
+        cluster.close()
+    cpu_workers = sum(w1[a] - w0[a] for a in w1 if a in w0)
+    return {"workers": n_workers, "rows": len(rows), "failed": res["failed"], "wall_s": wall,
+            "rows_per_min_wall": 60.0 * len(rows) / wall, "cpu_workers_s": cpu_workers,
+            "cpu_client_and_scheduler_s": cpu_client,
+            "cpu_rows_s": sum(r["cpu_s"] for r in rows),
+            "median_row_cpu_s": statistics.median(r["cpu_s"] for r in rows),
+            "kernel_compiles": sum(r["kernel_compiles"] for r in rows)}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--rows", type=int, default=16)
+    ap.add_argument("--tail", type=float, default=0.5)
+    args = ap.parse_args()
+    spec = spec_of(args.rows, args.tail)
+    load0 = os.getloadavg()
+    d = direct(spec)
+    one = on_dask(spec, 1)
+    two = on_dask(spec, 2)
+    load1 = os.getloadavg()
+    total = one["cpu_workers_s"] + one["cpu_client_and_scheduler_s"]
+    out = {
+        "benchmark": "bench_sweep.py", "model": "paper_manipulator", "rows": len(spec.rows),
+        "tail_s": args.tail, "python": sys.version.split()[0], "machine": platform.machine(),
+        "cpus": os.cpu_count(), "loadavg_start": load0, "loadavg_end": load1,
+        "direct": d, "dask_1_worker": one, "dask_2_workers": two,
+        "speedup_2_vs_1_wall": two["rows_per_min_wall"] / one["rows_per_min_wall"],
+        "dask_overhead_per_row_cpu": (total - d["cpu_s"]) / d["cpu_s"],
+        "dask_overhead_per_row_cpu_s": (total - d["cpu_s"]) / len(spec.rows),
+        "dask_overhead_in_row_cpu": (one["cpu_rows_s"] - d["cpu_s"]) / d["cpu_s"],
+        "aims": {"speedup_2_vs_1": 1.8, "overhead": 0.05},
+    }
+    OUT.mkdir(parents=True, exist_ok=True)
+    (OUT / "sweep.json").write_text(json.dumps(out, indent=2) + "\n")
+    print(json.dumps({k: out[k] for k in ("speedup_2_vs_1_wall", "dask_overhead_per_row_cpu",
+                                          "loadavg_start", "loadavg_end")}, indent=1))
+    print(f"direct {d['rows_per_min_wall']:.1f} rows/min, dask 1 worker "
+          f"{one['rows_per_min_wall']:.1f}, 2 workers {two['rows_per_min_wall']:.1f} "
+          f"(wall); written {OUT / 'sweep.json'}")
+
+
+if __name__ == "__main__":
+    main()
