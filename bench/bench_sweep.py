@@ -21,7 +21,6 @@ root, ``scripts/env.sh`` sourced).
 """
 import argparse
 import json
-import logging
 import os
 import platform
 import statistics
@@ -59,11 +58,9 @@ def direct(spec):
 
 
 def on_dask(spec, n_workers):
-    from dask.distributed import Client, LocalCluster
     from flexarm_bringup.sweep import run_sweep
-    cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
-    client = Client(cluster)
+    from flexarm_bringup.sweep.execute import open_client
+    client, cluster = open_client(workers=n_workers, dashboard=None)
     try:
         client.wait_for_workers(n_workers)
         with tempfile.TemporaryDirectory() as out:

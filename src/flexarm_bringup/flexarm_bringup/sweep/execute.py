@@ -69,8 +69,12 @@ def open_client(scheduler=None, workers=None, dashboard=":8787", timeout_s=10.0)
                                 or workers < 1):
         raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
     n = int(workers or os.cpu_count() or 1)
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           dashboard_address=dashboard, silence_logs=logging.ERROR)
+    import dask
+    # Dask's statistical profiler samples the running task's stack every 10 ms in each
+    # worker; a row is pure Python and numba on one core, so that is CPU taken from it.
+    with dask.config.set({"distributed.worker.profile.enabled": False}):
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               dashboard_address=dashboard, silence_logs=logging.ERROR)
     return Client(cluster), cluster
 
 
