@@ -29,6 +29,7 @@ setup(
             'record = flexarm_bringup.cli_record',
             'run = flexarm_bringup.cli_run',
             'study = flexarm_bringup.cli_study',
+            'sweep = flexarm_bringup.cli_sweep',
         ],
         # fixtures for rclpy integration tests against the nodes (docs/testing.md)
         'pytest11': [

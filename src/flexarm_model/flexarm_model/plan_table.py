@@ -229,3 +229,28 @@ def plan_table(mech, task, dt_ns):
     # the static holding force (INVDYN at rest), which is what is held afterwards.
     e, _, _, u_rest, y_rest = plan.sample(plan.duration + 1.0)
     return table.with_rest_row(table.end_ns + int(dt_ns), e, u_rest, y_rest)
+
+
+def task_disturbance(mech, task=None):
+    """The ``initial_disturbance`` of ``task`` (default: the model's task) as (n_m,) in
+    actuator order (zeros if none).
+
+    Accepts a list in actuator order or a mapping {actuator name: value}.
+    """
+    task = getattr(mech, "task", None) if task is None else task
+    d = (task or {}).get("initial_disturbance")
+    out = np.zeros(mech.n_m)
+    if d is None:
+        return out
+    if isinstance(d, dict):
+        for name, v in d.items():
+            if name not in mech.input_names:
+                raise ValueError(f"task.initial_disturbance names {name!r}, not an actuator; "
+                                 f"actuators: {', '.join(mech.input_names)}")
+            out[mech.input_names.index(name)] = float(v)
+        return out
+    arr = np.asarray(d, float).reshape(-1)
+    if arr.shape != (mech.n_m,):
+        raise ValueError(f"task.initial_disturbance has {arr.size} entries, expected "
+                         f"{mech.n_m} (actuators {', '.join(mech.input_names)})")
+    return arr

@@ -102,6 +102,7 @@ from trajectory_msgs.msg import JointTrajectory
 from geometry_msgs.msg import PointStamped
 
 from flexarm_ros import cdr
+from flexarm_model.plan_table import task_disturbance  # noqa: F401  (re-exported)
 from flexarm_model.timebase import period_ns, to_ns, to_s
 from flexarm_ros.topics import (CLOCK, DELTA_U, JOINT_STATES, NAMESPACE, QOS_LATCHED, QOS_STATUS,
                                 QOS_STREAM, SIM_STATUS, TIP, TRAJECTORY)
@@ -132,29 +133,6 @@ STATUS_KEYS = ("state", "mode", "steps", "t_s", "t_end_s", "wall_s", "rtf", "tic
                "trajectories_ignored", "saturated_steps", "split_steps", "holds", "overruns")
 #: Counters whose change is published at once (at most every STATUS_MIN_S).
 _DROP_KEYS = ("dropped", "stale", "trajectories_dropped", "trajectories_ignored", "holds")
-
-
-def task_disturbance(mech):
-    """The model's ``task.initial_disturbance`` as (n_m,) in actuator order (zeros if none).
-
-    Accepts a list in actuator order or a mapping {actuator name: value}.
-    """
-    d = (getattr(mech, "task", None) or {}).get("initial_disturbance")
-    out = np.zeros(mech.n_m)
-    if d is None:
-        return out
-    if isinstance(d, dict):
-        for name, v in d.items():
-            if name not in mech.input_names:
-                raise ValueError(f"task.initial_disturbance names {name!r}, not an actuator; "
-                                 f"actuators: {', '.join(mech.input_names)}")
-            out[mech.input_names.index(name)] = float(v)
-        return out
-    arr = np.asarray(d, float).reshape(-1)
-    if arr.shape != (mech.n_m,):
-        raise ValueError(f"task.initial_disturbance has {arr.size} entries, expected "
-                         f"{mech.n_m} (actuators {', '.join(mech.input_names)})")
-    return arr
 
 
 class SimNode(FlexarmNode):

@@ -1,0 +1,62 @@
+"""Variants of a model and of its gains that the study and the sweeps compare.
+
+* the rigid-link variant of a model file (every flexible deformation rigid, no damping);
+* constant gains designed at one point of the plan (eq. 20-23 from one linearization),
+  the "fixed gains" row against the gain schedule.
+"""
+import copy
+
+import numpy as np
+import yaml
+
+from flexarm_model.linear import linearize_plan
+from flexarm_model.modelfile import build
+from flexarm_model.models import builtin_names, builtin_path
+from flexarm_model.schedule import assign_bandwidths
+
+
+class FixedGains:
+    """Constant gains (Kp, Kv) for every t: the schedule interface of PDCore."""
+
+    def __init__(self, Kp, Kv, model):
+        self.Kp, self.Kv, self.model = np.asarray(Kp), np.asarray(Kv), model
+
+    def gains(self, t):
+        return self.Kp, self.Kv
+
+
+def fixed_gains_at(mech, table, t=0.0, beta=0.8, bandwidth_ratio=0.5):
+    """Eq. 20-23 gains from one linearization at time t of the plan (default: at rest at A)."""
+    lm = linearize_plan(mech, table, float(t))
+    omega, _, _ = assign_bandwidths(lm, bandwidth_ratio)
+    M0ee = lm.M0[:mech.n_m, :mech.n_m]
+    beta = np.broadcast_to(np.asarray(beta, float), (mech.n_m,))
+    return FixedGains(M0ee @ np.diag(omega ** 2), 2.0 * M0ee @ np.diag(beta * omega), lm)
+
+
+def model_data(model):
+    """The parsed YAML mapping of a built-in model name or a model file path."""
+    from flexarm_model.modelfile import _UniqueKeyLoader   # YAML 1.2 floats, as the loader
+    path = builtin_path(model) if str(model) in builtin_names() else str(model)
+    with open(path, encoding="utf-8") as fh:
+        return yaml.load(fh, Loader=_UniqueKeyLoader), path  # noqa: S506 (safe loader)
+
+
+def rigid_variant(model):
+    """The model with every flexible deformation rigid (and no structural damping)."""
+    data, path = model_data(model)
+    return build(rigid_data(data), f"{path} (rigid variant)")
+
+
+def rigid_data(data):
+    """A copy of parsed model data with every flexible deformation rigid, no damping."""
+    data = copy.deepcopy(data)
+    data["name"] = f"{data.get('name', 'model')}_rigid"
+    for el in data.get("elements") or []:
+        defs = el.get("deformations") or {}
+        for key, val in list(defs.items()):
+            role = val.get("role") if isinstance(val, dict) else val
+            if role == "flexible":
+                del defs[key]
+        el.pop("damping", None)
+    return data
