@@ -62,14 +62,19 @@ class Dynamics:
     mech : Mechanism
     prescribed : dict, optional
         Actuator name -> callable ``f(t) -> (e, e_dot, e_dd)``: kinematic input
-        (mixed mode, docs/formulation.md, DYN). The other actuators are force driven by u.
+        (mixed mode, docs/formulation.md, DYN), e.g. a :class:`Hold` or a
+        :class:`flexarm_model.profiles.Profile`. The other actuators are force driven by u.
+    forces : dict, optional
+        Actuator name -> callable ``f(t) -> (u, u_dot, u_dd)`` (a
+        :class:`~flexarm_model.profiles.Profile`): a force (N or N m) added to u of that
+        force-driven actuator in :meth:`rhs` and :meth:`step`.
     kin_tol : float
         Newton tolerance of KIN (m or rad).
     backend : {'compiled', 'python'}
         Element evaluation: numba kernels (fast) or the reference jets.
     """
 
-    def __init__(self, mech, prescribed=None, kin_tol=1e-11, backend="compiled"):
+    def __init__(self, mech, prescribed=None, kin_tol=1e-11, backend="compiled", forces=None):
         self.mech = mech
         self.kin = Kinematics(mech, tol=kin_tol, backend=backend)
         self.compiled_mass = mech.compiled(mass=True) if self.kin.backend == "compiled" else None
@@ -80,6 +85,16 @@ class Dynamics:
                 raise ModelError(f"prescribed input {name!r} is not an actuator; "
                                  f"actuators: {', '.join(mech.input_names)}")
             self.prescribed[mech.input_names.index(name)] = f
+        self.forces = {}
+        for name, f in (forces or {}).items():
+            if name not in mech.input_names:
+                raise ModelError(f"force profile {name!r} is not an actuator; "
+                                 f"actuators: {', '.join(mech.input_names)}")
+            i = mech.input_names.index(name)
+            if i in self.prescribed:
+                raise ModelError(f"actuator {name!r} has both a prescribed motion and a force "
+                                 f"profile; give one")
+            self.forces[i] = f
         self.idx_p = np.array(sorted(self.prescribed), dtype=int)
         self.idx_d = np.array([i for i in range(self.n_q) if i not in self.prescribed], dtype=int)
         self._ix_dd = np.ix_(self.idx_d, self.idx_d)
@@ -156,9 +171,22 @@ class Dynamics:
         r = T.Mbar @ q_dd - T.h
         return r[:self.n_m]
 
+    def input_at(self, t, u=None):
+        """The actuator forces at time t: u (or zero) plus the force profiles, or u itself."""
+        if not self.forces:
+            return u
+        uu = np.zeros(self.n_m) if u is None else np.array(u, float)
+        for i, f in self.forces.items():
+            uu[i] += f(t)[0]
+        return uu
+
     def rhs(self, t, state, u=None):
-        """State derivative d/dt [q, q_dot] (same signature as control.nlsys updfcn)."""
+        """State derivative d/dt [q, q_dot] (same signature as control.nlsys updfcn).
+
+        u (N, N m) plus the force profiles at t drive the force-driven actuators.
+        """
         n = self.n_q
+        u = self.input_at(t, u)
         q, qd = state[:n].copy(), state[n:].copy()
         if self.compiled_mass is None:
             qdd = self.accelerations(t, q, qd, u)
@@ -263,7 +291,8 @@ class Dynamics:
     @property
     def compiled_plant_ok(self):
         """True when the compiled plant applies: compiled backend, every prescribed input a :class:`Hold`."""
-        return self.compiled_mass is not None and all(isinstance(f, Hold) for f in self.prescribed.values())
+        return (self.compiled_mass is not None and not self.forces
+                and all(isinstance(f, Hold) for f in self.prescribed.values()))
 
     def _compiled_plant(self, method):
         """The compiled TR-BDF2 stages, where they apply (compiled backend, no prescribed inputs)."""

@@ -60,6 +60,7 @@ class Mechanism:
         self._roles = {}      # (element name, local index) -> (role, global name)
         self._outputs = {}    # name -> point node name
         self._loads = {}      # point node name -> constant force (N)
+        self.drives = {}      # actuator name -> profiles.Drive (model file 'drives:')
         self.finalized = False
 
     # ------------------------------------------------------------------ build

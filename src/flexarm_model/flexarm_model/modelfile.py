@@ -38,7 +38,7 @@ ELEMENT_TYPES = {
 }
 
 TOP_KEYS = ("name", "description", "dim", "units", "gravity", "nodes", "elements", "masses",
-            "loads", "outputs", "task")
+            "loads", "outputs", "task", "drives")
 NODE_KEYS = ("type", "position", "orientation", "fixed", "description")
 ELEMENT_KEYS = ("name", "type", "nodes", "orientation", "axis", "section", "material", "tube",
                 "rectangle", "shear_coefficient", "rotary_inertia", "damping", "deformations",
@@ -227,7 +227,16 @@ class _Builder:
         mech.task = dict(task)
         mech.source = self.source
         mech.description = d.get("description", "")
+        self._drives(d.get("drives"))
         return mech
+
+    def _drives(self, spec):
+        """``drives:`` actuator -> profile (flexarm_model.profiles), after finalize."""
+        if spec is None:
+            return
+        from .profiles import parse_drives
+        base = os.path.dirname(os.path.abspath(self.source)) if os.path.isfile(self.source) else None
+        self.mech.drives = parse_drives(self.mech, spec, self.source, base_dir=base)
 
     # -- nodes -----------------------------------------------------------
     def _nodes(self, nodes):

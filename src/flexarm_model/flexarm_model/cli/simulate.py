@@ -43,6 +43,7 @@ import numpy as np
 from .common import (add_model_argument, add_json_argument, load, print_json, fmt_vec, named,
                      positive as _positive)
 from .static import add_actuator_argument, parse_actuators
+from ..profiles import KINDS as PROFILE_KINDS
 
 METHODS = ("Radau", "BDF", "LSODA", "RK45", "DOP853", "RK23")
 #: default tolerances (module docstring: why)
@@ -59,8 +60,16 @@ def register(subparsers):
     p.add_argument("--from-rigid", action="store_true",
                    help="start from the undeformed configuration at rest instead of the "
                         "static equilibrium")
-    p.add_argument("--drive", choices=("locked", "force"), default="locked",
-                   help="actuators locked at their initial value (default) or force driven")
+    p.add_argument("--drive", action="append", default=[], metavar="MODE|NAME=KIND[:K=V,...]",
+                   help="'locked' (default): actuators without a profile locked at their "
+                        "initial value, 'force': force driven; or NAME=KIND:K=V,... a "
+                        "prescribed-motion profile of actuator NAME (e.g. "
+                        "theta=spin_up:omega=6,ts=15; kinds: "
+                        + ", ".join(PROFILE_KINDS) + "; docs/model-files.md, Drives); "
+                        "repeatable, overrides the model file's drives")
+    p.add_argument("--force", action="append", default=[], metavar="NAME=KIND[:K=V,...]",
+                   help="a force profile (N or N m) on actuator NAME, added to its held "
+                        "force; repeatable")
     add_actuator_argument(p)
     p.add_argument("--method", choices=METHODS, default="Radau",
                    help="integration method (default Radau: compiled where the model allows)")
@@ -94,6 +103,13 @@ def run(args):
         raise CommandError(f"--newton-tol must be < 1, got {args.newton_tol:g}")
     mech = load(args)
     e_m = parse_actuators(mech, args.e)
+    mode, drives = _drives(mech, args)
+    for name, d in drives.items():
+        if d.mode == "motion" and any(x.partition("=")[0] == name for x in args.e):
+            raise CommandError(f"--e {name}: actuator {name!r} has a motion profile "
+                               f"({d.profile.kind}); its initial value is the profile's")
+        if d.mode == "motion":
+            e_m[mech.input_names.index(name)] = d.profile(0.0)[0]
     n_m, n_q = mech.n_m, mech.n_q
     if args.from_rigid:
         q0 = np.zeros(n_q)
@@ -104,15 +120,17 @@ def run(args):
         st = static_equilibrium(mech, e_m=e_m)
         q0, u = st.q, st.u
         start = "static equilibrium"
-    if args.drive == "locked":
-        prescribed = {name: Hold(q0[i]) for i, name in enumerate(mech.input_names)}
+    prescribed = {name: d.profile for name, d in drives.items() if d.mode == "motion"}
+    forces = {name: d.profile for name, d in drives.items() if d.mode == "force"}
+    if mode == "locked":
+        prescribed.update({name: Hold(q0[i]) for i, name in enumerate(mech.input_names)
+                           if name not in prescribed and name not in forces})
+    if len(prescribed) == n_m:
         u = None
-    else:
-        prescribed = {}
     if n_q - len(prescribed) == 0:
         raise CommandError(f"model {mech.name!r} has no dynamic degrees of freedom with the "
                            f"actuators locked; use --drive force")
-    dyn = Dynamics(mech, prescribed=prescribed)
+    dyn = Dynamics(mech, prescribed=prescribed, forces=forces)
     state0 = np.concatenate((q0, np.zeros(n_q)))
     t_eval = np.linspace(0.0, args.t_end, args.samples)
     atol = np.concatenate((np.full(n_q, args.atol), np.full(n_q, args.atol * args.rate_scale)))
@@ -120,7 +138,8 @@ def run(args):
     opts = dict(u=u, method=args.method, rtol=args.rtol, atol=atol, compiled=compiled,
                 newton_tol=args.newton_tol if compiled else None)
     wall0 = time.perf_counter()
-    simulate(Dynamics(mech, prescribed=prescribed), 1e-6 * args.t_end, state0, **opts)
+    simulate(Dynamics(mech, prescribed=prescribed, forces=forces), 1e-6 * args.t_end, state0,
+             **opts)
     warmup = time.perf_counter() - wall0
     wall0 = time.perf_counter()
     res = simulate(dyn, args.t_end, state0, t_eval=t_eval, **opts)
@@ -144,7 +163,11 @@ def run(args):
     payload = {
         "model": mech.name,
         "start": start,
-        "drive": args.drive,
+        "drive": mode,
+        "drives": {n: {"mode": d.mode, "kind": d.profile.kind,
+                       "params": {k: v for k, v in d.profile.params.items()
+                                  if not isinstance(v, np.ndarray)}}
+                   for n, d in drives.items()},
         "method": args.method,
         "integrator": res.stats.get("integrator", args.method),
         "rtol": args.rtol,
@@ -170,7 +193,8 @@ def run(args):
     if args.json:
         print_json(payload)
         return 0
-    print(f"simulated {mech.name!r} from {start}, actuators {args.drive}, "
+    driven = "".join(f", {n} {d.mode} {d.profile.kind}" for n, d in drives.items())
+    print(f"simulated {mech.name!r} from {start}, actuators {mode}{driven}, "
           f"{payload['integrator']} (rtol {args.rtol:g}, atol {args.atol:g} on q, "
           f"{args.atol * args.rate_scale:g} on q_dot)")
     print(f"  final time:          {payload['t_final']:.6g} s")
@@ -185,3 +209,19 @@ def run(args):
         print(f"  saved: {args.out}")
     return 0
 
+
+def _drives(mech, args):
+    """('locked' or 'force', {actuator: Drive}): the model file's drives, then the options'."""
+    from ..profiles import parse_cli_drive
+    mode = "locked"
+    drives = dict(mech.drives)
+    for item in args.drive:
+        if item in ("locked", "force"):
+            mode = item
+            continue
+        d = parse_cli_drive(mech, item, "--drive", "motion")
+        drives[d.actuator] = d
+    for item in args.force:
+        d = parse_cli_drive(mech, item, "--force", "force")
+        drives[d.actuator] = d
+    return mode, drives
