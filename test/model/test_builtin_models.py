@@ -11,7 +11,7 @@ from flexarm_model import Dynamics, Kinematics, static_equilibrium
 from flexarm_model.models import builtin_names, builtin_path, load_model
 
 EXPECTED = {"cantilever", "pendulum", "double_pendulum", "four_bar", "slider_crank",
-            "spin_up_beam", "paper_manipulator"}
+            "spin_up_beam", "two_link_flexible", "paper_manipulator"}
 
 
 def test_builtin_names():
@@ -58,18 +58,26 @@ def test_model_roles():
     sc = load_model("slider_crank")
     assert sc.input_names == ["crank"] and sc.n_eps == 2 and sc.released_names == ["slider"]
     sp = load_model("spin_up_beam")
-    assert sp.input_names == ["theta"] and sp.n_eps == 10
+    assert sp.input_names == ["theta"] and sp.n_eps == 24      # 8 extensible elements
+    tl = load_model("two_link_flexible")
+    assert tl.input_names == ["theta1", "theta2"] and tl.n_eps == 24   # 4 + 4 elements
     assert load_model("cantilever").n_eps == 24
 
 
 def test_spin_up_beam_values():
-    """Kane, Ryan and Banerjee (1987): L = 10 m, rhoA = 1.2 kg/m, EI = 14000 N m^2."""
+    """Kane, Ryan and Banerjee (1987): L = 10 m, rhoA = 1.2 kg/m, EI = 14000 N m^2,
+    EA = 2.8e7 N; the spin-up drive Omega = 6 rad/s, Ts = 15 s."""
     mech = load_model("spin_up_beam")
     beams = [e for e in mech.elements if type(e).__name__ == "PlanarBeam"]
+    assert [b.name for b in beams] == [f"beam.{k}" for k in range(1, 9)]
     assert sum(b.l0 for b in beams) == pytest.approx(10.0, rel=1e-14)
     for b in beams:
         assert b.section["rhoA"] == 1.2 and b.section["EI"] == 14000.0
+        assert b.section["EA"] == 2.8e7
     assert mech.total_mass() == pytest.approx(12.0, rel=1e-12)
+    d = mech.drives["theta"]
+    assert (d.mode, d.profile.kind, d.profile.params["omega"], d.profile.params["ts"]) == (
+        "motion", "spin_up", 6.0, 15.0)
 
 
 def test_cantilever_section_and_gravity_sag():

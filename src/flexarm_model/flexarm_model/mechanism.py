@@ -61,6 +61,7 @@ class Mechanism:
         self._outputs = {}    # name -> point node name
         self._loads = {}      # point node name -> constant force (N)
         self.drives = {}      # actuator name -> profiles.Drive (model file 'drives:')
+        self.output_specs = {}  # name -> outputs.Output: in frames, rotations, deflections
         self.finalized = False
 
     # ------------------------------------------------------------------ build

@@ -87,8 +87,9 @@ def load_string(text, source="<string>"):
 
 
 def build(data, source="<model>"):
-    """Build and finalize a mechanism from a parsed model mapping."""
-    return _Builder(data, source).build()
+    """Build and finalize a mechanism from a parsed model mapping (meshed beams expanded)."""
+    from .meshing import expand
+    return _Builder(expand(data, source), source).build()
 
 
 # ---------------------------------------------------------------------- YAML loader
@@ -582,9 +583,21 @@ class _Builder:
         self.top.mapping(outputs, "outputs")
         for name, node in outputs.items():
             ent = _Entry(self.source, f"outputs {name!r}")
+            if isinstance(node, dict):
+                self._output_spec(name, node, ent)
+                continue
             n = self.mech.nodes.get(node) if isinstance(node, str) else None
             if n is None:
                 ent.fail(None, f"unknown node {node!r}")
             if n.kind != "point":
-                ent.fail(None, f"node {node!r} is a frame node; an output must be a point node")
+                ent.fail(None, f"node {node!r} is a frame node; an output must be a point node "
+                               f"(a frame's rotation: {{rotation: {node}}})")
             self.mech.add_output(name, node)
+
+    def _output_spec(self, name, spec, ent):
+        """A mapping output (flexarm_model.outputs): position in a frame, rotation, deflection."""
+        from .outputs import parse_output
+        if name in self.mech.output_specs:
+            ent.fail(None, f"duplicate output name {name!r}")
+        self.mech.output_specs[name] = parse_output(self.mech, name, spec,
+                                                    f"{self.source}: {ent.entry}")

@@ -94,7 +94,6 @@ def register(subparsers):
 def run(args):
     from ..dynamics import Dynamics, Hold
     from ..simulation import simulate
-    from ..kinematics import Kinematics
     from ..statics import static_equilibrium
     from . import CommandError
     if args.samples < 2:
@@ -147,18 +146,11 @@ def run(args):
     if not res.success:
         from ..errors import ConvergenceError
         raise ConvergenceError(f"integration failed at t = {res.t[-1]:.6g} s: {res.message}")
-    # output positions along the run, and of the rigid mechanism (eps = 0) for the deflection
-    kin, kin_rigid = Kinematics(mech), Kinematics(mech)
-    outs = {k: np.empty((len(res.t), mech.dim)) for k in mech.outputs}
-    defl = {k: np.empty(len(res.t)) for k in mech.outputs}
-    for j, q in enumerate(res.q):
-        x = kin.solve(q, second=False).x
-        qr = np.zeros(n_q)
-        qr[:n_m] = q[:n_m]
-        xr = kin_rigid.solve(qr, second=False).x
-        for k in mech.outputs:
-            outs[k][j] = mech.output_position(x, k)
-            defl[k][j] = np.linalg.norm(outs[k][j] - mech.output_position(xr, k))
+    # every output along the run; point outputs also as the distance from the rigid tip
+    from ..outputs import time_series, extrema, all_outputs
+    specs = all_outputs(mech)
+    series, defl = time_series(mech, res.q, specs)
+    outs = {k: series[k] for k in mech.outputs}
     tip = "tip" if "tip" in outs else (next(iter(outs)) if outs else None)
     payload = {
         "model": mech.name,
@@ -179,6 +171,9 @@ def run(args):
         "outputs_final": {k: v[-1].tolist() for k, v in outs.items()},
         "tip_final": outs[tip][-1].tolist() if tip else None,
         "max_tip_deflection": float(defl[tip].max()) if tip else None,
+        "outputs": {k: {"kind": o.kind, "unit": o.unit, "final": series[k][-1].tolist()}
+                    for k, o in specs.items()},
+        "extrema": extrema(res.t, series),
         "nfev": int(res.nfev),
         "solver_stats": {k: v for k, v in res.stats.items() if k != "integrator"},
         "warmup_s": warmup,
@@ -187,9 +182,11 @@ def run(args):
     }
     if args.out:
         np.savez(args.out, t=res.t, q=res.q, q_dot=res.q_dot, q_names=np.array(mech.q_names),
-                 **{f"output_{k}": v for k, v in outs.items()},
+                 **{f"output_{k}": v for k, v in series.items()},
                  **{f"deflection_{k}": v for k, v in defl.items()})
         payload["out"] = args.out
+        if series:
+            payload["plot"] = plot_outputs(args.out, res.t, series, specs, mech.name)
     if args.json:
         print_json(payload)
         return 0
@@ -205,8 +202,15 @@ def run(args):
     print(f"  function evaluations: {payload['nfev']}"
           + (f" ({steps} steps, {res.stats['njev']} Jacobians)" if steps is not None else ""))
     print(f"  wall time:           {wall:.3f} s (real-time factor {payload['real_time_factor']:.3g})")
+    for k, o in specs.items():
+        if k in outs:
+            continue
+        ex = payload["extrema"][k]
+        peak = ", ".join(f"{e['max_abs']:.6g} at {e['t_max_abs']:.4g} s" for e in ex.values())
+        print(f"  output {k} ({o.kind}, {o.unit}): final {fmt_vec(series[k][-1], o.unit)}, "
+              f"peak |.| {peak}")
     if args.out:
-        print(f"  saved: {args.out}")
+        print(f"  saved: {args.out}" + (f", plot {payload['plot']}" if series else ""))
     return 0
 
 
@@ -225,3 +229,27 @@ def _drives(mech, args):
         d = parse_cli_drive(mech, item, "--force", "force")
         drives[d.actuator] = d
     return mode, drives
+
+
+def plot_outputs(npz_path, t, series, specs, title):
+    """Plot every output's components against time into a PNG beside ``npz_path``."""
+    import os
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    png = os.path.splitext(npz_path)[0] + ".png"
+    n = len(series)
+    fig, axes = plt.subplots(n, 1, figsize=(7, 2.2 * n + 0.6), sharex=True, squeeze=False)
+    for ax, (k, v) in zip(axes[:, 0], series.items()):
+        o = specs[k]
+        for c in range(v.shape[1]):
+            ax.plot(t, v[:, c], label=f"{k}[{c}]" if v.shape[1] > 1 else k)
+        ax.set_ylabel(f"{k} ({o.unit})")
+        ax.legend(loc="best", fontsize=8)
+        ax.grid(True, alpha=0.3)
+    axes[-1, 0].set_xlabel("t (s)")
+    axes[0, 0].set_title(f"{title}: outputs ({', '.join(specs[k].kind for k in series)})")
+    fig.tight_layout()
+    fig.savefig(png, dpi=90)
+    plt.close(fig)
+    return png
