@@ -218,7 +218,8 @@ def test_bad_input_is_rejected(kwargs, exc, match):
 
 def test_where_the_compiled_integrator_applies():
     """simulate() picks it for Radau with a compiled plant and a constant u; otherwise
-    scipy (a callable u, a time-dependent prescribed input, another method); compiled=True
+    scipy (a callable u, a prescribed input that is a plain callable, another method); a
+    profile (flexarm_model.profiles) runs compiled; compiled=True
     where it cannot apply and newton_tol on the scipy path are errors."""
     M = load_model("pendulum")
     kw = dict(rtol=1e-6, atol=1e-8)
@@ -231,8 +232,12 @@ def test_where_the_compiled_integrator_applies():
     y2 = np.array([-1.0, 0.2, 1.0, 0.0])
     moving = Dynamics(M2, prescribed={"theta1": lambda t: (-1.0 + t, 1.0, 0.0)})
     assert simulate(moving, 0.1, y2, **kw).stats["integrator"] == "scipy Radau"
-    with pytest.raises(ValueError, match="prescribed inputs that are all Hold"):
+    with pytest.raises(ValueError, match="prescribed inputs and forces that are Hold or profiles"):
         simulate(moving, 0.1, y2, compiled=True, **kw)
+    from flexarm_model.profiles import make_profile
+    ramp = Dynamics(M2, prescribed={"theta1": make_profile("ramp", {"from": -1.0, "to": 0.0,
+                                                                    "duration": 1.0})})
+    assert simulate(ramp, 0.1, y2, **kw).stats["integrator"] == "compiled Radau"
     held = Dynamics(M2, prescribed={"theta1": Hold(-1.0)})
     assert simulate(held, 0.1, y2, **kw).stats["integrator"] == "compiled Radau"
     with pytest.raises(ValueError, match="newton_tol applies to the compiled"):

@@ -282,6 +282,7 @@ class Dynamics:
             plant.set_input(uu)
             for k in range(substeps):
                 y = stepper.step(fun, t + k * h, y, h, plant=plant)
+                self.fix_prescribed(t + (k + 1) * h, y)
         else:
             for k in range(substeps):
                 y = stepper.step(fun, t + k * h, y, h)
@@ -290,9 +291,27 @@ class Dynamics:
 
     @property
     def compiled_plant_ok(self):
-        """True when the compiled plant applies: compiled backend, every prescribed input a :class:`Hold`."""
-        return (self.compiled_mass is not None and not self.forces
-                and all(isinstance(f, Hold) for f in self.prescribed.values()))
+        """True when the compiled plant applies: compiled backend, every prescribed input and
+        force a :class:`Hold` or a :class:`~flexarm_model.profiles.Profile` (evaluated in the
+        compiled code), not an arbitrary callable."""
+        from .profiles import Profile
+        return (self.compiled_mass is not None
+                and all(isinstance(f, (Hold, Profile)) for f in self.prescribed.values())
+                and all(isinstance(f, Profile) for f in self.forces.values()))
+
+    def profile_table(self):
+        """The compiled profile tables ``(kinds_m, par_m, kinds_f, par_f, idx_f, knots)``:
+        one motion row per prescribed actuator (in idx_p order; a :class:`Hold` is the
+        constant profile) and one force row per force profile (actuator idx_f[j])."""
+        from .profiles import constant, profile_table
+        motion = [constant(f.e0) if isinstance(f, Hold) else f
+                  for f in (self.prescribed[i] for i in self.idx_p)]
+        fidx = sorted(self.forces)
+        forces = [self.forces[i] for i in fidx]
+        kinds, par, knots = profile_table(motion + forces)
+        k = len(motion)
+        return (kinds[:k].copy(), par[:k].copy(), kinds[k:].copy(), par[k:].copy(),
+                np.array(fidx, dtype=np.int64), knots)
 
     def _compiled_plant(self, method):
         """The compiled TR-BDF2 stages, where they apply (compiled backend, no prescribed inputs)."""
@@ -318,8 +337,9 @@ class Dynamics:
 
 
 class CompiledPlant:
-    """A Dynamics workspace exposed to the compiled TR-BDF2 stages (prescribed inputs only
-    :class:`Hold`, i.e. locked actuators).
+    """A Dynamics workspace exposed to the compiled integrators (prescribed inputs and forces
+    :class:`Hold` or :class:`~flexarm_model.profiles.Profile`, evaluated in the compiled
+    code from :meth:`Dynamics.profile_table`).
 
     :meth:`f` and :meth:`trbdf2` call :func:`flexarm_model.kernels.plant_rhs` and
     :func:`~flexarm_model.kernels.plant_trbdf2` with copies of the KIN workspace and write
@@ -335,7 +355,7 @@ class CompiledPlant:
         self.constants = (kin.max_jump, dyn.idx_d, dyn.idx_p, m.n_m, m.dim,
                         kin.compiled_elements.table, m.idx_sel, m.idx_c, m.n_o,
                         kin.angular_mask, kin.tol, kin.max_iter, dyn.compiled_mass.table,
-                        m.M_w, m.f_w, m.f_x, m.K_eps, m.C_eps)
+                        m.M_w, m.f_w, m.f_x, m.K_eps, m.C_eps, dyn.profile_table())
 
     def set_input(self, u):
         self.u = self.u * 0.0 if u is None else np.asarray(u, float)
@@ -346,15 +366,15 @@ class CompiledPlant:
     def commit(self, ws):
         self.kin.restore(ws)
 
-    def f(self, y):
-        """(status, [q_dot, q_dd]) at y with the held input."""
+    def f(self, t, y):
+        """(status, [q_dot, q_dd]) at (t, y) with the held input (zero at prescribed entries)."""
         ws = self.workspace()
-        st, f = kernels.plant_rhs(y, self.u, *ws, *self.constants)
+        st, f = kernels.plant_rhs(float(t), y, self.u, *ws, *self.constants)
         self.commit(ws)
         return st, f
 
-    def trbdf2(self, y, f0, h, consts, Minv, eta_io, f_prev, atol, rtol, max_iter):
-        """Both TR-BDF2 stages (:func:`flexarm_model.kernels.plant_trbdf2`) in one call.
+    def trbdf2(self, t, y, f0, h, consts, Minv, eta_io, f_prev, atol, rtol, max_iter):
+        """Both TR-BDF2 stages from time t (:func:`flexarm_model.kernels.plant_trbdf2`) in one call.
 
         ``consts = (gamma, d, c1, c0)``; ``f0`` None lets the kernel evaluate it; ``f_prev``
         None: no quadratic predictor term. Returns (status, y1, f0, n_rhs, its1, its2).
@@ -363,7 +383,7 @@ class CompiledPlant:
         have_f0 = f0 is not None
         use_prev = f_prev is not None
         out = kernels.plant_trbdf2(
-            y, f0 if have_f0 else y, have_f0, h, *consts, Minv, eta_io,
+            float(t), y, f0 if have_f0 else y, have_f0, h, *consts, Minv, eta_io,
             f_prev if use_prev else y, use_prev, atol, rtol, max_iter, self.u, *ws, *self.constants)
         self.commit(ws)
         return out

@@ -105,12 +105,13 @@ class TRBDF2:
     def _step_plant(self, fun, t, y, h, plant):
         """The step with both stages in one compiled call (same iteration as :meth:`step`)."""
         f0 = None
+        pfun = _plant_fun(plant)   # the Jacobian of the plant's own f (zero at prescribed rows)
         if self.J is None or self._stale:
-            st, f0 = plant.f(y)
+            st, f0 = plant.f(t, y)
             self.n_rhs += 1
             if st:
                 raise _Fallback()
-            self._refresh(fun, t, y, f0, h)
+            self._refresh(pfun, t, y, f0, h)
             self._stale = False
         elif h != self._h:
             self._factor(h)
@@ -118,7 +119,7 @@ class TRBDF2:
         eta = np.array([self._eta])
         for attempt in range(2):
             st, y1, f0, n_rhs, its1, its2 = plant.trbdf2(
-                y, f0, h, (GAMMA, D, C1, C0), self._Minv, eta, f_prev, self.atol, self.rtol,
+                t, y, f0, h, (GAMMA, D, C1, C0), self._Minv, eta, f_prev, self.atol, self.rtol,
                 self.max_iter)
             self.n_rhs += n_rhs
             self._eta = float(eta[0])
@@ -134,7 +135,7 @@ class TRBDF2:
                 raise _Fallback()
             if attempt:
                 break
-            self._refresh(fun, t, y, f0, h)
+            self._refresh(pfun, t, y, f0, h)
         raise _not_converged(t, h)
 
     def _f(self, fun, t, y):
@@ -190,6 +191,16 @@ def _not_converged(t, h):
     return ConvergenceError(f"TR-BDF2 Newton iteration did not converge at t = {t:.6g} s "
                             f"with h = {h:.3g} s even with a fresh Jacobian; reduce dt or "
                             f"use more substeps")
+
+
+def _plant_fun(plant):
+    """fun(t, y) of the compiled plant; a plant failure falls back to the Python step."""
+    def fun(t, y):
+        st, f = plant.f(t, y)
+        if st:
+            raise _Fallback()
+        return f
+    return fun
 
 
 class _SlowNewton(Exception):

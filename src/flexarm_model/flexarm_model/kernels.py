@@ -1297,14 +1297,18 @@ PLANT_JUMP, PLANT_SLOW = 10, 11
 
 
 @njit(**_opts)
-def plant_rhs(y, u, x_last, q_last, DF_last, e_last, fac, have, max_jump, idx_d, idx_p, n_m,
-              dim, tab, sel, c, n_o, ang, tol, max_iter, mtab, M_w, f_w, f_x, K_eps, C_eps):
-    """State derivative [q_dot, q_dd] with the KIN workspace (x_last, q_last, DF_last,
-    e_last, fac, have) updated in place.
+def plant_rhs(t, y, u, x_last, q_last, DF_last, e_last, fac, have, max_jump, idx_d, idx_p, n_m,
+              dim, tab, sel, c, n_o, ang, tol, max_iter, mtab, M_w, f_w, f_x, K_eps, C_eps,
+              prof):
+    """State derivative [q_dot, q_dd] at time t (s) with the KIN workspace (x_last, q_last,
+    DF_last, e_last, fac, have) updated in place.
 
-    Entries idx_p are *locked* actuators (prescribed constant, :class:`dynamics.Hold`):
-    their rates and accelerations are zero, so f is zero there and they keep the values
-    of y.
+    Entries idx_p are prescribed actuators: their coordinates, rates and accelerations are
+    the motion profiles at t (``prof = (kinds_m, par_m, kinds_f, par_f, idx_f, knots)``,
+    row k of the motion table for actuator idx_p[k], :func:`profile_eval`), whatever y
+    holds there; f is zero at those entries (they are placeholders that the caller
+    overwrites with the profile). The force profiles (row j for actuator idx_f[j]) are
+    added to u.
 
     Returns status (0, a KIN/mass status of :func:`rhs_accelerations`, or PLANT_JUMP when q
     is more than ``max_jump`` from the last solution) and f.
@@ -1313,6 +1317,14 @@ def plant_rhs(y, u, x_last, q_last, DF_last, e_last, fac, have, max_jump, idx_d,
     f = np.empty(2 * n)
     q = y[:n].copy()
     qd = y[n:].copy()
+    kinds_m, par_m, kinds_f, par_f, idx_f, knots = prof
+    qdd_p = np.empty(idx_p.shape[0])
+    for k in range(idx_p.shape[0]):
+        i = idx_p[k]
+        q[i], qd[i], qdd_p[k] = profile_eval(kinds_m[k], par_m[k], knots, t)
+    uu = u.copy()
+    for j in range(idx_f.shape[0]):
+        uu[idx_f[j]] += profile_eval(kinds_f[j], par_f[j], knots, t)[0]
     dq = q - q_last
     jump = 0.0
     for i in range(n):
@@ -1321,11 +1333,8 @@ def plant_rhs(y, u, x_last, q_last, DF_last, e_last, fac, have, max_jump, idx_d,
     if not jump <= max_jump:
         return PLANT_JUMP, f
     x = x_last + DF_last @ dq
-    qdd_p = np.zeros(idx_p.shape[0])
-    for k in range(idx_p.shape[0]):
-        qd[idx_p[k]] = 0.0
     status, it, res, worst, e, DF, qdd = rhs_accelerations(
-        x, q, qd, u, qdd_p, idx_d, idx_p, n_m, dim, tab, sel, c, n_o, ang, tol, max_iter,
+        x, q, qd, uu, qdd_p, idx_d, idx_p, n_m, dim, tab, sel, c, n_o, ang, tol, max_iter,
         fac, have[0], mtab, M_w, f_w, f_x, K_eps, C_eps)
     have[0] = False
     if status != KIN_OK:
@@ -1337,14 +1346,17 @@ def plant_rhs(y, u, x_last, q_last, DF_last, e_last, fac, have, max_jump, idx_d,
     e_last[:] = e
     f[:n] = qd
     f[n:] = qdd
+    for k in range(idx_p.shape[0]):
+        f[idx_p[k]] = 0.0
+        f[n + idx_p[k]] = 0.0
     return 0, f
 
 
 @njit(**_opts)
-def plant_newton(y, b, dh, Minv, eta0, atol, rtol, newton_iter, u, x_last, q_last, DF_last,
+def plant_newton(t, y, b, dh, Minv, eta0, atol, rtol, newton_iter, u, x_last, q_last, DF_last,
                  e_last, fac, have, max_jump, idx_d, idx_p, n_m, dim, tab, sel, c, n_o, ang,
-                 tol, max_iter, mtab, M_w, f_w, f_x, K_eps, C_eps):
-    """Simplified Newton on y - dh f(y) = b (one TR-BDF2 stage) in one compiled call.
+                 tol, max_iter, mtab, M_w, f_w, f_x, K_eps, C_eps, prof):
+    """Simplified Newton on y - dh f(t, y) = b (one TR-BDF2 stage at time t) in one call.
 
     Same iteration and stopping rule as ``integrators.TRBDF2._newton``.
     Returns status (0, PLANT_SLOW, or a :func:`plant_rhs` status), y, f at the last iterate
@@ -1354,9 +1366,9 @@ def plant_newton(y, b, dh, Minv, eta0, atol, rtol, newton_iter, u, x_last, q_las
     eta = max(eta0, 1e-16) ** 0.8
     f = np.zeros(y.shape[0])
     for it in range(newton_iter):
-        st, f = plant_rhs(y, u, x_last, q_last, DF_last, e_last, fac, have, max_jump, idx_d,
+        st, f = plant_rhs(t, y, u, x_last, q_last, DF_last, e_last, fac, have, max_jump, idx_d,
                           idx_p, n_m, dim, tab, sel, c, n_o, ang, tol, max_iter, mtab, M_w, f_w,
-                          f_x, K_eps, C_eps)
+                          f_x, K_eps, C_eps, prof)
         if st != 0:
             return st, y, f, eta, it + 1
         G = y - dh * f - b
@@ -1381,11 +1393,11 @@ def plant_newton(y, b, dh, Minv, eta0, atol, rtol, newton_iter, u, x_last, q_las
 
 
 @njit(**_opts)
-def plant_trbdf2(y, f0, have_f0, h, gamma, d, c1, c0, Minv, eta_io, f_prev, use_prev, atol, rtol,
-                 newton_iter, u, x_last, q_last, DF_last, e_last, fac, have, max_jump, idx_d,
-                 idx_p, n_m, dim, tab, sel, c, n_o, ang, tol, max_iter, mtab, M_w, f_w, f_x,
-                 K_eps, C_eps):
-    """One TR-BDF2 step of ``integrators.TRBDF2`` (both stages) in one compiled call.
+def plant_trbdf2(t, y, f0, have_f0, h, gamma, d, c1, c0, Minv, eta_io, f_prev, use_prev, atol,
+                 rtol, newton_iter, u, x_last, q_last, DF_last, e_last, fac, have, max_jump,
+                 idx_d, idx_p, n_m, dim, tab, sel, c, n_o, ang, tol, max_iter, mtab, M_w, f_w,
+                 f_x, K_eps, C_eps, prof):
+    """One TR-BDF2 step from time t of ``integrators.TRBDF2`` (both stages) in one call.
 
     Same predictors, iterations and stopping rules as ``TRBDF2._step_plant``: the
     trapezoidal stage to t + gamma h from y + gamma h f0 (plus the quadratic term with
@@ -1400,9 +1412,9 @@ def plant_trbdf2(y, f0, have_f0, h, gamma, d, c1, c0, Minv, eta_io, f_prev, use_
     """
     n_rhs = 0
     if not have_f0:
-        st, f0 = plant_rhs(y, u, x_last, q_last, DF_last, e_last, fac, have, max_jump, idx_d,
-                           idx_p, n_m, dim, tab, sel, c, n_o, ang, tol, max_iter, mtab, M_w, f_w,
-                           f_x, K_eps, C_eps)
+        st, f0 = plant_rhs(t, y, u, x_last, q_last, DF_last, e_last, fac, have, max_jump,
+                           idx_d, idx_p, n_m, dim, tab, sel, c, n_o, ang, tol, max_iter, mtab,
+                           M_w, f_w, f_x, K_eps, C_eps, prof)
         n_rhs += 1
         if st != 0:
             return st, y, f0, n_rhs, 0, 0
@@ -1411,18 +1423,18 @@ def plant_trbdf2(y, f0, have_f0, h, gamma, d, c1, c0, Minv, eta_io, f_prev, use_
     if use_prev:
         yg0 += (0.5 * gamma * gamma * h) * (f0 - f_prev)
     st, yg, fg, eta, its1 = plant_newton(
-        yg0, y + dh * f0, dh, Minv, eta_io[0], atol, rtol, newton_iter, u, x_last, q_last,
-        DF_last, e_last, fac, have, max_jump, idx_d, idx_p, n_m, dim, tab, sel, c, n_o, ang, tol,
-        max_iter, mtab, M_w, f_w, f_x, K_eps, C_eps)
+        t + gamma * h, yg0, y + dh * f0, dh, Minv, eta_io[0], atol, rtol, newton_iter, u, x_last,
+        q_last, DF_last, e_last, fac, have, max_jump, idx_d, idx_p, n_m, dim, tab, sel, c, n_o,
+        ang, tol, max_iter, mtab, M_w, f_w, f_x, K_eps, C_eps, prof)
     n_rhs += its1
     if st != 0:
         return st, y, f0, n_rhs, its1, 0
     eta_io[0] = eta
     y1 = y + h * (f0 + (fg - f0) / (2 * gamma))
     st, y1, f1, eta, its2 = plant_newton(
-        y1, c1 * yg - c0 * y, dh, Minv, eta_io[0], atol, rtol, newton_iter, u, x_last, q_last,
-        DF_last, e_last, fac, have, max_jump, idx_d, idx_p, n_m, dim, tab, sel, c, n_o, ang, tol,
-        max_iter, mtab, M_w, f_w, f_x, K_eps, C_eps)
+        t + h, y1, c1 * yg - c0 * y, dh, Minv, eta_io[0], atol, rtol, newton_iter, u, x_last,
+        q_last, DF_last, e_last, fac, have, max_jump, idx_d, idx_p, n_m, dim, tab, sel, c, n_o,
+        ang, tol, max_iter, mtab, M_w, f_w, f_x, K_eps, C_eps, prof)
     n_rhs += its2
     if st != 0:
         return st, y, f0, n_rhs, its1, its2
@@ -1546,8 +1558,8 @@ def _radau_rms(v, scale):
 
 
 @njit(**_opts)
-def _radau_f(y, y_ok, u, ws, consts):
-    """plant_rhs at y, with continuation from y_ok, the state of the last successful call.
+def _radau_f(t, y, t_ok, y_ok, u, ws, consts):
+    """plant_rhs at (t, y), with continuation from (t_ok[0], y_ok), the last successful call.
 
     plant_rhs refuses a state more than its max_jump from the last KIN solution
     (PLANT_JUMP; see docs/formulation.md, KIN: a far jump could converge to a mirrored
@@ -1556,33 +1568,38 @@ def _radau_f(y, y_ok, u, ws, consts):
     farther is left failed (the step is too large). On success y_ok becomes y.
     Returns (status, f, evaluations).
     """
-    st, f = plant_rhs(y, u, *ws, *consts)
+    st, f = plant_rhs(t, y, u, *ws, *consts)
     nfev = 1
     pieces = 2
     n = y.shape[0]
     while st == PLANT_JUMP and pieces <= 8:
         y_start = y_ok.copy()
+        t_start = t_ok[0]
         ys = np.empty(n)
         for k in range(1, pieces + 1):
             if k == pieces:
                 ys[:] = y
+                ts = t
             else:
                 for j in range(n):
                     ys[j] = y_start[j] + (k / pieces) * (y[j] - y_start[j])
-            st, f = plant_rhs(ys, u, *ws, *consts)
+                ts = t_start + (k / pieces) * (t - t_start)
+            st, f = plant_rhs(ts, ys, u, *ws, *consts)
             nfev += 1
             if st != 0:
                 break
             y_ok[:] = ys
+            t_ok[0] = ts
         pieces *= 4
     if st == 0:
         y_ok[:] = y
+        t_ok[0] = t
     return st, f, nfev
 
 
 @njit(**_opts)
-def _radau_jacobian(y, f0, y_ok, u, frozen, J, ws, consts):
-    """Forward-difference Jacobian of plant_rhs at y into J; frozen rows and columns zero.
+def _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, consts):
+    """Forward-difference Jacobian of plant_rhs at (t, y) into J; frozen rows and columns zero.
 
     Column j uses the step 1e-7 max(|y_j|, 1) (as :func:`flexarm_model.integrators.
     jacobian_fd`), rounded so that y_j + d is exact. Frozen components (locked actuator
@@ -1594,12 +1611,12 @@ def _radau_jacobian(y, f0, y_ok, u, frozen, J, ws, consts):
     """
     n = y.shape[0]
     nfev = 0
-    same = True
+    same = t_ok[0] == t
     for j in range(n):
         if y_ok[j] != y[j]:
             same = False
     if not same:
-        st, f0, nfev = _radau_f(y, y_ok, u, ws, consts)
+        st, f0, nfev = _radau_f(t, y, t_ok, y_ok, u, ws, consts)
         if st != 0:
             return st, nfev
     yj = y.copy()
@@ -1610,7 +1627,7 @@ def _radau_jacobian(y, f0, y_ok, u, frozen, J, ws, consts):
             continue
         yj[j] = y[j] + 1e-7 * max(abs(y[j]), 1.0)
         d = yj[j] - y[j]
-        st, fj, ne = _radau_f(yj, y_ok, u, ws, consts)
+        st, fj, ne = _radau_f(t, yj, t_ok, y_ok, u, ws, consts)
         nfev += ne
         yj[j] = y[j]
         if st != 0:
@@ -1674,7 +1691,7 @@ def _radau_dense(Q, y_old, s, out):
 
 
 @njit(**_opts)
-def _radau_initial_step(y, f0, y_ok, t0, t_end, rtol, atol, max_step, u, ws, consts):
+def _radau_initial_step(y, f0, t_ok, y_ok, t0, t_end, rtol, atol, max_step, u, ws, consts):
     """Starting step of HW I (Solving ODEs I, sec. II.4), for an error of order 3 + 1.
 
     Returns (h, evaluations); h = 1e-6 (t_end - t0) if the trial evaluation fails.
@@ -1690,10 +1707,11 @@ def _radau_initial_step(y, f0, y_ok, t0, t_end, rtol, atol, max_step, u, ws, con
         h0 = 0.01 * d0 / d1
     h0 = min(h0, span)
     y1 = y + h0 * f0
-    st, f1 = plant_rhs(y1, u, *ws, *consts)
+    st, f1 = plant_rhs(t0 + h0, y1, u, *ws, *consts)
     if st != 0:
         return min(1e-6 * span, max_step), 1
     y_ok[:] = y1
+    t_ok[0] = t0 + h0
     d2 = _radau_rms(f1 - f0, scale) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
@@ -1791,7 +1809,8 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
     t = t0
     y_fail = y0.copy()
     y_ok = y0.copy()       # state of the last successful plant_rhs: the KIN predictor's base
-    st, f0, ne = _radau_f(y, y_ok, u, ws, consts)
+    t_ok = np.array([t0])  # and its time
+    st, f0, ne = _radau_f(t, y, t_ok, y_ok, u, ws, consts)
     nfev += ne
     if st != 0:
         stats[0] = nfev
@@ -1808,7 +1827,8 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
     if h_first > 0.0:
         h = min(h_first, max_step, span)
     else:
-        h, ne = _radau_initial_step(y, f0, y_ok, t0, t_end, rtol, atol, max_step, u, ws, consts)
+        h, ne = _radau_initial_step(y, f0, t_ok, y_ok, t0, t_end, rtol, atol, max_step, u, ws,
+                                    consts)
         nfev += ne
     J = np.empty((n, n))
     nq = n // 2
@@ -1821,7 +1841,7 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
     pc = np.empty(nq, dtype=np.int64)
     mur = 1.0
     muc = complex(1.0, 0.0)
-    st, ne = _radau_jacobian(y, f0, y_ok, u, frozen, J, ws, consts)
+    st, ne = _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, consts)
     nfev += ne
     njev += 1
     if st != 0:
@@ -1910,7 +1930,7 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
             for i in range(3):
                 for j in range(n):
                     ys[j] = y[j] + Z[i, j]
-                st, fi, ne = _radau_f(ys, y_ok, u, ws, consts)
+                st, fi, ne = _radau_f(t + c[i] * h, ys, t_ok, y_ok, u, ws, consts)
                 nfev += ne
                 if st != 0:
                     plant_bad = True
@@ -1975,7 +1995,7 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
             last = False
             need_lu = True
             if not caljac and not plant_bad:
-                st, ne = _radau_jacobian(y, f0, y_ok, u, frozen, J, ws, consts)
+                st, ne = _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, consts)
                 nfev += ne
                 njev += 1
                 caljac = True
@@ -1996,10 +2016,11 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
         if err_norm >= 1.0 and (first or reject):
             for j in range(n):
                 ys[j] = y[j] + err[j]
-            st, fe = plant_rhs(ys, u, *ws, *consts)  # no continuation: err may be large
+            st, fe = plant_rhs(t, ys, u, *ws, *consts)  # no continuation: err may be large
             nfev += 1
             if st == 0:
                 y_ok[:] = ys
+                t_ok[0] = t
                 for j in range(n):
                     err[j] = fe[j] + ze[j]
                 _radau_solve(Sr, pr, J, mur, free_q, err)
@@ -2012,7 +2033,7 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
         hnew = h / quot
 
         if err_norm < 1.0:
-            st, fnew, ne = _radau_f(ynew, y_ok, u, ws, consts)
+            st, fnew, ne = _radau_f(t + h if not last else t_end, ynew, t_ok, y_ok, u, ws, consts)
             nfev += ne
             if st != 0:  # should not happen next to the converged stage 3; be safe
                 plant_status = st
@@ -2069,7 +2090,7 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
             if last:
                 break
             if theta > thet:
-                st, ne = _radau_jacobian(y, f0, y_ok, u, frozen, J, ws, consts)
+                st, ne = _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, consts)
                 nfev += ne
                 njev += 1
                 caljac = True

@@ -140,8 +140,8 @@ def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=
     """
     if not dyn.compiled_plant_ok:
         raise ValueError("the compiled Radau integrator needs the compiled backend and "
-                         "prescribed inputs that are all Hold (locked actuators); use "
-                         "simulate(..., compiled=False)")
+                         "prescribed inputs and forces that are Hold or profiles "
+                         "(flexarm_model.profiles); use simulate(..., compiled=False)")
     n = dyn.n_q
     t0 = _finite_float(t0, "t0")
     t_end = _finite_float(t_end, "t_end")
@@ -226,7 +226,9 @@ def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=
                             f"(t = {t_stop:.6g} s)."), False
     else:
         message, success = f"more than max_steps = {max_steps} steps (t = {t_stop:.6g} s)", False
-    y = np.array(Y)  # locked entries stay exactly at their hold values (f = 0 there)
+    y = np.array(Y)
+    for k, tk in enumerate(t):   # prescribed entries: the profiles (f = 0 there in the kernel)
+        dyn.fix_prescribed(tk, y[k])
     res = SimulationResult(np.array(t), y[:, :n], y[:, n:], int(stats[0]), message, success)
     res.stats = {"integrator": "compiled Radau", "njev": int(stats[1]), "nlu": int(stats[2]),
                  "n_steps": int(stats[3]), "n_accepted": int(stats[4]),
