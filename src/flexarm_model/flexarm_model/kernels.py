@@ -14,6 +14,10 @@ J[3:] = g``; a vector jet is a (k, n + 3) array.
 import numpy as np
 from numba import njit
 
+from .numba_cache import register as _register_cache
+
+_register_cache()   # the shared per-source cache directory (flexarm_model.numba_cache)
+
 TRUSS, PLANAR_BEAM, SPATIAL_BEAM, PLANAR_HINGE, SPATIAL_HINGE, EULER_NORM = 0, 1, 2, 3, 4, 5
 POINT_MASS, NODE_INERTIA, BEAM_MASS = 10, 11, 12
 # drive inertia (elements.DriveInertia): mass coordinates = the deformations of element type t

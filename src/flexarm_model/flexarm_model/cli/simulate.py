@@ -136,9 +136,11 @@ def run(args):
     compiled = (args.method == "Radau" and not args.scipy and dyn.compiled_plant_ok)
     opts = dict(u=u, method=args.method, rtol=args.rtol, atol=atol, compiled=compiled,
                 newton_tol=args.newton_tol if compiled else None)
+    from ..numba_cache import compile_lock
     wall0 = time.perf_counter()
-    simulate(Dynamics(mech, prescribed=prescribed, forces=forces), 1e-6 * args.t_end, state0,
-             **opts)
+    with compile_lock():   # a first run compiles the kernels (and says so); others wait
+        simulate(Dynamics(mech, prescribed=prescribed, forces=forces), 1e-6 * args.t_end,
+                 state0, **opts)
     warmup = time.perf_counter() - wall0
     wall0 = time.perf_counter()
     res = simulate(dyn, args.t_end, state0, t_eval=t_eval, **opts)
