@@ -236,8 +236,10 @@ class _Builder:
         if spec is None:
             return
         from .profiles import parse_drives
+        from .invdyn import plan_task
         base = os.path.dirname(os.path.abspath(self.source)) if os.path.isfile(self.source) else None
-        self.mech.drives = parse_drives(self.mech, spec, self.source, base_dir=base)
+        self.mech.drives = parse_drives(self.mech, spec, self.source, base_dir=base,
+                                        plan_task=plan_task)
 
     # -- nodes -----------------------------------------------------------
     def _nodes(self, nodes):

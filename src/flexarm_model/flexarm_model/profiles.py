@@ -273,10 +273,13 @@ def _element_of(mech, k):
     return None
 
 
-def plan_sampler(mech, actuator, where="plan profile"):
-    """Callable returning the task plan's samples (t, e, e_dot, e_dd) of one actuator."""
+def plan_sampler(mech, actuator, plan_task, where="plan profile"):
+    """Callable returning the task plan's samples (t, e, e_dot, e_dd) of one actuator.
+
+    ``plan_task(mech)`` is the planner (:func:`flexarm_model.invdyn.plan_task`, passed in:
+    this module sits below the dynamics and must not import it).
+    """
     def samples():
-        from .invdyn import plan_task
         plan = _plan_cache(mech, plan_task, where)
         i = mech.input_names.index(actuator)
         return plan.t, plan.e[:, i], plan.e_dot[:, i], plan.e_dd[:, i]
@@ -295,7 +298,7 @@ def _plan_cache(mech, plan_task, where):
     return plan
 
 
-def parse_drives(mech, spec, where, base_dir=None):
+def parse_drives(mech, spec, where, base_dir=None, plan_task=None):
     """Drives from a model file's ``drives:`` mapping (actuator -> {motion|force: kind, ...}).
 
     Returns
@@ -323,12 +326,13 @@ def parse_drives(mech, spec, where, base_dir=None):
         kind = val[mode]
         params = {k: v for k, v in val.items() if k != mode}
         prof = make_profile(kind, params, ent, base_dir=base_dir,
-                            plan_samples=plan_sampler(mech, name, ent))
+                            plan_samples=plan_sampler(mech, name, plan_task, ent)
+                            if plan_task else None)
         out[name] = Drive(name, mode, prof)
     return out
 
 
-def parse_cli_drive(mech, text, option="--drive", mode="motion"):
+def parse_cli_drive(mech, text, option="--drive", mode="motion", plan_task=None):
     """A drive from ``NAME=KIND[:KEY=VALUE,...]`` (e.g. ``hub=spin_up:omega=6,ts=15``)."""
     name, sep, rest = text.partition("=")
     if not sep or not name or not rest:
@@ -345,7 +349,8 @@ def parse_cli_drive(mech, text, option="--drive", mode="motion"):
         params[k.strip()] = v.strip() if k.strip() == "file" else _number(
             v, f"{where}: field {k.strip()!r}")
     prof = make_profile(kind, params, where, base_dir=os.getcwd(),
-                        plan_samples=plan_sampler(mech, actuator, where))
+                        plan_samples=plan_sampler(mech, actuator, plan_task, where)
+                        if plan_task else None)
     return Drive(actuator, mode, prof)
 
 

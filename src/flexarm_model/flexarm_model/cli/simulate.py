@@ -219,16 +219,17 @@ def run(args):
 def _drives(mech, args):
     """('locked' or 'force', {actuator: Drive}): the model file's drives, then the options'."""
     from ..profiles import parse_cli_drive
+    from ..invdyn import plan_task
     mode = "locked"
     drives = dict(mech.drives)
     for item in args.drive:
         if item in ("locked", "force"):
             mode = item
             continue
-        d = parse_cli_drive(mech, item, "--drive", "motion")
+        d = parse_cli_drive(mech, item, "--drive", "motion", plan_task)
         drives[d.actuator] = d
     for item in args.force:
-        d = parse_cli_drive(mech, item, "--force", "force")
+        d = parse_cli_drive(mech, item, "--force", "force", plan_task)
         drives[d.actuator] = d
     return mode, drives
 
