@@ -38,7 +38,7 @@ ELEMENT_TYPES = {
 }
 
 TOP_KEYS = ("name", "description", "dim", "units", "gravity", "nodes", "elements", "masses",
-            "loads", "outputs", "task")
+            "loads", "outputs", "task", "drives")
 NODE_KEYS = ("type", "position", "orientation", "fixed", "description")
 ELEMENT_KEYS = ("name", "type", "nodes", "orientation", "axis", "section", "material", "tube",
                 "rectangle", "shear_coefficient", "rotary_inertia", "damping", "deformations",
@@ -87,8 +87,9 @@ def load_string(text, source="<string>"):
 
 
 def build(data, source="<model>"):
-    """Build and finalize a mechanism from a parsed model mapping."""
-    return _Builder(data, source).build()
+    """Build and finalize a mechanism from a parsed model mapping (meshed beams expanded)."""
+    from .meshing import expand
+    return _Builder(expand(data, source), source).build()
 
 
 # ---------------------------------------------------------------------- YAML loader
@@ -227,7 +228,18 @@ class _Builder:
         mech.task = dict(task)
         mech.source = self.source
         mech.description = d.get("description", "")
+        self._drives(d.get("drives"))
         return mech
+
+    def _drives(self, spec):
+        """``drives:`` actuator -> profile (flexarm_model.profiles), after finalize."""
+        if spec is None:
+            return
+        from .profiles import parse_drives
+        from .invdyn import plan_task
+        base = os.path.dirname(os.path.abspath(self.source)) if os.path.isfile(self.source) else None
+        self.mech.drives = parse_drives(self.mech, spec, self.source, base_dir=base,
+                                        plan_task=plan_task)
 
     # -- nodes -----------------------------------------------------------
     def _nodes(self, nodes):
@@ -573,9 +585,21 @@ class _Builder:
         self.top.mapping(outputs, "outputs")
         for name, node in outputs.items():
             ent = _Entry(self.source, f"outputs {name!r}")
+            if isinstance(node, dict):
+                self._output_spec(name, node, ent)
+                continue
             n = self.mech.nodes.get(node) if isinstance(node, str) else None
             if n is None:
                 ent.fail(None, f"unknown node {node!r}")
             if n.kind != "point":
-                ent.fail(None, f"node {node!r} is a frame node; an output must be a point node")
+                ent.fail(None, f"node {node!r} is a frame node; an output must be a point node "
+                               f"(a frame's rotation: {{rotation: {node}}})")
             self.mech.add_output(name, node)
+
+    def _output_spec(self, name, spec, ent):
+        """A mapping output (flexarm_model.outputs): position in a frame, rotation, deflection."""
+        from .outputs import parse_output
+        if name in self.mech.output_specs:
+            ent.fail(None, f"duplicate output name {name!r}")
+        self.mech.output_specs[name] = parse_output(self.mech, name, spec,
+                                                    f"{self.source}: {ent.entry}")

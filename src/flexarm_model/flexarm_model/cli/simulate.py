@@ -43,6 +43,7 @@ import numpy as np
 from .common import (add_model_argument, add_json_argument, load, print_json, fmt_vec, named,
                      positive as _positive)
 from .static import add_actuator_argument, parse_actuators
+from ..profiles import KINDS as PROFILE_KINDS
 
 METHODS = ("Radau", "BDF", "LSODA", "RK45", "DOP853", "RK23")
 #: default tolerances (module docstring: why)
@@ -59,8 +60,16 @@ def register(subparsers):
     p.add_argument("--from-rigid", action="store_true",
                    help="start from the undeformed configuration at rest instead of the "
                         "static equilibrium")
-    p.add_argument("--drive", choices=("locked", "force"), default="locked",
-                   help="actuators locked at their initial value (default) or force driven")
+    p.add_argument("--drive", action="append", default=[], metavar="MODE|NAME=KIND[:K=V,...]",
+                   help="'locked' (default): actuators without a profile locked at their "
+                        "initial value, 'force': force driven; or NAME=KIND:K=V,... a "
+                        "prescribed-motion profile of actuator NAME (e.g. "
+                        "theta=spin_up:omega=6,ts=15; kinds: "
+                        + ", ".join(PROFILE_KINDS) + "; docs/model-files.md, Drives); "
+                        "repeatable, overrides the model file's drives")
+    p.add_argument("--force", action="append", default=[], metavar="NAME=KIND[:K=V,...]",
+                   help="a force profile (N or N m) on actuator NAME, added to its held "
+                        "force; repeatable")
     add_actuator_argument(p)
     p.add_argument("--method", choices=METHODS, default="Radau",
                    help="integration method (default Radau: compiled where the model allows)")
@@ -85,7 +94,6 @@ def register(subparsers):
 def run(args):
     from ..dynamics import Dynamics, Hold
     from ..simulation import simulate
-    from ..kinematics import Kinematics
     from ..statics import static_equilibrium
     from . import CommandError
     if args.samples < 2:
@@ -94,6 +102,13 @@ def run(args):
         raise CommandError(f"--newton-tol must be < 1, got {args.newton_tol:g}")
     mech = load(args)
     e_m = parse_actuators(mech, args.e)
+    mode, drives = _drives(mech, args)
+    for name, d in drives.items():
+        if d.mode == "motion" and any(x.partition("=")[0] == name for x in args.e):
+            raise CommandError(f"--e {name}: actuator {name!r} has a motion profile "
+                               f"({d.profile.kind}); its initial value is the profile's")
+        if d.mode == "motion":
+            e_m[mech.input_names.index(name)] = d.profile(0.0)[0]
     n_m, n_q = mech.n_m, mech.n_q
     if args.from_rigid:
         q0 = np.zeros(n_q)
@@ -104,23 +119,28 @@ def run(args):
         st = static_equilibrium(mech, e_m=e_m)
         q0, u = st.q, st.u
         start = "static equilibrium"
-    if args.drive == "locked":
-        prescribed = {name: Hold(q0[i]) for i, name in enumerate(mech.input_names)}
+    prescribed = {name: d.profile for name, d in drives.items() if d.mode == "motion"}
+    forces = {name: d.profile for name, d in drives.items() if d.mode == "force"}
+    if mode == "locked":
+        prescribed.update({name: Hold(q0[i]) for i, name in enumerate(mech.input_names)
+                           if name not in prescribed and name not in forces})
+    if len(prescribed) == n_m:
         u = None
-    else:
-        prescribed = {}
     if n_q - len(prescribed) == 0:
         raise CommandError(f"model {mech.name!r} has no dynamic degrees of freedom with the "
                            f"actuators locked; use --drive force")
-    dyn = Dynamics(mech, prescribed=prescribed)
+    dyn = Dynamics(mech, prescribed=prescribed, forces=forces)
     state0 = np.concatenate((q0, np.zeros(n_q)))
     t_eval = np.linspace(0.0, args.t_end, args.samples)
     atol = np.concatenate((np.full(n_q, args.atol), np.full(n_q, args.atol * args.rate_scale)))
     compiled = (args.method == "Radau" and not args.scipy and dyn.compiled_plant_ok)
     opts = dict(u=u, method=args.method, rtol=args.rtol, atol=atol, compiled=compiled,
                 newton_tol=args.newton_tol if compiled else None)
+    from ..numba_cache import compile_lock
     wall0 = time.perf_counter()
-    simulate(Dynamics(mech, prescribed=prescribed), 1e-6 * args.t_end, state0, **opts)
+    with compile_lock():   # a first run compiles the kernels (and says so); others wait
+        simulate(Dynamics(mech, prescribed=prescribed, forces=forces), 1e-6 * args.t_end,
+                 state0, **opts)
     warmup = time.perf_counter() - wall0
     wall0 = time.perf_counter()
     res = simulate(dyn, args.t_end, state0, t_eval=t_eval, **opts)
@@ -128,23 +148,20 @@ def run(args):
     if not res.success:
         from ..errors import ConvergenceError
         raise ConvergenceError(f"integration failed at t = {res.t[-1]:.6g} s: {res.message}")
-    # output positions along the run, and of the rigid mechanism (eps = 0) for the deflection
-    kin, kin_rigid = Kinematics(mech), Kinematics(mech)
-    outs = {k: np.empty((len(res.t), mech.dim)) for k in mech.outputs}
-    defl = {k: np.empty(len(res.t)) for k in mech.outputs}
-    for j, q in enumerate(res.q):
-        x = kin.solve(q, second=False).x
-        qr = np.zeros(n_q)
-        qr[:n_m] = q[:n_m]
-        xr = kin_rigid.solve(qr, second=False).x
-        for k in mech.outputs:
-            outs[k][j] = mech.output_position(x, k)
-            defl[k][j] = np.linalg.norm(outs[k][j] - mech.output_position(xr, k))
+    # every output along the run; point outputs also as the distance from the rigid tip
+    from ..outputs import time_series, extrema, all_outputs
+    specs = all_outputs(mech)
+    series, defl = time_series(mech, res.q, specs)
+    outs = {k: series[k] for k in mech.outputs}
     tip = "tip" if "tip" in outs else (next(iter(outs)) if outs else None)
     payload = {
         "model": mech.name,
         "start": start,
-        "drive": args.drive,
+        "drive": mode,
+        "drives": {n: {"mode": d.mode, "kind": d.profile.kind,
+                       "params": {k: v for k, v in d.profile.params.items()
+                                  if not isinstance(v, np.ndarray)}}
+                   for n, d in drives.items()},
         "method": args.method,
         "integrator": res.stats.get("integrator", args.method),
         "rtol": args.rtol,
@@ -156,6 +173,9 @@ def run(args):
         "outputs_final": {k: v[-1].tolist() for k, v in outs.items()},
         "tip_final": outs[tip][-1].tolist() if tip else None,
         "max_tip_deflection": float(defl[tip].max()) if tip else None,
+        "outputs": {k: {"kind": o.kind, "unit": o.unit, "final": series[k][-1].tolist()}
+                    for k, o in specs.items()},
+        "extrema": extrema(res.t, series),
         "nfev": int(res.nfev),
         "solver_stats": {k: v for k, v in res.stats.items() if k != "integrator"},
         "warmup_s": warmup,
@@ -164,13 +184,16 @@ def run(args):
     }
     if args.out:
         np.savez(args.out, t=res.t, q=res.q, q_dot=res.q_dot, q_names=np.array(mech.q_names),
-                 **{f"output_{k}": v for k, v in outs.items()},
+                 **{f"output_{k}": v for k, v in series.items()},
                  **{f"deflection_{k}": v for k, v in defl.items()})
         payload["out"] = args.out
+        if series:
+            payload["plot"] = plot_outputs(args.out, res.t, series, specs, mech.name)
     if args.json:
         print_json(payload)
         return 0
-    print(f"simulated {mech.name!r} from {start}, actuators {args.drive}, "
+    driven = "".join(f", {n} {d.mode} {d.profile.kind}" for n, d in drives.items())
+    print(f"simulated {mech.name!r} from {start}, actuators {mode}{driven}, "
           f"{payload['integrator']} (rtol {args.rtol:g}, atol {args.atol:g} on q, "
           f"{args.atol * args.rate_scale:g} on q_dot)")
     print(f"  final time:          {payload['t_final']:.6g} s")
@@ -181,7 +204,55 @@ def run(args):
     print(f"  function evaluations: {payload['nfev']}"
           + (f" ({steps} steps, {res.stats['njev']} Jacobians)" if steps is not None else ""))
     print(f"  wall time:           {wall:.3f} s (real-time factor {payload['real_time_factor']:.3g})")
+    for k, o in specs.items():
+        if k in outs:
+            continue
+        ex = payload["extrema"][k]
+        peak = ", ".join(f"{e['max_abs']:.6g} at {e['t_max_abs']:.4g} s" for e in ex.values())
+        print(f"  output {k} ({o.kind}, {o.unit}): final {fmt_vec(series[k][-1], o.unit)}, "
+              f"peak |.| {peak}")
     if args.out:
-        print(f"  saved: {args.out}")
+        print(f"  saved: {args.out}" + (f", plot {payload['plot']}" if series else ""))
     return 0
 
+
+def _drives(mech, args):
+    """('locked' or 'force', {actuator: Drive}): the model file's drives, then the options'."""
+    from ..profiles import parse_cli_drive
+    from ..invdyn import plan_task
+    mode = "locked"
+    drives = dict(mech.drives)
+    for item in args.drive:
+        if item in ("locked", "force"):
+            mode = item
+            continue
+        d = parse_cli_drive(mech, item, "--drive", "motion", plan_task)
+        drives[d.actuator] = d
+    for item in args.force:
+        d = parse_cli_drive(mech, item, "--force", "force", plan_task)
+        drives[d.actuator] = d
+    return mode, drives
+
+
+def plot_outputs(npz_path, t, series, specs, title):
+    """Plot every output's components against time into a PNG beside ``npz_path``."""
+    import os
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    png = os.path.splitext(npz_path)[0] + ".png"
+    n = len(series)
+    fig, axes = plt.subplots(n, 1, figsize=(7, 2.2 * n + 0.6), sharex=True, squeeze=False)
+    for ax, (k, v) in zip(axes[:, 0], series.items()):
+        o = specs[k]
+        for c in range(v.shape[1]):
+            ax.plot(t, v[:, c], label=f"{k}[{c}]" if v.shape[1] > 1 else k)
+        ax.set_ylabel(f"{k} ({o.unit})")
+        ax.legend(loc="best", fontsize=8)
+        ax.grid(True, alpha=0.3)
+    axes[-1, 0].set_xlabel("t (s)")
+    axes[0, 0].set_title(f"{title}: outputs ({', '.join(specs[k].kind for k in series)})")
+    fig.tight_layout()
+    fig.savefig(png, dpi=90)
+    plt.close(fig)
+    return png
