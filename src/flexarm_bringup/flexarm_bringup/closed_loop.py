@@ -60,8 +60,9 @@ def run_closed_loop(sim, controller, table, end_ns, feedforward=True, on_step=No
     Parameters
     ----------
     sim : SimCore
-    controller : PDCore or None
-        None: no feedback (du = 0).
+    controller : PDCore, LQRCore, LQGCore or None
+        None: no feedback (du = 0). A core with ``delta_u_meas`` (the state-feedback
+        designs of :mod:`flexarm_control.designs`) gets the whole measurement.
     table : PlanTable
     end_ns : int
         The loop stops at the first measurement at or after this time.
@@ -77,12 +78,18 @@ def run_closed_loop(sim, controller, table, end_ns, feedforward=True, on_step=No
     n_m = sim.n_m
     hist = LoopHistory(sim.names, n_m)
     zero = np.zeros(n_m)
+    # LQR/LQG cores (flexarm_control.designs) take the whole measurement, the PD only e, e_dot
+    full_state = hasattr(controller, "delta_u_meas")
     while True:
         meas = sim.measure()
         for key in ("t_ns", "q", "q_dot", "effort", "p_WT"):
             hist._add(key, getattr(meas, key))
-        e, e_dot = meas.q[:n_m], meas.q_dot[:n_m]
-        du = controller.delta_u(meas.t_ns, e, e_dot) if controller is not None else zero
+        if controller is None:
+            du = zero
+        elif full_state:
+            du = controller.delta_u_meas(meas.t_ns, meas.q, meas.q_dot, meas.p_WT)
+        else:
+            du = controller.delta_u(meas.t_ns, meas.q[:n_m], meas.q_dot[:n_m])
         hist._add("du", du)
         if on_step is not None:
             on_step(sim.k, meas)
