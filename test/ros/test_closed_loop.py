@@ -20,6 +20,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from flexarm_bringup.closed_loop import LoopSetup  # noqa: E402
+from flexarm_control import designs  # noqa: E402
 from flexarm_control.node import ControllerNode  # noqa: E402
 from flexarm_model.models import load_model  # noqa: E402
 from flexarm_planner.messages import stamp_ns  # noqa: E402
@@ -36,10 +37,12 @@ TAIL = 0.1
 TIP_TOL = 1e-9   # m
 
 
-def reference(disturbance=(0.0, -0.005), n_points=13, beta=0.8, tail=TAIL):
+def reference(disturbance=(0.0, -0.005), n_points=13, beta=0.8, tail=TAIL, controller="pd",
+              **weights):
     mech = load_model(FLEX2)
+    settings = designs.settings_for(mech, controller, **weights)
     setup = LoopSetup(mech, mech.task, rate_hz=500.0, tail_s=tail, disturbance=disturbance,
-                      n_points=n_points, beta=beta)
+                      n_points=n_points, beta=beta, settings=settings)
     return setup, setup.run()
 
 
@@ -107,6 +110,42 @@ def _lockstep_equals_in_process(ros, lean):
     # the loop did something: the disturbance was corrected, the tip moved A -> B
     assert np.linalg.norm(p[-1, :2] - np.array(setup.mech.task["B"])) < 2e-3
     assert np.abs(ref.du).max() > 1.0
+
+
+@pytest.mark.parametrize("controller,extra", [
+    ("lqr", {}), ("lqg", {}),
+    ("lqg", {"lqg_outputs": ["actuators", "actuator_rates", "tip"],
+             "lqg_sensor_noise": [1e-12] * 2 + [1e-8] * 2 + [1e-8] * 2})],
+    ids=["lqr", "lqg", "lqg-tip"])
+def test_state_feedback_lockstep_equals_in_process_loop(ros, controller, extra):
+    """controller:=lqr / lqg through the three nodes in lock-step equals the in-process loop
+    with the same design, bit for bit (the LQG filter state runs in the controller node;
+    with the tip measured the node pairs tip and joint_states by stamp)."""
+    P = lambda **kw: [Parameter("model", value=FLEX2)] + [  # noqa: E731
+        Parameter(k, value=v) for k, v in kw.items()]
+    probe = ros.add(Probe(ros.context))
+    probe.listen("/flexarm/tip", PointStamped)
+    planner = ros.add(PlannerNode(context=ros.context, parameter_overrides=P()))
+    ctrl = ros.add(ControllerNode(context=ros.context,
+                                  parameter_overrides=P(controller=controller, **extra)))
+    sim = ros.add(SimNode(context=ros.context, parameter_overrides=P(tail_s=TAIL,
+                                                                     autostart=False)))
+    ros.spin_until(lambda: ctrl.ready and sim.core is not None and sim.controller_present()
+                   and probe.matched() and (ctrl.sub_tip is None
+                                            or ctrl.sub_tip.get_publisher_count() > 0),
+                   60, "nodes ready")
+    assert ctrl.built.design.controller == controller
+    sim.start()
+    ros.spin_until(lambda: sim.finished, 60, "end of the run")
+    assert sim.state == "done", sim.reason
+    ros.spin_for_count(lambda: probe.count("/flexarm/tip"), sim.counts["tip"], what="tips")
+    setup, ref = reference(controller=controller, **extra)
+    assert type(setup.controller) is type(ctrl.core)
+    t_ns, p = tips(probe)
+    assert_array_equal(t_ns, ref.t_ns)
+    assert_array_equal(p, ref.p_WT)                   # deterministic: bit for bit
+    assert np.abs(ref.du).max() > 1.0
+    assert np.all(ctrl.built.radius < 1.0)
 
 
 @pytest.mark.slow

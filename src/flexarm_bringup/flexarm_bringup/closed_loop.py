@@ -13,7 +13,7 @@ The loop ends with the measurement at the first t_k >= ``end_ns``.
 """
 import numpy as np
 
-from flexarm_control.core import PDCore, build_schedule
+from flexarm_control.core import PDCore, build_controller, build_schedule
 from flexarm_planner.core import period_ns, plan_table, to_ns
 from flexarm_sim.core import SimCore, initial_state
 
@@ -126,11 +126,13 @@ class LoopSetup:
         Use this plan instead of planning the task again.
     schedule : GainSchedule, optional
         Use this gain schedule (built from ``table``) instead of linearizing again.
+    settings : flexarm_control.designs.Settings, optional
+        Controller type and weights (the controller node's parameters); default the PD.
     """
 
     def __init__(self, mech, task, rate_hz=500.0, tail_s=1.0, disturbance=None, n_points=13,
                  beta=0.8, force_limit=None, substeps=None, table=None,
-                 integrator="trbdf2", schedule=None):
+                 integrator="trbdf2", schedule=None, settings=None):
         self.mech = mech
         self.dt_ns = period_ns(rate_hz)
         self.table = table if table is not None else plan_table(mech, task, self.dt_ns)
@@ -140,7 +142,12 @@ class LoopSetup:
                            substeps=substeps, method=integrator)
         self.schedule = (schedule if schedule is not None
                          else build_schedule(mech, self.table, n_points, beta))
-        self.controller = PDCore(self.table, self.schedule)
+        if settings is None or settings.controller == "pd":
+            self.controller = PDCore(self.table, self.schedule)
+            self.built = None
+        else:
+            self.built = build_controller(mech, self.table, settings, schedule=self.schedule)
+            self.controller = self.built.core
 
     def run(self, feedforward=True, on_step=None):
         return run_closed_loop(self.sim, self.controller, self.table, self.end_ns,

@@ -67,3 +67,45 @@ class PDCore:
         de, de_dot = self.errors(t_ns, e, e_dot)
         Kp, Kv = self.schedule.gains(to_s(t_ns))
         return -(np.asarray(Kp) @ de) - (np.asarray(Kv) @ de_dot)
+
+
+class Controller:
+    """A complete controller: the core that answers measurements, and what it was built from.
+
+    Attributes
+    ----------
+    core : PDCore, designs.LQRCore or designs.LQGCore
+    schedule : GainSchedule
+    design : designs.Design or None (PD)
+    settings : designs.Settings
+    """
+
+    def __init__(self, core, schedule, design, settings):
+        self.core, self.schedule, self.design, self.settings = core, schedule, design, settings
+
+    @property
+    def radius(self):
+        """Closed-loop spectral radius at each schedule point (state-feedback designs)."""
+        return None if self.design is None else self.design.radius
+
+
+def build_controller(mech, table, settings, n_points=13, beta=0.8, schedule=None):
+    """Schedule (LINEAR at ``n_points``) plus the controller ``settings.controller`` on it.
+
+    The control period is the plan table's sample interval (the planner samples
+    at the control rate). Raises ValueError (:class:`designs.DesignError`) naming
+    the setting when a design is not possible or not stable at some point.
+    """
+    from . import designs
+    if schedule is None:
+        schedule = build_schedule(mech, table, n_points, beta)
+    if settings.controller == "pd":
+        return Controller(PDCore(table, schedule), schedule, None, settings)
+    t_ns = np.asarray(table.t_ns)
+    h = to_s(int(t_ns[1] - t_ns[0])) if len(t_ns) > 1 else None
+    if not h:
+        raise designs.DesignError("controller: the plan has a single sample, so no control "
+                                  "period to discretize the linear models with")
+    des = designs.design(schedule, h, settings)
+    nominal = designs.Nominal(mech, table)
+    return Controller(designs.make_core(table, schedule, des, nominal), schedule, des, settings)

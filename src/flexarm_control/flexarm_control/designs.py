@@ -472,8 +472,10 @@ class LQGCore(LQRCore):
     """LQR on the Kalman estimate from the actuator positions, rates and optionally the tip.
 
     Stateful: x_prior carries over between calls (and across schedule
-    switches: the state coordinates are the same at every point). It starts at 0
-    (the nominal).
+    switches: the state coordinates are the same at every point). At the first
+    measurement the prior takes the measured actuator deviations (positions and,
+    if measured, rates) and zero elastic deviation, so that an initial actuator
+    disturbance is not a huge innovation.
     """
 
     uses = "measurements"
@@ -481,7 +483,7 @@ class LQGCore(LQRCore):
     def __init__(self, table, schedule, design, nominal):
         super().__init__(table, schedule, design, nominal)
         self.outputs = design.settings.outputs
-        self.x_prior = np.zeros(2 * self.n_q)
+        self.x_prior = None
         self.x_post = np.zeros(2 * self.n_q)
 
     def measured(self, t_ns, q, q_dot, p_WT):
@@ -504,7 +506,14 @@ class LQGCore(LQRCore):
         d = self.design
         i = self.schedule.index(t_ns / 1e9)
         y = self.measured(t_ns, q, q_dot, p_WT)
-        xp = self.x_prior
+        if self.x_prior is None:
+            xp = np.zeros(2 * self.n_q)
+            m, n = self.n_m, self.n_q
+            xp[:m] = y[:m]
+            if "actuator_rates" in self.outputs:
+                xp[n:n + m] = y[m:2 * m]
+        else:
+            xp = self.x_prior
         self.x_post = xp + d.M[i] @ (y - d.C[i] @ xp)
         du = -(d.K[i] @ self.x_post)
         self.x_prior = d.Ad[i] @ self.x_post + d.Bd[i] @ du

@@ -1,4 +1,4 @@
-"""The controller node: gain-scheduled PD on the actuator coordinates (shell over :mod:`.core`).
+"""The controller node: gain-scheduled PD, LQR or LQG (shell over :mod:`.core`, :mod:`.designs`).
 
 Topics (namespace ``/flexarm`` by default)
 ------------------------------------------
@@ -8,8 +8,12 @@ Subscribes
         ``n_points`` times, paper eq. 20-23) and e0(t), e0_dot(t) are the
         references. Joint names must be the model's actuators.
     ``joint_states`` sensor_msgs/JointState, reliable, volatile, depth 100:
-        measured actuator coordinates and velocities, picked by name (the
-        flexible entries are not used: collocated actuator feedback).
+        measured actuator coordinates and velocities, picked by name (pd and
+        lqg use only these: collocated actuator feedback; lqr uses every
+        coordinate, the flexible ones too: the full state).
+    ``tip`` geometry_msgs/PointStamped, reliable, volatile, depth 100:
+        only for ``controller:=lqg`` with 'tip' in ``lqg_outputs``: the
+        measured tip, paired with joint_states by stamp.
 Publishes
     ``delta_u`` sensor_msgs/JointState, reliable, volatile, depth 100:
         du = -Kp de - Kv de_dot (effort, N or N m; names = actuators),
@@ -24,19 +28,40 @@ Parameters
 model (string, read-only): built-in model name or YAML path (the same as the sim's).
 n_points (int, 1..1000): number of linearization points (the paper's 13).
 beta (double, (0, 10]): relative damping of the servo loops (paper 0.7 ... 0.9).
-Changing n_points or beta recomputes the schedule and swaps it in between two
-messages; a setting that is invalid, or for which LINEAR fails, is rejected
-with the reason.
+controller (string): pd (eq. 19-23), lqr or lqg (:mod:`flexarm_control.designs`).
+lqr_q (double[], 2 n_q or (2 n_q)^2): LQR state weight Q_x of [dq, dq_dot] (diagonal or
+    row-major matrix; SI units^-2).
+lqr_r (double[], n_m or n_m^2): LQR input weight R (1/N^2, 1/(N m)^2), positive definite.
+lqr_tip (double[], 3 or 9): tip-error weight W_tip (1/m^2), added as C_tip^T W_tip C_tip.
+lqg_outputs (string[]): what the Kalman filter measures: actuators (required),
+    actuator_rates, tip.
+lqg_process_noise (double[], n_q or n_q^2): covariance of a generalized force noise on
+    every coordinate (N^2, (N m)^2).
+lqg_sensor_noise (double[], n_y or n_y^2): measurement noise covariance, positive definite.
+Changing any of these recomputes the schedule and the design and swaps them in between
+two messages; a setting that is invalid, a design without a stabilizing solution or with
+an unstable sampled loop at some schedule point, or LINEAR failing, is rejected with
+the reason naming the parameter, and the node keeps what it had.
 """
+import numpy as np
+from geometry_msgs.msg import PointStamped
+from rcl_interfaces.msg import ParameterType
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from flexarm_planner import cdr
 from flexarm_planner.messages import (DELTA_U, JOINT_STATES, NAMESPACE, QOS_LATCHED, QOS_STREAM,
-                                      TRAJECTORY, BadMessage, table_from_trajectory)
+                                      TIP, TRAJECTORY, BadMessage, stamp_ns,
+                                      table_from_trajectory)
 from flexarm_planner.node_util import FlexarmNode, accept, declare, reject, run_node
 from flexarm_sim.messages import JointStateReader, delta_u_msg
-from . import core
+from . import core, designs
+
+_DA = ParameterType.PARAMETER_DOUBLE_ARRAY
+_SA = ParameterType.PARAMETER_STRING_ARRAY
+#: Parameters that change the design (all are re-validated together).
+DESIGN_PARAMS = ("n_points", "beta", "controller", "lqr_q", "lqr_r", "lqr_tip", "lqg_outputs",
+                 "lqg_process_noise", "lqg_sensor_noise")
 
 
 class ControllerNode(FlexarmNode):
@@ -50,19 +75,42 @@ class ControllerNode(FlexarmNode):
         self.beta = declare(self, "beta", 0.8, "relative damping of the servo loops "
                             "(paper 0.7 ... 0.9)", low=1e-6, high=10.0)
         core.validate_settings(self.n_points, self.beta)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
         m = self.mech
+        d = designs.settings_for(m, "pd")
+        self.controller = declare(self, "controller", "pd", "controller type: "
+                                  + ", ".join(designs.CONTROLLERS))
+        self.lqr_q = declare(self, "lqr_q", np.diag(d.Q).tolist(), "LQR state weight of "
+                             "[dq, dq_dot]: diagonal or row-major matrix", "SI^-2", ptype=_DA)
+        self.lqr_r = declare(self, "lqr_r", np.diag(d.R).tolist(), "LQR input weight: "
+                             "diagonal or row-major matrix", "1/N^2", ptype=_DA)
+        self.lqr_tip = declare(self, "lqr_tip", np.diag(d.W_tip).tolist() or [0.0],
+                               "LQR tip-error weight through the output matrix", "1/m^2",
+                               ptype=_DA)
+        self.lqg_outputs = declare(self, "lqg_outputs", list(d.outputs), "LQG measurements: "
+                                   + ", ".join(designs.LQG_OUTPUTS), ptype=_SA)
+        self.lqg_process_noise = declare(self, "lqg_process_noise", np.diag(d.QN).tolist(),
+                                         "LQG generalized force noise covariance", "N^2",
+                                         ptype=_DA)
+        self.lqg_sensor_noise = declare(self, "lqg_sensor_noise", np.diag(d.RN).tolist(),
+                                        "LQG measurement noise covariance", "SI^2", ptype=_DA)
+        self.settings = self._settings({})     # raises naming the parameter
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         log = self.get_logger()
         # joint_states are taken raw and read at fixed offsets, du goes out as serialized
         # bytes (flexarm_planner.cdr); plain messages if a codec fails its self-check
-        self.reader = JointStateReader(m.input_names,
-                                       tuple(m.input_names) + tuple(m.flexible_names), log)
+        names = tuple(m.input_names) + tuple(m.flexible_names)
+        self.reader = JointStateReader(m.input_names, names, log)
+        self.state_reader = JointStateReader(names, names, log)   # lqr, lqg: every coordinate
         self._enc_du = cdr.make(cdr.JointStateCodec, m.input_names, "", 0, 0, m.n_m, logger=log)
         self.table = None
         self.core = None
         self.schedule = None
         self.pub_du = None
         self.sub_js = None
+        self.sub_tip = None
+        self.built = None            # core.Controller: schedule, design and core
+        self._tips = {}              # lqg with the tip measured: stamp -> tip
+        self._pending = None         # joint_states waiting for its tip
         self.counts = {"delta_u": 0}
         self.dropped = 0
         self.create_subscription(JointTrajectory, TRAJECTORY, self._on_trajectory, QOS_LATCHED)
@@ -73,29 +121,39 @@ class ControllerNode(FlexarmNode):
         return self.core is not None
 
     # ------------------------------------------------------------------ parameters
+    def _settings(self, new):
+        """designs.Settings of the current parameters with ``new`` (name -> value) applied."""
+        v = {k: new.get(k, getattr(self, k)) for k in DESIGN_PARAMS}
+        return designs.settings_for(
+            self.mech, v["controller"], lqr_q=list(v["lqr_q"]), lqr_r=list(v["lqr_r"]),
+            lqr_tip=list(v["lqr_tip"]), lqg_outputs=list(v["lqg_outputs"]),
+            lqg_process_noise=list(v["lqg_process_noise"]),
+            lqg_sensor_noise=list(v["lqg_sensor_noise"]))
+
     def _on_set_parameters(self, params):
-        n_points, beta = self.n_points, self.beta
-        touched = False
-        for p in params:
-            if p.name == "n_points":
-                n_points, touched = p.value, True
-            elif p.name == "beta":
-                beta, touched = p.value, True
-        if not touched:
+        new = {p.name: p.value for p in params if p.name in DESIGN_PARAMS}
+        if not new:
             return accept()
+        n_points, beta = new.get("n_points", self.n_points), new.get("beta", self.beta)
         try:
             core.validate_settings(n_points, beta)
+            settings = self._settings(new)
         except ValueError as exc:
             return reject(str(exc))
         if self.table is not None:
             try:
-                schedule = core.build_schedule(self.mech, self.table, n_points, beta)
+                built = core.build_controller(self.mech, self.table, settings, n_points, beta)
+            except designs.DesignError as exc:
+                return reject(str(exc))
             except Exception as exc:  # noqa: BLE001 - LINEAR failed: keep the old schedule
                 return reject(f"gain schedule with n_points = {n_points}, beta = {beta} "
                               f"failed: {exc}")
-            self._use(self.table, schedule)
-            self.get_logger().info(f"new gain schedule: n_points = {n_points}, beta = {beta:g}")
-        self.n_points, self.beta = n_points, beta
+            self._use(self.table, built)
+            self.get_logger().info(f"new {settings.controller} controller: n_points = "
+                                   f"{n_points}, beta = {beta:g}")
+        for k, v in new.items():
+            setattr(self, k, v)
+        self.settings = settings
         return accept()
 
     # ------------------------------------------------------------------ inputs
@@ -106,35 +164,82 @@ class ControllerNode(FlexarmNode):
             self.get_logger().error(f"trajectory dropped: {exc}")
             return
         try:
-            schedule = core.build_schedule(self.mech, table, self.n_points, self.beta)
+            built = core.build_controller(self.mech, table, self.settings, self.n_points,
+                                          self.beta)
         except Exception as exc:  # noqa: BLE001 - keep running, report
-            self.get_logger().error(f"cannot compute the gain schedule from the trajectory: {exc}")
+            self.get_logger().error(f"cannot compute the {self.settings.controller} controller "
+                                    f"from the trajectory: {exc}")
             return
-        self._use(table, schedule)
+        self._use(table, built)
+        schedule = built.schedule
         lo = getattr(schedule, "lowest_constrained_hz", None)
         extra = ""
         if lo is not None:
             extra = f"; lowest constrained frequency {min(lo):.4g} ... {max(lo):.4g} Hz"
-        self.get_logger().info(f"gain schedule: {self.n_points} points, beta {self.beta:g}"
-                               + extra)
+        if built.radius is not None:
+            extra += (f"; {built.settings.controller} loop spectral radius "
+                      f"{built.radius.min():.4g} ... {built.radius.max():.4g}")
+        self.get_logger().info(f"{self.settings.controller} controller: gain schedule "
+                               f"{self.n_points} points, beta {self.beta:g}" + extra)
         if self.pub_du is None:
             self.pub_du = self.create_publisher(JointState, DELTA_U, QOS_STREAM)
             self.sub_js = self.create_subscription(JointState, JOINT_STATES, self._on_joint_states,
                                                    QOS_STREAM, raw=True)
 
-    def _use(self, table, schedule):
-        self.table, self.schedule = table, schedule
-        self.core = core.PDCore(table, schedule)   # frozen: swapped whole, read once per message
+    def _use(self, table, built):
+        # frozen: swapped whole, read once per message
+        self.table, self.schedule, self.built = table, built.schedule, built
+        self.core = built.core
+        if "tip" in built.settings.outputs and built.settings.controller == "lqg" \
+                and self.sub_tip is None:
+            self.sub_tip = self.create_subscription(PointStamped, TIP, self._on_tip, QOS_STREAM)
+
+    def _needs_tip(self, ctrl):
+        return getattr(ctrl, "uses", "") == "measurements" and "tip" in ctrl.outputs
+
+    def _on_tip(self, msg):
+        p = np.array([msg.point.x, msg.point.y, msg.point.z])
+        if not np.isfinite(p).all():
+            self.dropped += 1
+            self.get_logger().warn("tip dropped: not finite", throttle_duration_sec=1.0)
+            return
+        t_ns = stamp_ns(msg.header.stamp)
+        pend = self._pending
+        if pend is not None and pend[0] == t_ns:
+            self._pending = None
+            self._answer(t_ns, pend[1], pend[2], p)
+            return
+        self._tips[t_ns] = p
+        if len(self._tips) > 100:
+            self._tips.pop(min(self._tips))
 
     def _on_joint_states(self, data):
         ctrl = self.core
+        full = hasattr(ctrl, "delta_u_meas")
         try:
-            t_ns, e, e_dot = self.reader.read_raw(data)
+            if full:
+                t_ns, q, q_dot = self.state_reader.read_raw(data)
+            else:
+                t_ns, q, q_dot = self.reader.read_raw(data)
         except BadMessage as exc:
             self.dropped += 1
             self.get_logger().warn(f"joint_states dropped: {exc}", throttle_duration_sec=1.0)
             return
-        du = ctrl.delta_u(t_ns, e, e_dot)
+        if full and self._needs_tip(ctrl):
+            p = self._tips.pop(t_ns, None)
+            if p is None:
+                self._pending = (t_ns, q, q_dot)    # answered when its tip arrives
+                return
+            self._answer(t_ns, q, q_dot, p)
+            return
+        self._answer(t_ns, q, q_dot, None)
+
+    def _answer(self, t_ns, q, q_dot, p):
+        ctrl = self.core
+        if hasattr(ctrl, "delta_u_meas"):
+            du = ctrl.delta_u_meas(t_ns, q, q_dot, p)
+        else:
+            du = ctrl.delta_u(t_ns, q, q_dot)
         if self._enc_du is not None:
             self.pub_du.publish(self._enc_du.encode(t_ns, effort=du))
         else:
