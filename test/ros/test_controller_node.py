@@ -2,6 +2,7 @@
 import math
 
 import pytest
+import numpy as np
 from numpy.testing import assert_array_equal
 
 pytest.importorskip("rclpy")
@@ -108,3 +109,37 @@ def test_core_validation_reasons():
         validate_settings(2.5, 0.8)
     with pytest.raises(ValueError, match="beta must be a positive relative damping"):
         validate_settings(13, float("nan"))
+
+
+def test_controller_type_and_weights_rejected_naming_the_parameter(ros, loop):
+    """controller / weights through set_parameters (what ``ros2 param set`` calls): a bad
+    value is rejected with a one-line reason naming the parameter and the node keeps its
+    controller; a good one swaps in the new design."""
+    _, ctrl, _, _ = loop
+    before = ctrl.built
+    cases = [([Parameter("controller", value="pid")], "controller: unknown controller 'pid'"),
+             ([Parameter("controller", value="lqr"), Parameter("lqr_q", value=[1.0] * 5)],
+              "lqr_q: 5 entries, expected 8"),
+             ([Parameter("controller", value="lqr"), Parameter("lqr_r", value=[1.0, -1.0])],
+              "lqr_r: must be positive definite"),
+             ([Parameter("controller", value="lqg"),
+               Parameter("lqg_outputs", value=["actuator_rates"])],
+              "lqg_outputs: lqg needs the actuator positions"),
+             ([Parameter("controller", value="lqr"), Parameter("lqr_q", value=[0.0] * 8),
+               Parameter("lqr_tip", value=[0.0, 0.0]), Parameter("lqr_r", value=[1e30, 1e30])],
+              None)]
+    for params, reason in cases:
+        res = ctrl.set_parameters_atomically(params)
+        if reason is None:      # may be a stable design on this plant; if refused, named
+            if not res.successful:
+                assert res.reason.startswith("lqr_q/lqr_r:"), res.reason
+                assert ctrl.built is before
+            continue
+        assert not res.successful and res.reason.startswith(reason), res.reason
+        assert "\n" not in res.reason
+        assert ctrl.built is before and ctrl.controller == "pd"
+    ok = ctrl.set_parameters_atomically([Parameter("controller", value="lqr"),
+                                         Parameter("lqr_q", value=[1e6] * 8)])
+    assert ok.successful, ok.reason
+    assert ctrl.built is not before and ctrl.built.design.controller == "lqr"
+    assert ctrl.core is ctrl.built.core and np.all(ctrl.built.radius < 1.0)

@@ -67,6 +67,9 @@ DEFAULT_PROCESS_N = 10.0       # generalized force noise std (N or N m)
 DEFAULT_POS_NOISE = 1e-6       # actuator position noise std (m, rad)
 DEFAULT_RATE_NOISE = 1e-4      # actuator rate noise std (m/s, rad/s)
 DEFAULT_TIP_NOISE = 1e-4       # tip position noise std (m)
+#: A sampled loop counts as stable when its spectral radius is at most 1 - RADIUS_MARGIN
+#: (a mode at 1 - 1e-12 is an undamped rigid-body mode that rounding made "stable").
+RADIUS_MARGIN = 1e-6
 #: STATIC of the nominal deflection every this many seconds (s).
 NOMINAL_EVERY_S = 0.025
 
@@ -317,9 +320,9 @@ def design(schedule, h, settings):
         Ki = np.asarray(Ki)
         Acl = Ad - Bd @ Ki
         r = float(np.abs(np.linalg.eigvals(Acl)).max())
-        if not (np.isfinite(r) and r < 1.0):
-            raise DesignError(f"lqr_q/lqr_r: the LQR loop is unstable {where}: spectral radius "
-                              f"{r:.6g} >= 1")
+        if not (np.isfinite(r) and r <= 1.0 - RADIUS_MARGIN):
+            raise DesignError(f"lqr_q/lqr_r: the LQR loop is not asymptotically stable {where}: "
+                              f"spectral radius {r:.9g} (must be below 1 - {RADIUS_MARGIN:g})")
         Ci = Mi = None
         if s.controller == "lqg":
             Ci = measurement_matrix(lm, s.outputs)
@@ -340,9 +343,10 @@ def design(schedule, h, settings):
             big = np.block([[Ad - Bd @ KM, -Bd @ (Ki - KM)],
                             [Ad @ Mi @ Ci - Bd @ KM, Ad - Ad @ Mi @ Ci - Bd @ (Ki - KM)]])
             r = float(np.abs(np.linalg.eigvals(big)).max())
-            if not (np.isfinite(r) and r < 1.0) or not er < 1.0:
-                raise DesignError(f"lqg_process_noise/lqg_sensor_noise: the LQG loop is unstable "
-                                  f"{where}: spectral radius {max(r, er):.6g} >= 1")
+            if not (np.isfinite(r) and max(r, er) <= 1.0 - RADIUS_MARGIN):
+                raise DesignError(f"lqg_process_noise/lqg_sensor_noise: the LQG loop is not "
+                                  f"asymptotically stable {where}: spectral radius "
+                                  f"{max(r, er):.9g} (must be below 1 - {RADIUS_MARGIN:g})")
             del nx
             erad.append(er)
         K.append(Ki)
