@@ -32,7 +32,7 @@ def test_every_case_has_a_row_with_the_metrics(result):
     keys = [r["key"] for r in res["rows"]]
     assert keys == [c.key for c in study.all_cases()]
     groups = {r["group"] for r in res["rows"]}
-    assert groups == {"plant", "gains", "feed-forward", "linearizations", "beta"}
+    assert groups == {"plant", "gains", "feed-forward", "linearizations", "beta", "controller"}
     for r in res["rows"]:
         for k in REQUIRED:
             assert k in r["metrics"], (r["key"], k)
@@ -45,7 +45,7 @@ def test_every_case_has_a_row_with_the_metrics(result):
 def test_baseline_equal_rows_share_one_run(result):
     res, _ = result
     rows = {r["key"]: r for r in res["rows"]}
-    for k in ("gains_scheduled", "ff_on", "n13", "beta08"):
+    for k in ("gains_scheduled", "ff_on", "n13", "beta08", "ctrl_pd"):
         assert rows[k]["metrics"] == rows["plant_flexible"]["metrics"]
     assert rows["n1"]["metrics"] != rows["n13"]["metrics"]
     assert rows["plant_rigid"]["settings"]["plant"] == "rigid"
@@ -90,3 +90,18 @@ def test_rigid_variant_has_no_flexible_coordinates():
 def test_unknown_case_is_rejected(tmp_path, capsys):
     assert main(["study", FLEX2, "--out", str(tmp_path), "--cases", "n7"]) == 2
     assert "unknown case(s) n7" in capsys.readouterr().err
+
+
+def test_state_feedback_rows(result):
+    """The LQR and LQG rows: their own runs, stable at every schedule point (radius
+    reported), converged to the same rest at B as the PD."""
+    res, _ = result
+    rows = {r["key"]: r for r in res["rows"]}
+    for k in ("ctrl_lqr", "ctrl_lqg"):
+        m = rows[k]["metrics"]
+        assert rows[k]["settings"]["controller"] == k[5:]
+        assert m != rows["ctrl_pd"]["metrics"]
+        lo, hi = m["loop_spectral_radius"]
+        assert 0 < lo <= hi < 1
+        assert m["final_actuator_error"] < 1e-4
+        assert m["tip_error_from_deflection_m"] > 0

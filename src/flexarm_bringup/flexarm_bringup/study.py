@@ -16,7 +16,9 @@ plant, gains scheduled at 13 linearizations, feed-forward u0, beta = 0.8):
   the start configuration A (at rest) held for the whole motion;
 * feed-forward u0 (INVDYN) on (baseline) versus off (u = du only);
 * 1, 5, 13 (baseline) and 25 linearizations;
-* beta 0.7, 0.8 (baseline) and 0.9.
+* beta 0.7, 0.8 (baseline) and 0.9;
+* controller: the PD (baseline), LQR and LQG with the default weights of
+  :mod:`flexarm_control.designs`.
 
 Every case starts from the task's initial disturbance. The figures of merit
 are those of :func:`flexarm_bringup.report.run_metrics`.
@@ -29,7 +31,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from flexarm_control.core import PDCore, build_schedule
+from flexarm_control.core import PDCore, build_controller, build_schedule
+from flexarm_control.designs import settings_for
 from flexarm_model.modelfile import build
 from flexarm_model.models import builtin_names, builtin_path
 from flexarm_model.schedule import assign_bandwidths
@@ -45,14 +48,14 @@ class Case:
     """One variant of the task: label, group and the settings that differ from the baseline."""
 
     def __init__(self, key, group, label, plant="flexible", gains="scheduled",
-                 feedforward=True, n_points=13, beta=0.8):
+                 feedforward=True, n_points=13, beta=0.8, controller="pd"):
         self.key, self.group, self.label = key, group, label
         self.plant, self.gains, self.feedforward = plant, gains, feedforward
-        self.n_points, self.beta = n_points, beta
+        self.n_points, self.beta, self.controller = n_points, beta, controller
 
     def settings(self):
         return {"plant": self.plant, "gains": self.gains, "feedforward": self.feedforward,
-                "n_points": self.n_points, "beta": self.beta}
+                "n_points": self.n_points, "beta": self.beta, "controller": self.controller}
 
 
 BASELINE = Case("baseline", "baseline", "flexible, scheduled (13), u0, beta 0.8")
@@ -72,6 +75,10 @@ CASES = [
     ("beta", [Case("beta07", "beta", "0.7", beta=0.7),
               Case("beta08", "beta", "0.8 (baseline)"),
               Case("beta09", "beta", "0.9", beta=0.9)]),
+    ("controller", [Case("ctrl_pd", "controller", "PD (baseline)"),
+                    Case("ctrl_lqr", "controller", "LQR", controller="lqr"),
+                    Case("ctrl_lqg", "controller", "LQG (actuator positions and rates)",
+                         controller="lqg")]),
 ]
 
 
@@ -190,13 +197,22 @@ class Study:
         schedule = self.schedule(case)
         state0, u_init = initial_state(mech, self.table.e[0], self.disturbance)
         sim = SimCore(mech, self.dt_ns, state0, u_init)
-        hist = run_closed_loop(sim, PDCore(self.table, schedule), self.table, self.end_ns,
+        if case.controller == "pd":
+            ctrl, radius = PDCore(self.table, schedule), None
+        else:
+            built = build_controller(self.mech, self.table,
+                                     settings_for(self.mech, case.controller),
+                                     schedule=schedule)
+            ctrl, radius = built.core, built.radius
+        hist = run_closed_loop(sim, ctrl, self.table, self.end_ns,
                                feedforward=case.feedforward)
         data = RunData.from_history(hist, self.table)
         if case.plant not in self._y_s:
             self._y_s[case.plant] = static_target(mech, data.t, data.e0)
         m = run_metrics(data, mech, self.table.end_ns / 1e9, self.band_m, self.window_s,
                         y_s=self._y_s[case.plant], track_from_s=self.track_from_s)
+        if radius is not None:
+            m["loop_spectral_radius"] = [float(radius.min()), float(radius.max())]
         m["wall_s"] = time.monotonic() - t0
         m["substeps"] = sim.substeps
         return m, data
