@@ -112,6 +112,7 @@ class RunOptions:
         self.duration = self.t_acc = self.A = self.B = None
         self.n_points = 13
         self.beta = 0.8
+        self.controller = "pd"
         self.force_limit = None
         self.disturbance = None
         self.feedforward = True
@@ -138,7 +139,8 @@ class RunOptions:
             if getattr(self, name) is not None:
                 planner.append(P(name, value=[float(v) for v in getattr(self, name)]))
         controller = common + [P("n_points", value=int(self.n_points)),
-                               P("beta", value=float(self.beta))]
+                               P("beta", value=float(self.beta)),
+                               P("controller", value=str(self.controller))]
         sim = common + [P("mode", value=str(self.mode)), P("rate_hz", value=float(self.rate_hz)),
                         P("tail_s", value=float(self.tail_s)),
                         P("feedforward", value=bool(self.feedforward)),
@@ -226,6 +228,8 @@ def run_task(opts, progress=print, domain_id=None):
                     and recorder.matched() and recorder.counts[_abs(topics.TRAJECTORY)] >= 1
                     and loop_matched(planner, controller, sim))
         while not ready():
+            if controller.error:     # a refused design: before the run starts, with the reason
+                raise RuntimeError(f"controller {opts.controller}: {controller.error}")
             if time.monotonic() > deadline:
                 raise RuntimeError(f"the nodes were not ready within {opts.start_timeout_s} s "
                                    f"(schedule: {controller.ready}, sim: {sim.core is not None}, "
@@ -264,6 +268,7 @@ def run_task(opts, progress=print, domain_id=None):
         sim_summary = sim.summary()
         sched = {"n_points": controller.n_points, "beta": controller.beta,
                  "lowest_constrained_hz": None if lo is None else [float(v) for v in lo]}
+        sched.update(_stability(controller, sim.core.dt))
         table = planner.table
         out_of_order = dict(recorder.out_of_order)
         artifacts = (sim.core.mech, controller.schedule)
@@ -348,6 +353,19 @@ def _published(planner, controller, sim):
     return out
 
 
+def _stability(controller, h):
+    """Controller type, weights and the sampled closed-loop spectral radius at every point."""
+    built = controller.built
+    if built.radius is not None:
+        radius = built.radius
+    else:
+        from .report import schedule_loop_radii
+        radius = schedule_loop_radii(built.schedule, h)
+    return {"controller": built.settings.controller, "weights": built.settings.describe(),
+            "loop_spectral_radius": [float(r) for r in radius],
+            "loop_spectral_radius_max": float(max(radius))}
+
+
 def summarize(bag_path, table, sim_summary, published, recorded, schedule, out_of_order):
     """Headline figures of a run from its bag (read back) and the nodes' counters."""
     data = read_bag(bag_path)
@@ -357,6 +375,9 @@ def summarize(bag_path, table, sim_summary, published, recorded, schedule, out_o
     y0 = data.point.get(_abs(topics.NOMINAL_TIP))
     s = {"n_linearizations": schedule["n_points"], "beta": schedule["beta"],
          "lowest_constrained_hz": schedule["lowest_constrained_hz"]}
+    for k in ("controller", "loop_spectral_radius", "loop_spectral_radius_max", "weights"):
+        if k in schedule:
+            s[k] = schedule[k]
     if schedule["lowest_constrained_hz"]:
         s["lowest_constrained_hz_range"] = [min(schedule["lowest_constrained_hz"]),
                                             max(schedule["lowest_constrained_hz"])]
@@ -451,6 +472,7 @@ def main_from_args(args):
     opts = RunOptions(model=args.model, out=args.out, mode=args.mode, rate_hz=args.rate,
                       tail_s=args.tail, duration=args.duration, t_acc=args.t_acc,
                       n_points=args.n_points, beta=args.beta, force_limit=args.force_limit,
+                      controller=getattr(args, "controller", "pd"),
                       disturbance=args.disturbance, feedforward=not args.no_feedforward,
                       du_timeout_s=args.du_timeout, executor=args.executor,
                       integrator=getattr(args, "integrator", "trbdf2"),

@@ -111,6 +111,7 @@ class ControllerNode(FlexarmNode):
         self.built = None            # core.Controller: schedule, design and core
         self._tips = {}              # lqg with the tip measured: stamp -> tip
         self._pending = None         # joint_states waiting for its tip
+        self.error = None            # why the last trajectory gave no controller
         self.counts = {"delta_u": 0}
         self.dropped = 0
         self.create_subscription(JointTrajectory, TRAJECTORY, self._on_trajectory, QOS_LATCHED)
@@ -167,9 +168,11 @@ class ControllerNode(FlexarmNode):
             built = core.build_controller(self.mech, table, self.settings, self.n_points,
                                           self.beta)
         except Exception as exc:  # noqa: BLE001 - keep running, report
+            self.error = str(exc)
             self.get_logger().error(f"cannot compute the {self.settings.controller} controller "
                                     f"from the trajectory: {exc}")
             return
+        self.error = None
         self._use(table, built)
         schedule = built.schedule
         lo = getattr(schedule, "lowest_constrained_hz", None)

@@ -35,6 +35,9 @@ def register(subparsers):
                    help="linearizations of the gain schedule (default 13)")
     p.add_argument("--beta", type=_positive, default=0.8,
                    help="relative damping of the servo loops (default 0.8)")
+    p.add_argument("--controller", choices=("pd", "lqr", "lqg"), default="pd",
+                   help="pd (the paper's eq. 19-23, default), lqr or lqg (designed from the "
+                        "linear models with the controller node's default weights; docs/control.md)")
     p.add_argument("--force-limit", type=_floats, metavar="F1,F2,...",
                    help="actuator force limits, actuator order (N, N m; inf for none)")
     p.add_argument("--disturbance", type=_floats, metavar="D1,D2,...",
