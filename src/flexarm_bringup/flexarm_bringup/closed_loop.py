@@ -9,6 +9,10 @@ called in the same order with the same numbers:
 2. du_k = -Kp de - Kv de_dot from that measurement (the controller answers);
 3. u_k = u0(t_k) + du_k, held over [t_k, t_{k+1}] (the sim steps).
 
+With the servo drives (:class:`flexarm_control.core.ServoCore`) step 2 is the
+servo command for [t_k, t_{k+1}] and step 3 :meth:`SimCore.advance_servo` with
+u0 at both ends of the period (eq. 19 inside the integration).
+
 The loop ends with the measurement at the first t_k >= ``end_ns``.
 """
 import numpy as np
@@ -60,9 +64,11 @@ def run_closed_loop(sim, controller, table, end_ns, feedforward=True, on_step=No
     Parameters
     ----------
     sim : SimCore
-    controller : PDCore, LQRCore, LQGCore or None
+    controller : PDCore, LQRCore, LQGCore, ServoCore or None
         None: no feedback (du = 0). A core with ``delta_u_meas`` (the state-feedback
-        designs of :mod:`flexarm_control.designs`) gets the whole measurement.
+        designs of :mod:`flexarm_control.designs`) gets the whole measurement; a
+        ServoCore's commands go to the servo drives (``du`` in the history is then
+        the servo force at t_k, ``u`` the drive force at the end of each period).
     table : PlanTable
     end_ns : int
         The loop stops at the first measurement at or after this time.
@@ -80,12 +86,16 @@ def run_closed_loop(sim, controller, table, end_ns, feedforward=True, on_step=No
     zero = np.zeros(n_m)
     # LQR/LQG cores (flexarm_control.designs) take the whole measurement, the PD only e, e_dot
     full_state = hasattr(controller, "delta_u_meas")
+    servo = hasattr(controller, "command")
     while True:
         meas = sim.measure()
         for key in ("t_ns", "q", "q_dot", "effort", "p_WT"):
             hist._add(key, getattr(meas, key))
         if controller is None:
             du = zero
+        elif servo:
+            cmd = controller.command(meas.t_ns)
+            du = cmd.delta_u(meas.q[:n_m], meas.q_dot[:n_m])
         elif full_state:
             du = controller.delta_u_meas(meas.t_ns, meas.q, meas.q_dot, meas.p_WT)
         else:
@@ -95,6 +105,13 @@ def run_closed_loop(sim, controller, table, end_ns, feedforward=True, on_step=No
             on_step(sim.k, meas)
         if meas.t_ns >= end_ns:
             break
+        if servo:
+            u0a = u0b = zero
+            if feedforward:
+                u0a = table.sample(meas.t_ns).u0
+                u0b = table.sample(meas.t_ns + sim.dt_ns).u0
+            hist._add("u", sim.advance_servo(cmd, u0a, u0b))
+            continue
         u = du
         if feedforward:
             u = table.sample(meas.t_ns).u0 + du

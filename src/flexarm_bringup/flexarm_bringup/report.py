@@ -49,8 +49,8 @@ paper's; :func:`sampled_loop_radius` the stability of the collocated PD loop
 sampled with a zero-order hold, from the linearized models.
 """
 import numpy as np
-from scipy.linalg import eigvals, expm
 
+from flexarm_control.core import pd_loop_radius, zoh  # noqa: F401 - zoh re-exported
 from flexarm_model import Kinematics, static_equilibrium
 
 #: The paper's tip deviation for its initial disturbances (m): dx, dy, dz.
@@ -340,37 +340,10 @@ def disturbance_tip_deviation(mech, e_start, disturbance, output="tip"):
 
 
 # ---------------------------------------------------------------------- sampled loop
-def zoh(A, B, h):
-    """Exact zero-order-hold discretization (Ad, Bd) of x_dot = A x + B u over h (s)."""
-    n, m = B.shape
-    Z = np.zeros((n + m, n + m))
-    Z[:n, :n], Z[:n, n:] = A * h, B * h
-    E = expm(Z)
-    return E[:n, :n], E[:n, n:]
-
-
 def sampled_loop_radius(model, Kp, Kv, h, full=True):
-    """Spectral radius of the collocated PD loop of eq. 19 sampled every h with a ZOH.
-
-    The plant is the linear model of eq. 15 (state [dq, dq_dot], input du),
-    discretized exactly; the controller measures de, de_dot at t_k and holds
-    du_k = -Kp de_k - Kv de_dot_k over [t_k, t_k + h), which is what the
-    simulator and controller nodes do. Below 1: the sampled loop is stable
-    about that point.
-
-    Parameters
-    ----------
-    model : LinearModel
-    Kp, Kv : ndarray (n_m, n_m)
-    h : float
-        Control period (s).
-    """
-    A, B = model.matrices(full)
-    n_q, n_m = model.n_q, model.n_m
-    Kx = np.zeros((n_m, 2 * n_q))
-    Kx[:, :n_m], Kx[:, n_q:n_q + n_m] = Kp, Kv
-    Ad, Bd = zoh(A, B, h)
-    return float(np.abs(eigvals(Ad - Bd @ Kx)).max())
+    """Spectral radius of the collocated PD loop of eq. 19 sampled every h with a ZOH
+    (:func:`flexarm_control.core.pd_loop_radius`). Below 1: stable about that point."""
+    return pd_loop_radius(model, Kp, Kv, h, servo=False, full=full)
 
 
 def schedule_loop_radii(schedule, h):

@@ -1,5 +1,10 @@
 """ROS-free core of the controller: gain-scheduled PD on the actuator coordinates.
 
+The PD runs either sampled (:class:`PDCore`: du_k from the measurement at t_k,
+held over the period by the simulator) or in the drives (:class:`ServoCore`:
+references and gains sent once per period, eq. 19 evaluated by the simulator's
+servo drives inside the plant's integration, :mod:`flexarm_sim.servo`).
+
 Paper eq. 19-23: ``du = -Kp de - Kv de_dot`` with de = e^m - e0^m and
 de_dot = e_dot^m - e0_dot^m the tracking errors of the collocated actuator
 sensors, Kp = M0^ee Omega^2 and Kv = 2 M0^ee beta Omega from LINEAR at n
@@ -9,6 +14,7 @@ The schedule comes from :func:`flexarm_model.schedule.gain_schedule`; this
 module only evaluates the control law at a time that is passed in.
 """
 import numpy as np
+from scipy.linalg import eigvals, expm
 
 from flexarm_planner.core import to_s
 
@@ -69,6 +75,98 @@ class PDCore:
         return -(np.asarray(Kp) @ de) - (np.asarray(Kv) @ de_dot)
 
 
+class ServoCore:
+    """The PD of eq. 19 for the servo drives: references and gains, one command per period.
+
+    Parameters
+    ----------
+    table : flexarm_planner.core.PlanTable
+        Nominal trajectory e0(t), e0_dot(t).
+    schedule : object with ``gains(t) -> (Kp, Kv)``
+    dt_ns : int
+        Control period (ns): the command for t_k carries the references at t_k and
+        t_k + dt_ns.
+    """
+
+    def __init__(self, table, schedule, dt_ns):
+        self.table, self.schedule, self.dt_ns = table, schedule, int(dt_ns)
+        self.n_m = table.n_m
+
+    def command(self, t_ns):
+        """The :class:`flexarm_sim.servo.ServoCommand` for the period from ``t_ns`` (ns)."""
+        from flexarm_sim.servo import ServoCommand
+        a, b = self.table.sample(t_ns), self.table.sample(int(t_ns) + self.dt_ns)
+        Kp, Kv = self.schedule.gains(to_s(t_ns))
+        return ServoCommand(t_ns, np.stack((a.e, b.e)), np.stack((a.e_dot, b.e_dot)), Kp, Kv)
+
+
+# ---------------------------------------------------------------------- loop stability
+#: A PD loop is refused when its spectral radius exceeds 1 + PD_RADIUS_MARGIN (a growing
+#: mode); 1 itself is an undamped mode the collocated PD does not reach (reported, kept).
+PD_RADIUS_MARGIN = 1e-6
+
+
+def zoh(A, B, h):
+    """Exact zero-order-hold discretization (Ad, Bd) of x_dot = A x + B u over h (s)."""
+    n, m = B.shape
+    Z = np.zeros((n + m, n + m))
+    Z[:n, :n], Z[:n, n:] = A * h, B * h
+    E = expm(Z)
+    return E[:n, :n], E[:n, n:]
+
+
+def pd_loop_radius(model, Kp, Kv, h, servo=False, full=True):
+    """Spectral radius over one period h of the collocated PD loop of eq. 19 about a point.
+
+    The plant is the linear model of eq. 15 (state [dq, dq_dot], input du).
+    Sampled (``servo=False``): the controller measures de, de_dot at t_k and
+    holds du_k = -Kp de_k - Kv de_dot_k over [t_k, t_k + h) (ZOH), as the
+    simulator and controller nodes do with ``delta_u``. Servo: the PD acts
+    continuously (the servo drives), and the radius is that of
+    expm((A - B Kx) h), i.e. exp(h max Re lambda) of the continuous loop.
+    Below 1: stable about that point.
+
+    Parameters
+    ----------
+    model : LinearModel
+    Kp, Kv : ndarray (n_m, n_m)
+    h : float
+        Control period (s).
+    """
+    A, B = model.matrices(full)
+    n_q, n_m = model.n_q, model.n_m
+    Kx = np.zeros((n_m, 2 * n_q))
+    Kx[:, :n_m], Kx[:, n_q:n_q + n_m] = Kp, Kv
+    if servo:
+        lam = eigvals(A - B @ Kx)
+        return float(np.exp(h * lam.real.max()))
+    Ad, Bd = zoh(A, B, h)
+    return float(np.abs(eigvals(Ad - Bd @ Kx)).max())
+
+
+def schedule_pd_radii(schedule, h, servo=False):
+    """:func:`pd_loop_radius` at every point of a GainSchedule (n,)."""
+    return np.array([pd_loop_radius(m, schedule.Kp[i], schedule.Kv[i], h, servo)
+                     for i, m in enumerate(schedule.models)])
+
+
+def check_pd_radii(schedule, radius, servo):
+    """Raise :class:`designs.DesignError` naming the first point whose PD loop grows."""
+    from . import designs
+    for i, r in enumerate(radius):
+        if np.isfinite(r) and r <= 1.0 + PD_RADIUS_MARGIN:
+            continue
+        where = f"at schedule point {i} (t = {schedule.t_points[i]:.4g} s)"
+        if servo:
+            raise designs.DesignError(
+                f"controller: the servo PD loop is unstable {where}: spectral radius {r:.6g} "
+                f"over one period (must not exceed 1); change beta or n_points")
+        raise designs.DesignError(
+            f"controller: the sampled PD loop is unstable {where}: spectral radius {r:.6g} "
+            f"per step (must not exceed 1); the actuators are (nearly) pure force sources: "
+            f"use controller servo (the PD in the drives) or a model with drive inertias")
+
+
 class Controller:
     """A complete controller: the core that answers measurements, and what it was built from.
 
@@ -80,12 +178,16 @@ class Controller:
     settings : designs.Settings
     """
 
-    def __init__(self, core, schedule, design, settings):
+    def __init__(self, core, schedule, design, settings, radius=None):
         self.core, self.schedule, self.design, self.settings = core, schedule, design, settings
+        self._radius = radius
 
     @property
     def radius(self):
-        """Closed-loop spectral radius at each schedule point (state-feedback designs)."""
+        """Closed-loop spectral radius over one period at each schedule point: of the
+        design (lqr, lqg), or of the sampled (pd) or continuous (servo) PD loop."""
+        if self._radius is not None:
+            return self._radius
         return None if self.design is None else self.design.radius
 
 
@@ -99,10 +201,20 @@ def build_controller(mech, table, settings, n_points=13, beta=0.8, schedule=None
     from . import designs
     if schedule is None:
         schedule = build_schedule(mech, table, n_points, beta)
-    if settings.controller == "pd":
-        return Controller(PDCore(table, schedule), schedule, None, settings)
     t_ns = np.asarray(table.t_ns)
-    h = to_s(int(t_ns[1] - t_ns[0])) if len(t_ns) > 1 else None
+    dt_ns = int(t_ns[1] - t_ns[0]) if len(t_ns) > 1 else 0
+    h = to_s(dt_ns) if dt_ns else None
+    if settings.controller in ("pd", "servo"):
+        servo = settings.controller == "servo"
+        radius = None
+        if h:
+            radius = schedule_pd_radii(schedule, h, servo)
+            check_pd_radii(schedule, radius, servo)
+        elif servo:
+            raise designs.DesignError("controller: the plan has a single sample, so no "
+                                      "control period for the servo commands")
+        c = ServoCore(table, schedule, dt_ns) if servo else PDCore(table, schedule)
+        return Controller(c, schedule, None, settings, radius)
     if not h:
         raise designs.DesignError("controller: the plan has a single sample, so no control "
                                   "period to discretize the linear models with")

@@ -52,7 +52,7 @@ before a run starts.
 import numpy as np
 
 #: Controller types of the controller node.
-CONTROLLERS = ("pd", "lqr", "lqg")
+CONTROLLERS = ("pd", "lqr", "lqg", "servo")
 #: Measurement groups an LQG design can use.
 LQG_OUTPUTS = ("actuators", "actuator_rates", "tip")
 
@@ -133,7 +133,7 @@ class Settings:
 
     Parameters
     ----------
-    controller : {'pd', 'lqr', 'lqg'}
+    controller : {'pd', 'lqr', 'lqg', 'servo'}
     n_q, n_m, n_tip : int
         Sizes: generalized coordinates, actuators, tip components.
     lqr_q : sequence, empty for the default

@@ -221,8 +221,12 @@ class Dynamics:
         Parameters
         ----------
         state : ndarray (2 n_q,)
-        u : ndarray (n_m,) or None
-            Actuator forces (N, N m), held over the step.
+        u : ndarray (n_m,), None or callable ``u(t, state) -> (n_m,)``
+            Actuator forces (N, N m), held over the step; a callable is a control
+            law evaluated inside the integrator (at every stage and in the
+            finite-difference Jacobian, so TR-BDF2's iteration matrix includes it;
+            the servo drives of :mod:`flexarm_sim.servo`). A callable runs the
+            stages in Python (the compiled stages take a held u only).
         dt : float
             Step (s).
         t : float
@@ -243,12 +247,18 @@ class Dynamics:
         if not (isinstance(substeps, (int, np.integer)) and substeps >= 1):
             raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
         stepper = self._stepper(method)
+        h = dt / substeps
+        y = state.copy()
+        if callable(u):
+            fun = lambda tt, yy: self.rhs(tt, yy, u(tt, yy))  # noqa: E731
+            for k in range(substeps):
+                y = stepper.step(fun, t + k * h, y, h)
+            self._fix_prescribed(t + dt, y)
+            return y
         uu = None if u is None else np.asarray(u, float)
         if uu is not None and uu.shape != (self.n_m,):
             raise ValueError(f"u has shape {uu.shape}, expected ({self.n_m},) = number of actuators")
         fun = lambda tt, y: self.rhs(tt, y, uu)  # noqa: E731
-        h = dt / substeps
-        y = state.copy()
         plant = self._compiled_plant(method)
         if plant is not None:
             plant.set_input(uu)

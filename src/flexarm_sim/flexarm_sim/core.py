@@ -17,6 +17,7 @@ from scipy.linalg import eigh
 from flexarm_model import Dynamics, Kinematics, static_equilibrium
 from flexarm_model.integrators import jacobian_fd, rk4_stable_step
 from flexarm_planner.core import to_s
+from .servo import ServoLaw
 
 #: RK4 substeps are sized to RK4_SAFETY times the stability limit at the start.
 RK4_SAFETY = 0.7
@@ -169,6 +170,7 @@ class SimCore:
         self.names = tuple(mech.input_names) + tuple(mech.flexible_names)
         self.k = 0
         self.saturated_steps = 0
+        self._servo = None           # ServoLaw of the servo drives (advance_servo)
 
     def _limits(self, force_limit):
         if force_limit is None:
@@ -184,6 +186,8 @@ class SimCore:
     def set_force_limit(self, force_limit):
         """Change the actuator force limits (validated as in the constructor)."""
         self.force_limit = self._limits(force_limit)
+        if self._servo is not None:
+            self._servo = None           # made again with the new limits
 
     @property
     def t_ns(self):
@@ -236,3 +240,38 @@ class SimCore:
         self.u_applied = uc
         self.k += 1
         return uc
+
+    def advance_servo(self, cmd, u0_start, u0_end):
+        """One period with the servo drives: eq. 19 evaluated inside the integration.
+
+        The law of :class:`flexarm_sim.servo.ServoLaw` (references of ``cmd``
+        interpolated within the period, feed-forward u0 linear from ``u0_start`` at
+        t_k to ``u0_end`` at t_{k+1}, clipped to the force limits) is a function of
+        the state at every integrator stage, so the plant sees a continuous PD and
+        TR-BDF2's Jacobian includes it (the stages then run in Python).
+
+        Parameters
+        ----------
+        cmd : flexarm_sim.servo.ServoCommand
+        u0_start, u0_end : array_like (n_m,)
+            Feed-forward forces at t_k and t_{k+1} (zeros for none).
+
+        Returns
+        -------
+        ndarray (n_m,)
+            The drive force at the end of the period (t_{k+1}, the new state): what
+            the next measurement reports as the actuator effort.
+        """
+        law = self._servo
+        if law is None:
+            law = self._servo = ServoLaw(self.n_q, self.n_m, self.dt, self.force_limit)
+        law.set(cmd, u0_start, u0_end)
+        t0 = to_s(self.t_ns)
+        self.state = self.dyn.step(self.state, law, self.dt, t=t0, substeps=self.substeps,
+                                   method=self.method)
+        self.k += 1
+        u = law(to_s(self.t_ns), self.state)
+        self.saturated_steps += law.saturated
+        self.u_applied = u
+        return u
+
