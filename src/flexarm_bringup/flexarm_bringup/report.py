@@ -390,10 +390,22 @@ def summary_rows(s):
         rows.append(("tip deviation of the disturbance",
                      f"({r[0]:+.4f}, {r[1]:+.4f}, {r[2]:+.4f}) m; paper "
                      f"({p[0]:+.4f}, {p[1]:+.4f}, {p[2]:+.4f}) m"))
-    if s.get("sampled_loop_radius"):
-        lo, hi = min(s["sampled_loop_radius"]), max(s["sampled_loop_radius"])
-        rows.append(("sampled PD loop spectral radius", f"{lo:.4f} ... {hi:.4f} per step"))
+    radius, ctrl = s.get("loop_spectral_radius"), s.get("controller", "pd")
+    if not radius:                   # a summary without the controller's own radii
+        radius, ctrl = s.get("sampled_loop_radius"), "pd"
+    if radius:
+        label, unit = LOOP_RADIUS_LABELS.get(ctrl, (f"{ctrl} loop spectral radius", "per step"))
+        rows.append((label, f"{min(radius):.4f} ... {max(radius):.4f} {unit}"))
     return rows
+
+
+#: Summary-table label and unit of ``loop_spectral_radius`` per controller.
+LOOP_RADIUS_LABELS = {
+    "pd": ("sampled PD loop spectral radius", "per step"),
+    "lqr": ("LQR loop spectral radius", "per step"),
+    "lqg": ("LQG loop spectral radius (plant, regulator, filter)", "per step"),
+    "servo": ("servo PD loop spectral radius (continuous)", "per period"),
+}
 
 
 # ---------------------------------------------------------------------- a run's outputs

@@ -37,20 +37,22 @@ from flexarm_planner import messages as topics
 from flexarm_planner.messages import QOS_LATCHED, QOS_STATUS, QOS_STREAM
 from flexarm_planner.node import PlannerNode
 from flexarm_planner.node_util import EXECUTORS, make_executor, matched  # noqa: F401
+from flexarm_sim.messages import SERVO
 from flexarm_sim.node import SimNode
 from .bagio import read_bag
 from .recorder import BagRecorder
 
 
-def topic_list(namespace=topics.NAMESPACE):
-    """(absolute topic, message class, QoS) of every flexarm topic."""
+def topic_list(namespace=topics.NAMESPACE, servo=False):
+    """(absolute topic, message class, QoS) of every flexarm topic (``servo``: the servo
+    commands instead of delta_u, controller servo)."""
     ns = "/" + namespace.strip("/")
     rel = [(topics.TRAJECTORY, JointTrajectory, QOS_LATCHED),
            (topics.SETPOINT, JointState, QOS_STREAM),
            (topics.NOMINAL_TIP, PointStamped, QOS_STREAM),
            (topics.JOINT_STATES, JointState, QOS_STREAM),
            (topics.TIP, PointStamped, QOS_STREAM),
-           (topics.DELTA_U, JointState, QOS_STREAM),
+           (SERVO if servo else topics.DELTA_U, JointState, QOS_STREAM),
            (topics.SIM_STATUS, DiagnosticArray, QOS_STATUS)]
     return [(f"{ns}/{name}", cls, qos) for name, cls, qos in rel] + [(topics.CLOCK, Clock,
                                                                       QOS_STREAM)]
@@ -147,6 +149,7 @@ class RunOptions:
                         P("du_timeout_s", value=float(self.du_timeout_s)),
                         P("substeps", value=int(self.substeps)),
                         P("integrator", value=str(self.integrator)),
+                        P("drives", value="servo" if self.controller == "servo" else "force"),
                         P("autostart", value=False)]
         if self.force_limit is not None:
             sim.append(P("force_limit", value=[float(v) for v in self.force_limit]))
@@ -207,7 +210,8 @@ def run_task(opts, progress=print, domain_id=None):
     try:
         executor = make_executor(opts.executor, ctx)
         lean = bool(opts.lean)
-        recorder = BagRecorder(str(bag_path), topic_list(), context=ctx, lean=lean)
+        recorder = BagRecorder(str(bag_path), topic_list(servo=opts.controller == "servo"),
+                               context=ctx, lean=lean)
         nodes.append(recorder)
         executor.add_node(recorder)
         say(f"planning the task of {opts.model!r} ...")
@@ -255,7 +259,7 @@ def run_task(opts, progress=print, domain_id=None):
         drain = time.monotonic() + 10.0
         def answered():
             return (planner.counts["setpoint"] >= sim.counts["clock"]
-                    and (controller.counts["delta_u"] >= sim.counts["joint_states"]
+                    and (controller.answered >= sim.counts["joint_states"]
                          or state != "done"))
         while not answered() and time.monotonic() < drain:
             executor.spin_once(timeout_sec=0.05)

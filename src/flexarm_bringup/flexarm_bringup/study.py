@@ -18,7 +18,10 @@ plant, gains scheduled at 13 linearizations, feed-forward u0, beta = 0.8):
 * 1, 5, 13 (baseline) and 25 linearizations;
 * beta 0.7, 0.8 (baseline) and 0.9;
 * controller: the PD (baseline), LQR and LQG with the default weights of
-  :mod:`flexarm_control.designs`.
+  :mod:`flexarm_control.designs`, and the PD in servo drives (eq. 19 evaluated
+  inside the integration, :mod:`flexarm_sim.servo`) on the model's pure force
+  sources (plant ``pure``: every ``drive_inertia`` removed; its own plan u0 and
+  gain schedule, since both depend on the drive inertias).
 
 Every case starts from the task's initial disturbance. The figures of merit
 are those of :func:`flexarm_bringup.report.run_metrics`.
@@ -78,7 +81,9 @@ CASES = [
     ("controller", [Case("ctrl_pd", "controller", "PD (baseline)"),
                     Case("ctrl_lqr", "controller", "LQR", controller="lqr"),
                     Case("ctrl_lqg", "controller", "LQG (actuator positions and rates)",
-                         controller="lqg")]),
+                         controller="lqg"),
+                    Case("ctrl_servo", "controller", "servo-mode PD on pure force sources",
+                         plant="pure", controller="servo")]),
 ]
 
 
@@ -128,6 +133,18 @@ def rigid_variant(model):
     return build(data, f"{path} (rigid variant)")
 
 
+def pure_variant(model):
+    """The model with every ``drive_inertia`` removed: the paper's pure force sources."""
+    data, path = model_data(model)
+    data = copy.deepcopy(data)
+    data["name"] = f"{data.get('name', 'model')}_pure"
+    for el in data.get("elements") or []:
+        for val in (el.get("deformations") or {}).values():
+            if isinstance(val, dict):
+                val.pop("drive_inertia", None)
+    return build(data, f"{path} (pure force sources)")
+
+
 def task_disturbance(mech):
     """The task's initial disturbance (n_m,) in actuator order (zeros if none)."""
     d = (getattr(mech, "task", None) or {}).get("initial_disturbance")
@@ -166,7 +183,8 @@ class Study:
         self.table = plan_table(self.mech, self.task, self.dt_ns)
         self.end_ns = self.table.end_ns + to_ns(tail_s)
         self.disturbance = task_disturbance(self.mech)
-        self._rigid = None
+        self._rigid = self._pure = None
+        self._pure_table = None
         self._y_s = {}
         self._schedules = {}
 
@@ -177,17 +195,30 @@ class Study:
             if self._rigid is None:
                 self._rigid = rigid_variant(self.model)
             return self._rigid
-        raise ValueError(f"unknown plant {kind!r}; valid: flexible, rigid")
+        if kind == "pure":
+            if self._pure is None:
+                self._pure = pure_variant(self.model)
+            return self._pure
+        raise ValueError(f"unknown plant {kind!r}; valid: flexible, rigid, pure")
+
+    def design_model(self, case):
+        """(mechanism, plan table) the controller is designed on: the flexible model, or
+        for the pure plant the model without drive inertias and its own plan (u0)."""
+        if case.plant != "pure":
+            return self.mech, self.table
+        if self._pure_table is None:
+            self._pure_table = plan_table(self.plant("pure"), self.task, self.dt_ns)
+        return self.plant("pure"), self._pure_table
 
     def schedule(self, case):
+        mech, table = self.design_model(case)
         if case.gains == "fixed":
-            return fixed_gains_at(self.mech, self.table, 0.0, case.beta)
+            return fixed_gains_at(mech, table, 0.0, case.beta)
         if case.gains != "scheduled":
             raise ValueError(f"unknown gains {case.gains!r}; valid: scheduled, fixed")
-        key = (case.n_points, case.beta)
+        key = (case.n_points, case.beta, case.plant == "pure")
         if key not in self._schedules:
-            self._schedules[key] = build_schedule(self.mech, self.table, case.n_points,
-                                                  case.beta)
+            self._schedules[key] = build_schedule(mech, table, case.n_points, case.beta)
         return self._schedules[key]
 
     def run_case(self, case):
@@ -195,18 +226,19 @@ class Study:
         t0 = time.monotonic()
         mech = self.plant(case.plant)
         schedule = self.schedule(case)
-        state0, u_init = initial_state(mech, self.table.e[0], self.disturbance)
+        design_mech, table = self.design_model(case)
+        state0, u_init = initial_state(mech, table.e[0], self.disturbance)
         sim = SimCore(mech, self.dt_ns, state0, u_init)
         if case.controller == "pd":
-            ctrl, radius = PDCore(self.table, schedule), None
+            ctrl, radius = PDCore(table, schedule), None
         else:
-            built = build_controller(self.mech, self.table,
-                                     settings_for(self.mech, case.controller),
+            built = build_controller(design_mech, table,
+                                     settings_for(design_mech, case.controller),
                                      schedule=schedule)
             ctrl, radius = built.core, built.radius
-        hist = run_closed_loop(sim, ctrl, self.table, self.end_ns,
+        hist = run_closed_loop(sim, ctrl, table, self.end_ns,
                                feedforward=case.feedforward)
-        data = RunData.from_history(hist, self.table)
+        data = RunData.from_history(hist, table)
         if case.plant not in self._y_s:
             self._y_s[case.plant] = static_target(mech, data.t, data.e0)
         m = run_metrics(data, mech, self.table.end_ns / 1e9, self.band_m, self.window_s,

@@ -17,7 +17,13 @@ Subscribes
 Publishes
     ``delta_u`` sensor_msgs/JointState, reliable, volatile, depth 100:
         du = -Kp de - Kv de_dot (effort, N or N m; names = actuators),
-        stamped with the stamp of the measurement it answers.
+        stamped with the stamp of the measurement it answers. Not with ``servo``.
+    ``servo`` sensor_msgs/JointState, reliable, volatile, depth 100 (``controller:=servo``
+        instead of ``delta_u``): per measurement at t_k, the command to the sim's servo
+        drives (``drives:=servo``) for [t_k, t_{k+1}]: e0 and e0_dot at both ends and
+        the scheduled Kp, Kv (eq. 20-21), stamped t_k; layout in
+        :mod:`flexarm_sim.messages`. The drives evaluate eq. 19 inside the plant's
+        integration.
 
 The joint_states subscription and the delta_u publisher are created only
 once the schedule exists, so a simulator that sees them knows the
@@ -28,7 +34,10 @@ Parameters
 model (string, read-only): built-in model name or YAML path (the same as the sim's).
 n_points (int, 1..1000): number of linearization points (the paper's 13).
 beta (double, (0, 10]): relative damping of the servo loops (paper 0.7 ... 0.9).
-controller (string): pd (eq. 19-23), lqr or lqg (:mod:`flexarm_control.designs`).
+controller (string): pd (eq. 19-23, sampled), lqr or lqg (:mod:`flexarm_control.designs`),
+    or servo (eq. 19-23 in the sim's servo drives). Switching between servo and the others
+    is refused once the output topic exists (restart the node; the sim's ``drives`` is
+    read-only too).
 lqr_q (double[], 2 n_q or (2 n_q)^2): LQR state weight Q_x of [dq, dq_dot] (diagonal or
     row-major matrix; SI units^-2).
 lqr_r (double[], n_m or n_m^2): LQR input weight R (1/N^2, 1/(N m)^2), positive definite.
@@ -54,7 +63,8 @@ from flexarm_planner.messages import (DELTA_U, JOINT_STATES, NAMESPACE, QOS_LATC
                                       TIP, TRAJECTORY, BadMessage, stamp_ns,
                                       table_from_trajectory)
 from flexarm_planner.node_util import FlexarmNode, accept, declare, reject, run_node
-from flexarm_sim.messages import JointStateReader, delta_u_msg
+from flexarm_sim.messages import (SERVO, JointStateReader, delta_u_msg, servo_arrays,
+                                  servo_msg)
 from . import core, designs
 
 _DA = ParameterType.PARAMETER_DOUBLE_ARRAY
@@ -102,6 +112,9 @@ class ControllerNode(FlexarmNode):
         self.reader = JointStateReader(m.input_names, names, log)
         self.state_reader = JointStateReader(names, names, log)   # lqr, lqg: every coordinate
         self._enc_du = cdr.make(cdr.JointStateCodec, m.input_names, "", 0, 0, m.n_m, logger=log)
+        n = m.n_m
+        self._enc_servo = cdr.make(cdr.JointStateCodec, m.input_names, "", 2 * n, 2 * n,
+                                   2 * n * n, logger=log)
         self.table = None
         self.core = None
         self.schedule = None
@@ -112,7 +125,7 @@ class ControllerNode(FlexarmNode):
         self._tips = {}              # lqg with the tip measured: stamp -> tip
         self._pending = None         # joint_states waiting for its tip
         self.error = None            # why the last trajectory gave no controller
-        self.counts = {"delta_u": 0}
+        self.counts = {self._out_topic(self.controller): 0}
         self.dropped = 0
         self.create_subscription(JointTrajectory, TRAJECTORY, self._on_trajectory, QOS_LATCHED)
         self.get_logger().info(f"model {m.name!r}: waiting for the trajectory")
@@ -120,6 +133,15 @@ class ControllerNode(FlexarmNode):
     @property
     def ready(self):
         return self.core is not None
+
+    @staticmethod
+    def _out_topic(controller):
+        return SERVO if controller == "servo" else DELTA_U
+
+    @property
+    def answered(self):
+        """Measurements answered so far (delta_u or servo messages published)."""
+        return sum(self.counts.values())
 
     # ------------------------------------------------------------------ parameters
     def _settings(self, new):
@@ -141,6 +163,13 @@ class ControllerNode(FlexarmNode):
             settings = self._settings(new)
         except ValueError as exc:
             return reject(str(exc))
+        if (self.pub_du is not None
+                and self._out_topic(settings.controller) != self._out_topic(self.controller)):
+            return reject(f"controller: cannot switch from {self.controller!r} to "
+                          f"{settings.controller!r} while running: servo publishes "
+                          f"{SERVO!r} for servo drives, the others {DELTA_U!r} (restart the "
+                          f"controller and the sim with drives:="
+                          f"{'servo' if settings.controller == 'servo' else 'force'})")
         if self.table is not None:
             try:
                 built = core.build_controller(self.mech, self.table, settings, n_points, beta)
@@ -185,7 +214,9 @@ class ControllerNode(FlexarmNode):
         self.get_logger().info(f"{self.settings.controller} controller: gain schedule "
                                f"{self.n_points} points, beta {self.beta:g}" + extra)
         if self.pub_du is None:
-            self.pub_du = self.create_publisher(JointState, DELTA_U, QOS_STREAM)
+            # pub_du: the answers, du or (servo drives) the servo commands
+            self.pub_du = self.create_publisher(
+                JointState, self._out_topic(self.settings.controller), QOS_STREAM)
             self.sub_js = self.create_subscription(JointState, JOINT_STATES, self._on_joint_states,
                                                    QOS_STREAM, raw=True)
 
@@ -239,6 +270,14 @@ class ControllerNode(FlexarmNode):
 
     def _answer(self, t_ns, q, q_dot, p):
         ctrl = self.core
+        if hasattr(ctrl, "command"):            # servo drives
+            cmd = ctrl.command(t_ns)
+            if self._enc_servo is not None:
+                self.pub_du.publish(self._enc_servo.encode(t_ns, *servo_arrays(cmd)))
+            else:
+                self.pub_du.publish(servo_msg(self.mech.input_names, cmd))
+            self.counts[SERVO] += 1
+            return
         if hasattr(ctrl, "delta_u_meas"):
             du = ctrl.delta_u_meas(t_ns, q, q_dot, p)
         else:

@@ -12,6 +12,15 @@ resultant K_eps eps.
 in ``effort`` only, one entry per actuator (names = actuator names, or empty
 for the model order), stamped with the stamp of the measurement it answers.
 
+``servo`` (sensor_msgs/JointState, topic :data:`SERVO`) is the controller's
+command to the servo drives for one control period [t_k, t_{k+1}] (controller
+``servo``, sim ``drives:=servo``; :mod:`flexarm_sim.servo`), stamped t_k (the
+measurement it answers), names = the actuator names (n_m), and
+
+- ``position`` (2 n_m): e0(t_k) then e0(t_{k+1}) (m, rad);
+- ``velocity`` (2 n_m): e0_dot(t_k) then e0_dot(t_{k+1});
+- ``effort`` (2 n_m^2): Kp then Kv, each row-major (N/m, N s/m; per rad).
+
 The nodes publish these streams as serialized bytes from fixed templates and
 take them raw (:mod:`flexarm_planner.cdr`); :meth:`JointStateReader.read_raw`
 and :meth:`DeltaUReader.read_raw` read a message of the expected layout at
@@ -25,6 +34,10 @@ from sensor_msgs.msg import JointState
 
 from flexarm_planner import cdr
 from flexarm_planner.messages import BadMessage, stamp_ns, time_msg
+from .servo import ServoCommand
+
+#: Topic of the servo commands (relative to the namespace, as the others).
+SERVO = "servo"
 
 
 def joint_state_msg(names, meas, frame_id=""):
@@ -185,3 +198,67 @@ class JointStateReader:
         if codec is None or not codec.matches(data):
             self._codec = cdr.make(cdr.JointStateCodec.like, msg, logger=self._logger)
         return out
+
+
+# ---------------------------------------------------------------------- servo commands
+def servo_arrays(cmd):
+    """(position, velocity, effort) of the ``servo`` JointState of a ServoCommand."""
+    return (cmd.e0.reshape(-1), cmd.e0_dot.reshape(-1),
+            np.concatenate((cmd.Kp.reshape(-1), cmd.Kv.reshape(-1))))
+
+
+def servo_msg(names, cmd):
+    """The ``servo`` JointState of a :class:`flexarm_sim.servo.ServoCommand`."""
+    msg = JointState()
+    msg.header.stamp = time_msg(cmd.t_ns)
+    msg.name = list(names)
+    pos, vel, eff = servo_arrays(cmd)
+    msg.position, msg.velocity, msg.effort = pos.tolist(), vel.tolist(), eff.tolist()
+    return msg
+
+
+def parse_servo(msg, actuator_names):
+    """ServoCommand of a ``servo`` message; raises :class:`BadMessage` with the reason."""
+    n = len(actuator_names)
+    if list(msg.name) != list(actuator_names):
+        raise BadMessage(f"servo names {list(msg.name)} differ from the model's actuators "
+                         f"{list(actuator_names)}")
+    for key, want in (("position", 2 * n), ("velocity", 2 * n), ("effort", 2 * n * n)):
+        got = len(getattr(msg, key))
+        if got != want:
+            raise BadMessage(f"servo has {got} {key} entries, expected {want}"
+                             + (" (Kp and Kv, row-major)" if key == "effort" else
+                                " (t_k then t_k+1, one per actuator)"))
+    return _servo_command(stamp_ns(msg.header.stamp), np.asarray(msg.position, float),
+                          np.asarray(msg.velocity, float), np.asarray(msg.effort, float), n)
+
+
+def _servo_command(t_ns, pos, vel, eff, n):
+    try:
+        return ServoCommand(t_ns, pos.reshape(2, n), vel.reshape(2, n),
+                            eff[:n * n].reshape(n, n), eff[n * n:].reshape(n, n))
+    except ValueError as exc:
+        raise BadMessage(str(exc)) from None
+
+
+class ServoReader:
+    """:func:`parse_servo` of serialized ``servo`` messages (``raw=True`` subscriptions);
+    the layout the controller publishes is read at fixed offsets."""
+
+    def __init__(self, actuator_names, logger=None):
+        self.actuator_names = tuple(actuator_names)
+        n = self.n = len(self.actuator_names)
+        self.codec = cdr.make(cdr.JointStateCodec, self.actuator_names, "", 2 * n, 2 * n,
+                              2 * n * n, logger=logger)
+        self.fast = 0
+
+    def read_raw(self, data):
+        """(t_ns, ServoCommand) of serialized ``data``; raises :class:`BadMessage`."""
+        if self.codec is not None:
+            r = self.codec.decode(data)
+            if r is not None:
+                self.fast += 1
+                return r[0], _servo_command(r[0], r[1], r[2], r[3], self.n)
+        cmd = parse_servo(_deserialize(data, "servo"), self.actuator_names)
+        return cmd.t_ns, cmd
+

@@ -25,13 +25,20 @@ Subscribes
     ``delta_u`` sensor_msgs/JointState, reliable, volatile, depth 100:
         the feedback correction du (effort, one per actuator), stamped with
         the measurement it answers. Applied as u = u0 + du, held over the
-        step (zero-order hold), clipped to ``force_limit``.
+        step (zero-order hold), clipped to ``force_limit``. Only with
+        ``drives:=force`` (default).
+    ``servo`` sensor_msgs/JointState, reliable, volatile, depth 100 (``drives:=servo``
+        instead of ``delta_u``): the servo command for the step from its stamp
+        (references at both ends and the gains, layout in
+        :mod:`flexarm_sim.messages`); the drives apply the PD of eq. 19 inside the
+        integration (:mod:`flexarm_sim.servo`), plus u0 if ``feedforward``.
 Service
     ``~/start`` std_srvs/Trigger: start when ``autostart`` is false.
 
 Modes
 -----
 ``lockstep``: after publishing the measurement at t_k the sim waits for du
+(or the servo command)
 stamped t_k, then integrates to t_{k+1} at once: deterministic, equal bit
 for bit to :func:`flexarm_bringup.closed_loop.run_closed_loop`. No du within
 ``du_timeout_s`` (wall) stops the simulation with an error.
@@ -51,6 +58,10 @@ initial_disturbance (double[], read-only, m or rad): de^m added to the plan's st
 force_limit (double[], N or N m): |u_i| <= limit_i; .inf for no limit.
 feedforward (bool): apply u0 from the plan (false: u = du only).
 du_timeout_s (double, s): lock-step wait for du before stopping with an error.
+drives (string, read-only): ``force`` (u = u0 + du from ``delta_u``, held over the step)
+    or ``servo`` (the PD of eq. 19 from ``servo`` commands, in the drives: for pure force
+    sources, e.g. paper_manipulator_pure; the controller must run ``controller:=servo``).
+    A missed servo command in real time holds the last one's end reference.
 integrator (string, read-only): fixed-step method, ``trbdf2`` (L-stable, default) or ``rk4``.
 substeps (int, read-only): integrator substeps per period, 0 = automatic (trbdf2: 1;
     rk4: enough for omega_max h <= 2).
@@ -79,9 +90,12 @@ from flexarm_planner.messages import (CLOCK, DELTA_U, JOINT_STATES, NAMESPACE, Q
                                       BadMessage, point_msg, table_from_trajectory, time_msg)
 from flexarm_planner.node_util import FlexarmNode, accept, declare, reject, run_node
 from . import core
-from .messages import DeltaUReader, joint_state_msg
+from .messages import SERVO, DeltaUReader, ServoReader, joint_state_msg
+from .servo import ServoCommand
 
 MODES = ("lockstep", "realtime")
+#: Actuator drives: force sources fed u0 + du, or servo drives running eq. 19.
+DRIVES = ("force", "servo")
 #: Longest wait (s) for every known joint_states/delta_u endpoint to match (controller_present).
 MATCH_GRACE_S = 2.0
 WAITING, READY, RUNNING, DONE, ERROR = "waiting", "ready", "running", "done", "error"
@@ -147,6 +161,13 @@ class SimNode(FlexarmNode):
         if self.integrator not in core.INTEGRATORS:
             raise ValueError(f"parameter integrator: {self.integrator!r} is not one of "
                              f"{', '.join(core.INTEGRATORS)}")
+        self.drives = declare(self, "drives", "force", "actuator drives: force (u = u0 + du "
+                              "from delta_u) or servo (the PD of eq. 19 from servo commands, "
+                              "inside the integration)", read_only=True)
+        if self.drives not in DRIVES:
+            raise ValueError(f"parameter drives: {self.drives!r} is not one of "
+                             f"{', '.join(DRIVES)}")
+        self.servo = self.drives == "servo"
         self.substeps = declare(self, "substeps", 0, "integrator substeps per control period "
                                 "(0: automatic; trbdf2 1, rk4 omega_max h <= 2)",
                                 read_only=True, low=0, high=100000)
@@ -170,14 +191,16 @@ class SimNode(FlexarmNode):
         self._enc_js = cdr.make(cdr.JointStateCodec, self.names, logger=log)
         self._enc_tip = cdr.make(cdr.PointStampedCodec, self.frame_id, logger=log)
         self._enc_clock = cdr.make(cdr.ClockCodec, logger=log)
-        self._du_reader = DeltaUReader(m.input_names, logger=log)
+        self._du_reader = (ServoReader if self.servo else DeltaUReader)(m.input_names,
+                                                                         logger=log)
         self.pub_js = self.create_publisher(JointState, JOINT_STATES, QOS_STREAM)
         self.pub_tip = self.create_publisher(PointStamped, TIP, QOS_STREAM)
         self.pub_clock = self.create_publisher(Clock, CLOCK, QOS_STREAM)
         self.pub_status = self.create_publisher(DiagnosticArray, SIM_STATUS, QOS_STATUS)
         self.create_subscription(JointTrajectory, TRAJECTORY, self._on_trajectory, QOS_LATCHED)
-        self.sub_du = self.create_subscription(JointState, DELTA_U, self._on_delta_u, QOS_STREAM,
-                                               raw=True)
+        # sub_du: the controller's answers, du or (servo drives) the servo commands
+        self.sub_du = self.create_subscription(JointState, SERVO if self.servo else DELTA_U,
+                                               self._on_delta_u, QOS_STREAM, raw=True)
         self.create_service(Trigger, "~/start", self._on_start)
         self._supervisor = self.create_timer(0.05, self._supervise)
         self._rt_timer = None
@@ -194,7 +217,7 @@ class SimNode(FlexarmNode):
         self.counts = {"joint_states": 0, "tip": 0, "clock": 0, "sim_status": 0}
         self.stats = {"du_received": 0, "dropped": 0, "stale": 0, "missed": 0, "late": 0,
                       "overruns": 0, "ticks": 0, "trajectories_dropped": 0}
-        self.held_du = np.zeros(m.n_m)
+        self.held_du = None if self.servo else np.zeros(m.n_m)   # du or ServoCommand
         self.held_stamp = -1
         self.expect_ns = None
         self.wait_since = None
@@ -280,7 +303,10 @@ class SimNode(FlexarmNode):
         try:
             warm = core.SimCore(self.mech, self.dt_ns, state0, u0, substeps=substeps,
                                 output=self.output, method=self.integrator)
-            warm.advance(u0)
+            if self.servo:
+                warm.advance_servo(ServoCommand.hold(0, state0[:self.mech.n_m]), u0, u0)
+            else:
+                warm.advance(u0)
             warm.measure()
         except Exception as exc:  # noqa: BLE001 - the real run reports real failures
             self.get_logger().debug(f"warm-up step failed: {exc}")
@@ -360,7 +386,8 @@ class SimNode(FlexarmNode):
             t_ns, du = self._du_reader.read_raw(data)
         except BadMessage as exc:
             self.stats["dropped"] += 1
-            self.get_logger().warn(f"delta_u dropped: {exc}", throttle_duration_sec=1.0)
+            self.get_logger().warn(f"{self.sub_du.topic_name} dropped: {exc}",
+                                   throttle_duration_sec=1.0)
             return
         if self.state != RUNNING:
             return
@@ -388,11 +415,14 @@ class SimNode(FlexarmNode):
         """Integrate from t_k to t_{k+1} with the held du, publish the new measurement."""
         sim = self.core
         t_k = sim.t_ns
-        u = self.held_du.copy()
-        if self.feedforward:
-            u = self.table.sample(t_k).u0 + u
         try:
-            sim.advance(u)
+            if self.servo:
+                self._advance_servo(sim, t_k)
+            else:
+                u = self.held_du.copy()
+                if self.feedforward:
+                    u = self.table.sample(t_k).u0 + u
+                sim.advance(u)
         except Exception as exc:  # noqa: BLE001 - numerical failure: report, do not die
             self._fail(f"integration failed at t = {to_s(t_k):.6g} s: {exc}")
             return
@@ -402,6 +432,17 @@ class SimNode(FlexarmNode):
             return
         self.expect_ns = sim.t_ns
         self.wait_since = time.monotonic()
+
+    def _advance_servo(self, sim, t_k):
+        """The step with the servo drives: the held command (none yet: hold the position)."""
+        cmd = self.held_du
+        if cmd is None:
+            cmd = ServoCommand.hold(t_k, sim.state[:sim.n_m])
+        if self.feedforward:
+            u0a, u0b = self.table.sample(t_k).u0, self.table.sample(t_k + sim.dt_ns).u0
+        else:
+            u0a = u0b = np.zeros(sim.n_m)
+        sim.advance_servo(cmd, u0a, u0b)
 
     def _rt_tick(self):
         if self.state != RUNNING:
@@ -469,7 +510,8 @@ class SimNode(FlexarmNode):
                     self._set_state(READY, "ready: call ~/start")
         elif self.state == RUNNING and self.mode == "lockstep":
             if now - self.wait_since > self.du_timeout_s:
-                self._fail(f"lock-step: no valid delta_u for t = {to_s(self.expect_ns):.6g} s "
+                what = "servo command" if self.servo else "delta_u"
+                self._fail(f"lock-step: no valid {what} for t = {to_s(self.expect_ns):.6g} s "
                            f"within du_timeout_s = {self.du_timeout_s:g} s (controller stopped "
                            f"or not answering); stopped at step {self.core.k}")
                 return

@@ -35,9 +35,12 @@ def register(subparsers):
                    help="linearizations of the gain schedule (default 13)")
     p.add_argument("--beta", type=_positive, default=0.8,
                    help="relative damping of the servo loops (default 0.8)")
-    p.add_argument("--controller", choices=("pd", "lqr", "lqg"), default="pd",
-                   help="pd (the paper's eq. 19-23, default), lqr or lqg (designed from the "
-                        "linear models with the controller node's default weights; docs/control.md)")
+    p.add_argument("--controller", choices=("pd", "lqr", "lqg", "servo"), default="pd",
+                   help="pd (the paper's eq. 19-23, sampled, default), lqr or lqg (designed "
+                        "from the linear models with the controller node's default weights), "
+                        "or servo (eq. 19-23 in the sim's servo drives, evaluated inside the "
+                        "integration: for pure force sources, e.g. paper_manipulator_pure); "
+                        "docs/control.md")
     p.add_argument("--force-limit", type=_floats, metavar="F1,F2,...",
                    help="actuator force limits, actuator order (N, N m; inf for none)")
     p.add_argument("--disturbance", type=_floats, metavar="D1,D2,...",
