@@ -93,11 +93,11 @@ def test_unknown_case_is_rejected(tmp_path, capsys):
 
 
 def test_state_feedback_rows(result):
-    """The LQR and LQG rows: their own runs, stable at every schedule point (radius
+    """The LQR, LQG and servo rows: their own runs, stable at every schedule point (radius
     reported), converged to the same rest at B as the PD."""
     res, _ = result
     rows = {r["key"]: r for r in res["rows"]}
-    for k in ("ctrl_lqr", "ctrl_lqg"):
+    for k in ("ctrl_lqr", "ctrl_lqg", "ctrl_servo"):
         m = rows[k]["metrics"]
         assert rows[k]["settings"]["controller"] == k[5:]
         assert m != rows["ctrl_pd"]["metrics"]

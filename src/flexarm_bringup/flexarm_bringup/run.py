@@ -32,6 +32,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
+from flexarm_control.designs import DesignError
 from flexarm_control.node import ControllerNode
 from flexarm_planner import messages as topics
 from flexarm_planner.messages import QOS_LATCHED, QOS_STATUS, QOS_STREAM
@@ -233,7 +234,8 @@ def run_task(opts, progress=print, domain_id=None):
                     and loop_matched(planner, controller, sim))
         while not ready():
             if controller.error:     # a refused design: before the run starts, with the reason
-                raise RuntimeError(f"controller {opts.controller}: {controller.error}")
+                raise DesignError(f"refused before the run ({opts.controller} on "
+                                  f"{opts.model}): {controller.error}")
             if time.monotonic() > deadline:
                 raise RuntimeError(f"the nodes were not ready within {opts.start_timeout_s} s "
                                    f"(schedule: {controller.ready}, sim: {sim.core is not None}, "
