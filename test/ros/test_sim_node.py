@@ -174,7 +174,9 @@ def test_realtime_holds_the_last_du_counts_misses_and_limits_force(ros):
     dt = 10_000_000
     planner, sim = start_sim(ros, mode="realtime", rate_hz=rate, tail_s=0.2,
                              force_limit=[math.inf, 2.0])
-    ctrl = ros.add(ControllerNode(context=ros.context, parameter_overrides=P()))
+    # beta 0.3: the sampled PD at 100 Hz is stable on flex2 (spectral radius 0.993; with
+    # beta 0.8 it is 2.68 and the controller refuses it)
+    ctrl = ros.add(ControllerNode(context=ros.context, parameter_overrides=P(beta=0.3)))
     ros.spin_until(lambda: sim.core is not None and sim.controller_present() and probe.matched(),
                    30, "ready")
     sim.start()
