@@ -129,3 +129,31 @@ def test_controller_refuses_switching_between_servo_and_delta_u(ros):
     assert ctrl.controller == "servo" and isinstance(ctrl.core, ServoCore)
     res = ctrl.set_parameters([Parameter("beta", value=0.7)])[0]    # servo to servo: fine
     assert res.successful and isinstance(ctrl.core, ServoCore)
+
+
+def test_sensor_noise_through_the_nodes_equals_the_in_process_loop(ros):
+    """sensor_noise_std / noise_seed on the sim node: the noisy lock-step LQG loop through the
+    nodes equals the in-process loop with the same seed, bit for bit."""
+    std, seed = [1e-6, 1e-4, 1e-4], 5
+    P = lambda **kw: [Parameter("model", value=FLEX2)] + [  # noqa: E731
+        Parameter(k, value=v) for k, v in kw.items()]
+    probe = ros.add(Probe(ros.context))
+    probe.listen("/flexarm/tip", PointStamped)
+    ros.add(PlannerNode(context=ros.context, parameter_overrides=P()))
+    ctrl = ros.add(ControllerNode(context=ros.context, parameter_overrides=P(controller="lqg")))
+    sim = ros.add(SimNode(context=ros.context, parameter_overrides=P(
+        tail_s=TAIL, autostart=False, sensor_noise_std=std, noise_seed=seed)))
+    ros.spin_until(lambda: ctrl.ready and sim.core is not None and sim.controller_present()
+                   and probe.matched(), 60, "nodes ready")
+    sim.start()
+    ros.spin_until(lambda: sim.finished, 60, "end of the run")
+    assert sim.state == "done", sim.reason
+    ros.spin_for_count(lambda: probe.count("/flexarm/tip"), sim.counts["tip"], what="tips")
+    msgs = probe.msgs["/flexarm/tip"]
+    p = np.array([[m.point.x, m.point.y, m.point.z] for m in msgs])
+    mech = load_model(FLEX2)
+    ref = LoopSetup(mech, mech.task, rate_hz=500.0, tail_s=TAIL, disturbance=(0.0, -0.005),
+                    settings=designs.settings_for(mech, "lqg"), sensor_noise_std=std,
+                    noise_seed=seed).run()
+    assert_array_equal(p, ref.p_WT)
+    assert not np.array_equal(ref.p_WT, ref.p_true)      # the noise is there

@@ -19,7 +19,7 @@ import numpy as np
 
 from flexarm_control.core import PDCore, build_controller, build_schedule
 from flexarm_planner.core import period_ns, plan_table, to_ns
-from flexarm_sim.core import SimCore, initial_state
+from flexarm_sim.core import SensorNoise, SimCore, initial_state
 
 
 class LoopHistory:
@@ -35,13 +35,15 @@ class LoopHistory:
         Controller output for each measurement.
     u : ndarray (N - 1, n_m)
         Actuator forces applied over each step (after the force limit).
+    q_true, q_dot_true, p_true : ndarray
+        The plant's own q, q_dot, tip (equal to q, q_dot, p_WT without sensor noise).
     names : tuple of str
     """
 
     def __init__(self, names, n_m):
         self.names, self.n_m = names, n_m
         self._rows = {"t_ns": [], "q": [], "q_dot": [], "effort": [], "p_WT": [], "du": [],
-                      "u": []}
+                      "u": [], "q_true": [], "q_dot_true": [], "p_true": []}
 
     def _add(self, key, value):
         self._rows[key].append(value)
@@ -91,6 +93,8 @@ def run_closed_loop(sim, controller, table, end_ns, feedforward=True, on_step=No
         meas = sim.measure()
         for key in ("t_ns", "q", "q_dot", "effort", "p_WT"):
             hist._add(key, getattr(meas, key))
+        for key, v in zip(("q_true", "q_dot_true", "p_true"), meas.true):
+            hist._add(key, v)
         if controller is None:
             du = zero
         elif servo:
@@ -145,18 +149,25 @@ class LoopSetup:
         Use this gain schedule (built from ``table``) instead of linearizing again.
     settings : flexarm_control.designs.Settings, optional
         Controller type and weights (the controller node's parameters); default the PD.
+    sensor_noise_std : array_like (3,), optional
+        Sensor noise std of positions, velocities, tip (the sim node's
+        ``sensor_noise_std``); None: none.
+    noise_seed : int
+        Its seed (the sim node's ``noise_seed``).
     """
 
     def __init__(self, mech, task, rate_hz=500.0, tail_s=1.0, disturbance=None, n_points=13,
                  beta=0.8, force_limit=None, substeps=None, table=None,
-                 integrator="trbdf2", schedule=None, settings=None):
+                 integrator="trbdf2", schedule=None, settings=None, sensor_noise_std=None,
+                 noise_seed=0):
         self.mech = mech
         self.dt_ns = period_ns(rate_hz)
         self.table = table if table is not None else plan_table(mech, task, self.dt_ns)
         self.end_ns = self.table.end_ns + to_ns(tail_s)
         state0, u_init = initial_state(mech, self.table.e[0], disturbance)
+        noise = None if sensor_noise_std is None else SensorNoise(sensor_noise_std, noise_seed)
         self.sim = SimCore(mech, self.dt_ns, state0, u_init, force_limit=force_limit,
-                           substeps=substeps, method=integrator)
+                           substeps=substeps, method=integrator, sensor_noise=noise)
         self.schedule = (schedule if schedule is not None
                          else build_schedule(mech, self.table, n_points, beta))
         if settings is None or settings.controller == "pd":

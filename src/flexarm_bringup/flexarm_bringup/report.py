@@ -106,17 +106,22 @@ class RunData:
         return self.t.shape[0]
 
     @classmethod
-    def from_history(cls, hist, table):
-        """From an in-process :class:`~flexarm_bringup.closed_loop.LoopHistory` and its plan."""
+    def from_history(cls, hist, table, true=False):
+        """From an in-process :class:`~flexarm_bringup.closed_loop.LoopHistory` and its plan
+        (``true``: the plant's own q and tip, without the sensor noise)."""
         n_m = table.n_m
+        if true:
+            q, q_dot, p = hist.q_true, hist.q_dot_true, hist.p_true
+        else:
+            q, q_dot, p = hist.q, hist.q_dot, hist.p_WT
         sp = [table.sample(int(t)) for t in hist.t_ns]
         e0 = np.array([s.e for s in sp])
         y0 = np.array([s.y0 if s.y0 is not None else np.full(3, np.nan) for s in sp])
         names = list(hist.names)
-        return cls(hist.t_ns / NS_PER_S, names[:n_m], names[n_m:], hist.q[:, :n_m],
-                   hist.q_dot[:, :n_m], hist.effort[:, :n_m], hist.q[:, n_m:],
-                   hist.q_dot[:, n_m:], e0, np.array([s.e_dot for s in sp]),
-                   np.array([s.u0 for s in sp]), hist.p_WT, y0)
+        return cls(hist.t_ns / NS_PER_S, names[:n_m], names[n_m:], q[:, :n_m],
+                   q_dot[:, :n_m], hist.effort[:, :n_m], q[:, n_m:],
+                   q_dot[:, n_m:], e0, np.array([s.e_dot for s in sp]),
+                   np.array([s.u0 for s in sp]), p, y0)
 
     @classmethod
     def from_bag(cls, path, namespace="flexarm"):

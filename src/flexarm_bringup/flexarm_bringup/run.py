@@ -91,6 +91,10 @@ class RunOptions:
         Lock-step timeout (s).
     integrator : {'trbdf2', 'rk4'}
         Fixed-step method of the plant.
+    sensor_noise_std : sequence of 3 float or None
+        Sim sensor noise std (positions, velocities, tip); None: off.
+    noise_seed : int
+        Seed of the sensor noise.
     substeps : int
         Integrator substeps per period (0 automatic).
     start_timeout_s : float
@@ -122,6 +126,8 @@ class RunOptions:
         self.du_timeout_s = 5.0
         self.substeps = 0
         self.integrator = "trbdf2"
+        self.sensor_noise_std = None
+        self.noise_seed = 0
         self.start_timeout_s = 300.0
         self.executor = "events"
         self.lean = True
@@ -156,6 +162,9 @@ class RunOptions:
             sim.append(P("force_limit", value=[float(v) for v in self.force_limit]))
         if self.disturbance is not None:
             sim.append(P("initial_disturbance", value=[float(v) for v in self.disturbance]))
+        if self.sensor_noise_std is not None:
+            sim.append(P("sensor_noise_std", value=[float(v) for v in self.sensor_noise_std]))
+            sim.append(P("noise_seed", value=int(self.noise_seed)))
         return planner, controller, sim
 
 
@@ -482,6 +491,8 @@ def main_from_args(args):
                       disturbance=args.disturbance, feedforward=not args.no_feedforward,
                       du_timeout_s=args.du_timeout, executor=args.executor,
                       integrator=getattr(args, "integrator", "trbdf2"),
+                      sensor_noise_std=getattr(args, "sensor_noise", None),
+                      noise_seed=getattr(args, "noise_seed", 0),
                       lean=not getattr(args, "no_lean", False))
     quiet = getattr(args, "quiet", False)
     res = run_task(opts, progress=None if quiet else print)

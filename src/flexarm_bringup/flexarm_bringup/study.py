@@ -18,7 +18,8 @@ plant, gains scheduled at 13 linearizations, feed-forward u0, beta = 0.8):
 * 1, 5, 13 (baseline) and 25 linearizations;
 * beta 0.7, 0.8 (baseline) and 0.9;
 * controller: the PD (baseline), LQR and LQG with the default weights of
-  :mod:`flexarm_control.designs`, and the PD in servo drives (eq. 19 evaluated
+  :mod:`flexarm_control.designs` (the LQG row with seeded sensor noise of the
+  standard deviations its filter assumes, :data:`LQG_NOISE`), and the PD in servo drives (eq. 19 evaluated
   inside the integration, :mod:`flexarm_sim.servo`) on the model's pure force
   sources (plant ``pure``: every ``drive_inertia`` removed; its own plan u0 and
   gain schedule, since both depend on the drive inertias).
@@ -35,13 +36,14 @@ import numpy as np
 import yaml
 
 from flexarm_control.core import PDCore, build_controller, build_schedule
-from flexarm_control.designs import settings_for
+from flexarm_control.designs import (DEFAULT_POS_NOISE, DEFAULT_RATE_NOISE, DEFAULT_TIP_NOISE,
+                                     settings_for)
 from flexarm_model.modelfile import build
 from flexarm_model.models import builtin_names, builtin_path
 from flexarm_model.schedule import assign_bandwidths
 from flexarm_model.linear import linearize_plan
 from flexarm_planner.core import period_ns, plan_table, to_ns
-from flexarm_sim.core import SimCore, initial_state
+from flexarm_sim.core import SensorNoise, SimCore, initial_state
 
 from .closed_loop import run_closed_loop
 from .report import RunData, jsonable, run_metrics, static_target
@@ -51,15 +53,22 @@ class Case:
     """One variant of the task: label, group and the settings that differ from the baseline."""
 
     def __init__(self, key, group, label, plant="flexible", gains="scheduled",
-                 feedforward=True, n_points=13, beta=0.8, controller="pd"):
+                 feedforward=True, n_points=13, beta=0.8, controller="pd", noise=None):
         self.key, self.group, self.label = key, group, label
         self.plant, self.gains, self.feedforward = plant, gains, feedforward
         self.n_points, self.beta, self.controller = n_points, beta, controller
+        self.noise = None if noise is None else tuple(float(v) for v in noise)
 
     def settings(self):
         return {"plant": self.plant, "gains": self.gains, "feedforward": self.feedforward,
-                "n_points": self.n_points, "beta": self.beta, "controller": self.controller}
+                "n_points": self.n_points, "beta": self.beta, "controller": self.controller,
+                "sensor_noise_std": self.noise, "noise_seed": NOISE_SEED}
 
+
+#: Sensor noise of the LQG row (std of positions, velocities, tip): what its filter assumes
+#: (flexarm_control.designs' default R_N), seeded with NOISE_SEED.
+LQG_NOISE = (DEFAULT_POS_NOISE, DEFAULT_RATE_NOISE, DEFAULT_TIP_NOISE)
+NOISE_SEED = 0
 
 BASELINE = Case("baseline", "baseline", "flexible, scheduled (13), u0, beta 0.8")
 
@@ -80,8 +89,8 @@ CASES = [
               Case("beta09", "beta", "0.9", beta=0.9)]),
     ("controller", [Case("ctrl_pd", "controller", "PD (baseline)"),
                     Case("ctrl_lqr", "controller", "LQR", controller="lqr"),
-                    Case("ctrl_lqg", "controller", "LQG (actuator positions and rates)",
-                         controller="lqg"),
+                    Case("ctrl_lqg", "controller", "LQG (actuator positions and rates, "
+                         "sensor noise)", controller="lqg", noise=LQG_NOISE),
                     Case("ctrl_servo", "controller", "servo-mode PD on pure force sources",
                          plant="pure", controller="servo")]),
 ]
@@ -228,7 +237,8 @@ class Study:
         schedule = self.schedule(case)
         design_mech, table = self.design_model(case)
         state0, u_init = initial_state(mech, table.e[0], self.disturbance)
-        sim = SimCore(mech, self.dt_ns, state0, u_init)
+        noise = None if case.noise is None else SensorNoise(case.noise, NOISE_SEED)
+        sim = SimCore(mech, self.dt_ns, state0, u_init, sensor_noise=noise)
         if case.controller == "pd":
             ctrl, radius = PDCore(table, schedule), None
         else:
@@ -238,7 +248,7 @@ class Study:
             ctrl, radius = built.core, built.radius
         hist = run_closed_loop(sim, ctrl, table, self.end_ns,
                                feedforward=case.feedforward)
-        data = RunData.from_history(hist, table)
+        data = RunData.from_history(hist, table, true=True)    # the arm, not its sensors
         if case.plant not in self._y_s:
             self._y_s[case.plant] = static_target(mech, data.t, data.e0)
         m = run_metrics(data, mech, self.table.end_ns / 1e9, self.band_m, self.window_s,

@@ -25,6 +25,56 @@ RK4_SAFETY = 0.7
 INTEGRATORS = ("trbdf2", "rk4")
 
 
+class SensorNoise:
+    """Seeded Gaussian sensor noise: what the sensors report, never the plant's state.
+
+    Every measurement draws 2 n_q + 3 standard normal numbers from one
+    ``numpy.random.Generator`` (PCG64) seeded with ``seed``, in a fixed order
+    (positions, velocities, tip), so the same seed gives the same run bit for bit,
+    in a node or in the in-process loop.
+
+    Parameters
+    ----------
+    std : array_like (3,)
+        Standard deviations of the noise on every generalized coordinate q (m or
+        rad), every velocity q_dot (m/s or rad/s) and every tip coordinate (m);
+        zeros: no noise.
+    seed : int
+        Seed (>= 0).
+
+    Raises
+    ------
+    ValueError
+        Naming ``sensor_noise_std`` or ``noise_seed``.
+    """
+
+    def __init__(self, std, seed=0):
+        sd = np.asarray(std, float).reshape(-1)
+        if sd.shape != (3,):
+            raise ValueError(f"sensor_noise_std: {sd.size} entries, expected 3 (std of the "
+                             f"positions, the velocities and the tip)")
+        if not (np.all(np.isfinite(sd)) and np.all(sd >= 0)):
+            raise ValueError(f"sensor_noise_std: entries must be finite and >= 0, "
+                             f"got {sd.tolist()}")
+        if isinstance(seed, bool) or int(seed) != seed or seed < 0:
+            raise ValueError(f"noise_seed: must be an integer >= 0, got {seed!r}")
+        self.std, self.seed = sd, int(seed)
+        self.rng = np.random.default_rng(self.seed)
+
+    @property
+    def on(self):
+        return bool(np.any(self.std > 0))
+
+    def apply(self, q, q_dot, p, n_p):
+        """Add the noise in place to q, q_dot (n_q,) and the first n_p entries of p."""
+        n = q.size
+        z = self.rng.standard_normal(2 * n + 3)
+        q += self.std[0] * z[:n]
+        q_dot += self.std[1] * z[n:2 * n]
+        if p is not None:
+            p[:n_p] += self.std[2] * z[2 * n:2 * n + n_p]
+
+
 class Measurement:
     """What the plant reports at one instant.
 
@@ -42,12 +92,21 @@ class Measurement:
     p_WT : ndarray (3,) or None
         Position of the monitored output (tip) in the world frame (m); planar
         models get z = 0.
+    truth : tuple (q, q_dot, p_WT) or None
+        With sensor noise: the plant's own values (q, q_dot, p_WT above carry the
+        noise); None without noise (they are the plant's).
     """
 
-    __slots__ = ("t_ns", "q", "q_dot", "effort", "p_WT")
+    __slots__ = ("t_ns", "q", "q_dot", "effort", "p_WT", "truth")
 
-    def __init__(self, t_ns, q, q_dot, effort, p_WT):
+    def __init__(self, t_ns, q, q_dot, effort, p_WT, truth=None):
         self.t_ns, self.q, self.q_dot, self.effort, self.p_WT = t_ns, q, q_dot, effort, p_WT
+        self.truth = truth
+
+    @property
+    def true(self):
+        """(q, q_dot, p_WT) of the plant, without the sensor noise."""
+        return self.truth if self.truth is not None else (self.q, self.q_dot, self.p_WT)
 
 
 def system_frequency_max(dyn, q):
@@ -135,10 +194,13 @@ class SimCore:
         Name of the monitored output point (``mech.outputs``); None for none.
     dyn : Dynamics, optional
         Workspace (one is made).
+    sensor_noise : SensorNoise, optional
+        Noise added to every measurement (q, q_dot, tip; not the effort). None or
+        all zeros: none (the measurement is the plant's state, bit for bit).
     """
 
     def __init__(self, mech, dt_ns, state0, u_init, force_limit=None, substeps=None,
-                 output="tip", dyn=None, method="trbdf2"):
+                 output="tip", dyn=None, method="trbdf2", sensor_noise=None):
         self.mech = mech
         self.n_q, self.n_m = mech.n_q, mech.n_m
         self.dt_ns = int(dt_ns)
@@ -171,6 +233,7 @@ class SimCore:
         self.k = 0
         self.saturated_steps = 0
         self._servo = None           # ServoLaw of the servo drives (advance_servo)
+        self.noise = sensor_noise if sensor_noise is not None and sensor_noise.on else None
 
     def _limits(self, force_limit):
         if force_limit is None:
@@ -204,6 +267,7 @@ class SimCore:
         if m.n_eps:
             effort[self.n_m:] = m.K_eps @ q[self.n_m:]
         p = None
+        n_p = 0
         if self.output is not None:
             # predictor from the integrator's last KIN solution (read only: the integrator's
             # own workspace is not changed by measuring)
@@ -211,8 +275,13 @@ class SimCore:
             x = self._kin_out.solve(q, second=False, positions_only=True).x
             p = np.zeros(3)
             pos = np.asarray(m.output_position(x, self.output), float)
-            p[:pos.size] = pos
-        return Measurement(self.t_ns, q, q_dot, effort, p)
+            n_p = pos.size
+            p[:n_p] = pos
+        truth = None
+        if self.noise is not None:
+            truth = (q.copy(), q_dot.copy(), None if p is None else p.copy())
+            self.noise.apply(q, q_dot, p, n_p)
+        return Measurement(self.t_ns, q, q_dot, effort, p, truth)
 
     def saturate(self, u):
         """u clipped to the force limits; (u_clipped, saturated?)."""

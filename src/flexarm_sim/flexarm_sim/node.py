@@ -65,6 +65,9 @@ drives (string, read-only): ``force`` (u = u0 + du from ``delta_u``, held over t
 integrator (string, read-only): fixed-step method, ``trbdf2`` (L-stable, default) or ``rk4``.
 substeps (int, read-only): integrator substeps per period, 0 = automatic (trbdf2: 1;
     rk4: enough for omega_max h <= 2).
+sensor_noise_std (double[3], read-only): std of seeded Gaussian noise added to every published
+    position q (m, rad), velocity q_dot (per s) and tip coordinate (m); zeros (default): off.
+noise_seed (int, read-only): seed of that noise (the same seed gives the same run).
 autostart (bool): start once the plan and a controller are there.
 exit_when_done (bool, read-only): ``main()`` returns when the run ends (0 done, 1 error).
 frame_id (string, read-only): frame of ``tip``.
@@ -171,6 +174,13 @@ class SimNode(FlexarmNode):
         self.substeps = declare(self, "substeps", 0, "integrator substeps per control period "
                                 "(0: automatic; trbdf2 1, rk4 omega_max h <= 2)",
                                 read_only=True, low=0, high=100000)
+        noise_std = declare(self, "sensor_noise_std", [0.0, 0.0, 0.0],
+                            "std of seeded Gaussian noise on every published position, "
+                            "velocity and tip coordinate (zeros: off)", "m or rad; per s; m",
+                            read_only=True, ptype=ParameterType.PARAMETER_DOUBLE_ARRAY)
+        self.noise_seed = declare(self, "noise_seed", 0, "seed of the sensor noise",
+                                  read_only=True, low=0, high=2 ** 31 - 1)
+        self.sensor_noise_std = core.SensorNoise(noise_std, self.noise_seed).std  # validates
         self.autostart = declare(self, "autostart", True, "start when the plan and a "
                                  "controller are there (false: wait for ~/start)")
         self.exit_when_done = declare(self, "exit_when_done", False,
@@ -282,7 +292,9 @@ class SimNode(FlexarmNode):
             state0, u0 = core.initial_state(self.mech, table.e[0], self.disturbance)
             sim = core.SimCore(self.mech, self.dt_ns, state0, u0, force_limit=self.force_limit,
                                substeps=self.substeps or None, output=self.output,
-                               method=self.integrator)
+                               method=self.integrator,
+                               sensor_noise=core.SensorNoise(self.sensor_noise_std,
+                                                             self.noise_seed))
         except Exception as exc:  # noqa: BLE001 - a model failure must not kill the node
             self._fail(f"cannot set up the simulation from the trajectory: {exc}")
             return

@@ -41,6 +41,11 @@ def register(subparsers):
                         "or servo (eq. 19-23 in the sim's servo drives, evaluated inside the "
                         "integration: for pure force sources, e.g. paper_manipulator_pure); "
                         "docs/control.md")
+    p.add_argument("--sensor-noise", type=_floats, metavar="POS,VEL,TIP",
+                   help="std of seeded Gaussian sensor noise on every measured position "
+                        "(m, rad), velocity (per s) and tip coordinate (m); default off")
+    p.add_argument("--noise-seed", type=int, default=0, metavar="N",
+                   help="seed of the sensor noise (default 0)")
     p.add_argument("--force-limit", type=_floats, metavar="F1,F2,...",
                    help="actuator force limits, actuator order (N, N m; inf for none)")
     p.add_argument("--disturbance", type=_floats, metavar="D1,D2,...",
