@@ -171,3 +171,15 @@ def test_flexarm_run_servo_on_pure_force_sources(tmp_path):
     assert s["final_actuator_error"] < 1e-4
     assert s["settling_time_s"] is not None
     assert s["messages"]["/flexarm/servo"]["in_bag"] == s["steps"] + 1
+
+
+@pytest.mark.parametrize("kw,match", [
+    ({"e0": np.zeros(2)}, r"e0 has shape \(2,\), expected \(2, n_m\)"),
+    ({"e0_dot": np.zeros((2, 3))}, r"e0_dot has shape \(2, 3\), expected \(2, 2\)"),
+    ({"Kv": np.full((2, 2), np.nan)}, "Kv is not finite")])
+def test_bad_servo_commands_name_the_field(kw, match):
+    args = {"e0": np.zeros((2, 2)), "e0_dot": np.zeros((2, 2)), "Kp": np.eye(2),
+            "Kv": np.eye(2)}
+    args.update(kw)
+    with pytest.raises(ValueError, match=match):
+        ServoCommand(0, **args)

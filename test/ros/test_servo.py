@@ -157,3 +157,30 @@ def test_sensor_noise_through_the_nodes_equals_the_in_process_loop(ros):
                     noise_seed=seed).run()
     assert_array_equal(p, ref.p_WT)
     assert not np.array_equal(ref.p_WT, ref.p_true)      # the noise is there
+
+
+def test_servo_messages_round_trip_and_bad_ones_are_named():
+    from rclpy.serialization import serialize_message
+    from flexarm_planner.messages import BadMessage
+    from flexarm_sim.messages import ServoReader, servo_msg
+    from flexarm_sim.servo import ServoCommand
+    names = ("e1", "e2")
+    cmd = ServoCommand(123_456_789, [[1.0, 2.0], [3.0, 4.0]], [[5.0, 6.0], [7.0, 8.0]],
+                       [[9.0, 10.0], [11.0, 12.0]], [[13.0, 14.0], [15.0, 16.0]])
+    msg = servo_msg(names, cmd)
+    reader = ServoReader(names)
+    t_ns, back = reader.read_raw(serialize_message(msg))
+    assert t_ns == cmd.t_ns and reader.fast == 1
+    for key in ("e0", "e0_dot", "Kp", "Kv"):
+        assert_array_equal(getattr(back, key), getattr(cmd, key))
+    bad = servo_msg(names, cmd)
+    bad.effort = bad.effort[:-1]
+    with pytest.raises(BadMessage, match="servo has 7 effort entries, expected 8"):
+        reader.read_raw(serialize_message(bad))
+    bad = servo_msg(("e2", "e1"), cmd)
+    with pytest.raises(BadMessage, match="servo names"):
+        reader.read_raw(serialize_message(bad))
+    bad = servo_msg(names, cmd)
+    bad.position = [float("nan")] + list(bad.position[1:])
+    with pytest.raises(BadMessage, match="e0 is not finite"):
+        reader.read_raw(serialize_message(bad))

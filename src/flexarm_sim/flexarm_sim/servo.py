@@ -50,16 +50,17 @@ class ServoCommand:
     def __init__(self, t_ns, e0, e0_dot, Kp, Kv):
         self.t_ns = int(t_ns)
         self.e0 = np.array(e0, float)
-        n_m = self.e0.shape[-1] if self.e0.ndim == 2 else -1
+        if self.e0.ndim != 2 or self.e0.shape[0] != 2 or self.e0.shape[1] < 1:
+            raise ValueError(f"servo command e0 has shape {self.e0.shape}, expected (2, n_m)")
+        n_m = self.e0.shape[1]
         self.e0_dot = np.array(e0_dot, float)
         self.Kp = np.array(Kp, float)
         self.Kv = np.array(Kv, float)
         for key, want in (("e0", (2, n_m)), ("e0_dot", (2, n_m)), ("Kp", (n_m, n_m)),
                           ("Kv", (n_m, n_m))):
             a = getattr(self, key)
-            if a.shape != want or n_m < 1:
-                raise ValueError(f"servo command {key} has shape {a.shape}, expected "
-                                 f"{(2, max(n_m, 1)) if key.startswith('e0') else (max(n_m, 1),) * 2}")
+            if a.shape != want:
+                raise ValueError(f"servo command {key} has shape {a.shape}, expected {want}")
             if not np.all(np.isfinite(a)):
                 raise ValueError(f"servo command {key} is not finite: {a.tolist()}")
 
