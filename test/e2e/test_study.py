@@ -97,11 +97,17 @@ def test_state_feedback_rows(result):
     reported), converged to the same rest at B as the PD."""
     res, _ = result
     rows = {r["key"]: r for r in res["rows"]}
+    assert rows["ctrl_lqg"]["settings"]["sensor_noise_std"] == list(study.LQG_NOISE) or \
+        tuple(rows["ctrl_lqg"]["settings"]["sensor_noise_std"]) == study.LQG_NOISE
+    assert rows["ctrl_servo"]["settings"]["plant"] == "pure"
     for k in ("ctrl_lqr", "ctrl_lqg", "ctrl_servo"):
         m = rows[k]["metrics"]
         assert rows[k]["settings"]["controller"] == k[5:]
         assert m != rows["ctrl_pd"]["metrics"]
         lo, hi = m["loop_spectral_radius"]
         assert 0 < lo <= hi < 1
-        assert m["final_actuator_error"] < 1e-4
+        # the LQG row has sensor noise (study.LQG_NOISE): on this light test arm the default
+        # (cheap-control) weights turn it into a jitter of about 0.45 mrad at rest
+        assert m["final_actuator_error"] < (1e-3 if rows[k]["settings"]["sensor_noise_std"]
+                                            else 1e-4)
         assert m["tip_error_from_deflection_m"] > 0
