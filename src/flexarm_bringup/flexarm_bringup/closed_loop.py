@@ -9,14 +9,18 @@ called in the same order with the same numbers:
 2. du_k = -Kp de - Kv de_dot from that measurement (the controller answers);
 3. u_k = u0(t_k) + du_k, held over [t_k, t_{k+1}] (the sim steps).
 
+With the servo drives (:class:`flexarm_control.core.ServoCore`) step 2 is the
+servo command for [t_k, t_{k+1}] and step 3 :meth:`SimCore.advance_servo` with
+u0 at both ends of the period (eq. 19 inside the integration).
+
 The loop ends with the measurement at the first t_k >= ``end_ns``.
 """
 import numpy as np
 
-from flexarm_control.core import PDCore, build_schedule
+from flexarm_control.core import PDCore, build_controller, build_schedule
 from flexarm_model.timebase import period_ns, to_ns
 from flexarm_model.plan_table import plan_table
-from flexarm_sim.core import SimCore, initial_state
+from flexarm_sim.core import SensorNoise, SimCore, initial_state
 
 
 class LoopHistory:
@@ -32,13 +36,15 @@ class LoopHistory:
         Controller output for each measurement.
     u : ndarray (N - 1, n_m)
         Actuator forces applied over each step (after the force limit).
+    q_true, q_dot_true, p_true : ndarray
+        The plant's own q, q_dot, tip (equal to q, q_dot, p_WT without sensor noise).
     names : tuple of str
     """
 
     def __init__(self, names, n_m):
         self.names, self.n_m = names, n_m
         self._rows = {"t_ns": [], "q": [], "q_dot": [], "effort": [], "p_WT": [], "du": [],
-                      "u": []}
+                      "u": [], "q_true": [], "q_dot_true": [], "p_true": []}
 
     def _add(self, key, value):
         self._rows[key].append(value)
@@ -61,8 +67,11 @@ def run_closed_loop(sim, controller, table, end_ns, feedforward=True, on_step=No
     Parameters
     ----------
     sim : SimCore
-    controller : PDCore or None
-        None: no feedback (du = 0).
+    controller : PDCore, LQRCore, LQGCore, ServoCore or None
+        None: no feedback (du = 0). A core with ``delta_u_meas`` (the state-feedback
+        designs of :mod:`flexarm_control.designs`) gets the whole measurement; a
+        ServoCore's commands go to the servo drives (``du`` in the history is then
+        the servo force at t_k, ``u`` the drive force at the end of each period).
     table : PlanTable
     end_ns : int
         The loop stops at the first measurement at or after this time.
@@ -78,17 +87,36 @@ def run_closed_loop(sim, controller, table, end_ns, feedforward=True, on_step=No
     n_m = sim.n_m
     hist = LoopHistory(sim.names, n_m)
     zero = np.zeros(n_m)
+    # LQR/LQG cores (flexarm_control.designs) take the whole measurement, the PD only e, e_dot
+    full_state = hasattr(controller, "delta_u_meas")
+    servo = hasattr(controller, "command")
     while True:
         meas = sim.measure()
         for key in ("t_ns", "q", "q_dot", "effort", "p_WT"):
             hist._add(key, getattr(meas, key))
-        e, e_dot = meas.q[:n_m], meas.q_dot[:n_m]
-        du = controller.delta_u(meas.t_ns, e, e_dot) if controller is not None else zero
+        for key, v in zip(("q_true", "q_dot_true", "p_true"), meas.true):
+            hist._add(key, v)
+        if controller is None:
+            du = zero
+        elif servo:
+            cmd = controller.command(meas.t_ns)
+            du = cmd.delta_u(meas.q[:n_m], meas.q_dot[:n_m])
+        elif full_state:
+            du = controller.delta_u_meas(meas.t_ns, meas.q, meas.q_dot, meas.p_WT)
+        else:
+            du = controller.delta_u(meas.t_ns, meas.q[:n_m], meas.q_dot[:n_m])
         hist._add("du", du)
         if on_step is not None:
             on_step(sim.k, meas)
         if meas.t_ns >= end_ns:
             break
+        if servo:
+            u0a = u0b = zero
+            if feedforward:
+                u0a = table.sample(meas.t_ns).u0
+                u0b = table.sample(meas.t_ns + sim.dt_ns).u0
+            hist._add("u", sim.advance_servo(cmd, u0a, u0b))
+            continue
         u = du
         if feedforward:
             u = table.sample(meas.t_ns).u0 + du
@@ -120,21 +148,35 @@ class LoopSetup:
         Use this plan instead of planning the task again.
     schedule : GainSchedule, optional
         Use this gain schedule (built from ``table``) instead of linearizing again.
+    settings : flexarm_control.designs.Settings, optional
+        Controller type and weights (the controller node's parameters); default the PD.
+    sensor_noise_std : array_like (3,), optional
+        Sensor noise std of positions, velocities, tip (the sim node's
+        ``sensor_noise_std``); None: none.
+    noise_seed : int
+        Its seed (the sim node's ``noise_seed``).
     """
 
     def __init__(self, mech, task, rate_hz=500.0, tail_s=1.0, disturbance=None, n_points=13,
                  beta=0.8, force_limit=None, substeps=None, table=None,
-                 integrator="trbdf2", schedule=None):
+                 integrator="trbdf2", schedule=None, settings=None, sensor_noise_std=None,
+                 noise_seed=0):
         self.mech = mech
         self.dt_ns = period_ns(rate_hz)
         self.table = table if table is not None else plan_table(mech, task, self.dt_ns)
         self.end_ns = self.table.end_ns + to_ns(tail_s)
         state0, u_init = initial_state(mech, self.table.e[0], disturbance)
+        noise = None if sensor_noise_std is None else SensorNoise(sensor_noise_std, noise_seed)
         self.sim = SimCore(mech, self.dt_ns, state0, u_init, force_limit=force_limit,
-                           substeps=substeps, method=integrator)
+                           substeps=substeps, method=integrator, sensor_noise=noise)
         self.schedule = (schedule if schedule is not None
                          else build_schedule(mech, self.table, n_points, beta))
-        self.controller = PDCore(self.table, self.schedule)
+        if settings is None or settings.controller == "pd":
+            self.controller = PDCore(self.table, self.schedule)
+            self.built = None
+        else:
+            self.built = build_controller(mech, self.table, settings, schedule=self.schedule)
+            self.controller = self.built.core
 
     def run(self, feedforward=True, on_step=None):
         return run_closed_loop(self.sim, self.controller, self.table, self.end_ns,

@@ -49,8 +49,8 @@ paper's; :func:`sampled_loop_radius` the stability of the collocated PD loop
 sampled with a zero-order hold, from the linearized models.
 """
 import numpy as np
-from scipy.linalg import eigvals, expm
 
+from flexarm_control.core import pd_loop_radius, zoh  # noqa: F401 - zoh re-exported
 from flexarm_model import Kinematics, static_equilibrium
 
 #: The paper's tip deviation for its initial disturbances (m): dx, dy, dz.
@@ -106,17 +106,22 @@ class RunData:
         return self.t.shape[0]
 
     @classmethod
-    def from_history(cls, hist, table):
-        """From an in-process :class:`~flexarm_bringup.closed_loop.LoopHistory` and its plan."""
+    def from_history(cls, hist, table, true=False):
+        """From an in-process :class:`~flexarm_bringup.closed_loop.LoopHistory` and its plan
+        (``true``: the plant's own q and tip, without the sensor noise)."""
         n_m = table.n_m
+        if true:
+            q, q_dot, p = hist.q_true, hist.q_dot_true, hist.p_true
+        else:
+            q, q_dot, p = hist.q, hist.q_dot, hist.p_WT
         sp = [table.sample(int(t)) for t in hist.t_ns]
         e0 = np.array([s.e for s in sp])
         y0 = np.array([s.y0 if s.y0 is not None else np.full(3, np.nan) for s in sp])
         names = list(hist.names)
-        return cls(hist.t_ns / NS_PER_S, names[:n_m], names[n_m:], hist.q[:, :n_m],
-                   hist.q_dot[:, :n_m], hist.effort[:, :n_m], hist.q[:, n_m:],
-                   hist.q_dot[:, n_m:], e0, np.array([s.e_dot for s in sp]),
-                   np.array([s.u0 for s in sp]), hist.p_WT, y0)
+        return cls(hist.t_ns / NS_PER_S, names[:n_m], names[n_m:], q[:, :n_m],
+                   q_dot[:, :n_m], hist.effort[:, :n_m], q[:, n_m:],
+                   q_dot[:, n_m:], e0, np.array([s.e_dot for s in sp]),
+                   np.array([s.u0 for s in sp]), p, y0)
 
     @classmethod
     def from_bag(cls, path, namespace="flexarm"):
@@ -340,37 +345,10 @@ def disturbance_tip_deviation(mech, e_start, disturbance, output="tip"):
 
 
 # ---------------------------------------------------------------------- sampled loop
-def zoh(A, B, h):
-    """Exact zero-order-hold discretization (Ad, Bd) of x_dot = A x + B u over h (s)."""
-    n, m = B.shape
-    Z = np.zeros((n + m, n + m))
-    Z[:n, :n], Z[:n, n:] = A * h, B * h
-    E = expm(Z)
-    return E[:n, :n], E[:n, n:]
-
-
 def sampled_loop_radius(model, Kp, Kv, h, full=True):
-    """Spectral radius of the collocated PD loop of eq. 19 sampled every h with a ZOH.
-
-    The plant is the linear model of eq. 15 (state [dq, dq_dot], input du),
-    discretized exactly; the controller measures de, de_dot at t_k and holds
-    du_k = -Kp de_k - Kv de_dot_k over [t_k, t_k + h), which is what the
-    simulator and controller nodes do. Below 1: the sampled loop is stable
-    about that point.
-
-    Parameters
-    ----------
-    model : LinearModel
-    Kp, Kv : ndarray (n_m, n_m)
-    h : float
-        Control period (s).
-    """
-    A, B = model.matrices(full)
-    n_q, n_m = model.n_q, model.n_m
-    Kx = np.zeros((n_m, 2 * n_q))
-    Kx[:, :n_m], Kx[:, n_q:n_q + n_m] = Kp, Kv
-    Ad, Bd = zoh(A, B, h)
-    return float(np.abs(eigvals(Ad - Bd @ Kx)).max())
+    """Spectral radius of the collocated PD loop of eq. 19 sampled every h with a ZOH
+    (:func:`flexarm_control.core.pd_loop_radius`). Below 1: stable about that point."""
+    return pd_loop_radius(model, Kp, Kv, h, servo=False, full=full)
 
 
 def schedule_loop_radii(schedule, h):
@@ -417,10 +395,22 @@ def summary_rows(s):
         rows.append(("tip deviation of the disturbance",
                      f"({r[0]:+.4f}, {r[1]:+.4f}, {r[2]:+.4f}) m; paper "
                      f"({p[0]:+.4f}, {p[1]:+.4f}, {p[2]:+.4f}) m"))
-    if s.get("sampled_loop_radius"):
-        lo, hi = min(s["sampled_loop_radius"]), max(s["sampled_loop_radius"])
-        rows.append(("sampled PD loop spectral radius", f"{lo:.4f} ... {hi:.4f} per step"))
+    radius, ctrl = s.get("loop_spectral_radius"), s.get("controller", "pd")
+    if not radius:                   # a summary without the controller's own radii
+        radius, ctrl = s.get("sampled_loop_radius"), "pd"
+    if radius:
+        label, unit = LOOP_RADIUS_LABELS.get(ctrl, (f"{ctrl} loop spectral radius", "per step"))
+        rows.append((label, f"{min(radius):.4f} ... {max(radius):.4f} {unit}"))
     return rows
+
+
+#: Summary-table label and unit of ``loop_spectral_radius`` per controller.
+LOOP_RADIUS_LABELS = {
+    "pd": ("sampled PD loop spectral radius", "per step"),
+    "lqr": ("LQR loop spectral radius", "per step"),
+    "lqg": ("LQG loop spectral radius (plant, regulator, filter)", "per step"),
+    "servo": ("servo PD loop spectral radius (continuous)", "per period"),
+}
 
 
 # ---------------------------------------------------------------------- a run's outputs

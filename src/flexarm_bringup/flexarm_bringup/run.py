@@ -39,12 +39,13 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
+from flexarm_control.designs import DesignError
 from flexarm_control.node import ControllerNode
 from flexarm_model.errors import ConvergenceError
 from flexarm_planner.node import PlannerNode
 from flexarm_ros import topics
 from flexarm_ros.node import EXECUTORS, make_executor, matched  # noqa: F401
-from flexarm_ros.topics import QOS_LATCHED, QOS_STATUS, QOS_STREAM
+from flexarm_ros.topics import QOS_LATCHED, QOS_STATUS, QOS_STREAM, SERVO
 from flexarm_sim.markers import MARKERS
 from flexarm_sim.node import SimNode
 from .bagio import read_bag
@@ -54,10 +55,11 @@ from .recorder import BagRecorder
 from .stop import StopRequest, StopSignals
 
 
-def topic_list(namespace=topics.NAMESPACE, clock=topics.CLOCK, markers=True):
+def topic_list(namespace=topics.NAMESPACE, clock=topics.CLOCK, markers=True, servo=False):
     """(absolute topic, message class, QoS) of every flexarm topic (``clock``: the clock
     topic, /clock unless remapped, :class:`flexarm_bringup.isolation.Isolation`;
-    ``markers``: with the sim's visualization_msgs/MarkerArray)."""
+    ``markers``: with the sim's visualization_msgs/MarkerArray; ``servo``: the servo
+    commands instead of delta_u, controller servo)."""
     ns = "/" + namespace.strip("/")
     rel = [(MARKERS, MarkerArray, QOS_STREAM)] if markers else []
     rel += [(topics.TRAJECTORY, JointTrajectory, QOS_LATCHED),
@@ -65,7 +67,7 @@ def topic_list(namespace=topics.NAMESPACE, clock=topics.CLOCK, markers=True):
            (topics.NOMINAL_TIP, PointStamped, QOS_STREAM),
            (topics.JOINT_STATES, JointState, QOS_STREAM),
            (topics.TIP, PointStamped, QOS_STREAM),
-           (topics.DELTA_U, JointState, QOS_STREAM),
+           (SERVO if servo else topics.DELTA_U, JointState, QOS_STREAM),
            (topics.SIM_STATUS, DiagnosticArray, QOS_STATUS)]
     return [(f"{ns}/{name}", cls, qos) for name, cls, qos in rel] + [(clock, Clock, QOS_STREAM)]
 
@@ -102,6 +104,10 @@ class RunOptions:
         Lock-step timeout (s).
     integrator : {'trbdf2', 'rk4'}
         Fixed-step method of the plant.
+    sensor_noise_std : sequence of 3 float or None
+        Sim sensor noise std (positions, velocities, tip); None: off.
+    noise_seed : int
+        Seed of the sensor noise.
     substeps : int
         Integrator substeps per period (0 automatic).
     start_timeout_s : float
@@ -138,12 +144,15 @@ class RunOptions:
         self.duration = self.t_acc = self.A = self.B = None
         self.n_points = 13
         self.beta = 0.8
+        self.controller = "pd"
         self.force_limit = None
         self.disturbance = None
         self.feedforward = True
         self.du_timeout_s = 5.0
         self.substeps = 0
         self.integrator = "trbdf2"
+        self.sensor_noise_std = None
+        self.noise_seed = 0
         self.start_timeout_s = 300.0
         self.executor = "events"
         self.lean = True
@@ -170,19 +179,24 @@ class RunOptions:
             if getattr(self, name) is not None:
                 planner.append(P(name, value=[float(v) for v in getattr(self, name)]))
         controller = common + [P("n_points", value=int(self.n_points)),
-                               P("beta", value=float(self.beta))]
+                               P("beta", value=float(self.beta)),
+                               P("controller", value=str(self.controller))]
         sim = common + [P("mode", value=str(self.mode)), P("rate_hz", value=float(self.rate_hz)),
                         P("tail_s", value=float(self.tail_s)),
                         P("feedforward", value=bool(self.feedforward)),
                         P("du_timeout_s", value=float(self.du_timeout_s)),
                         P("substeps", value=int(self.substeps)),
                         P("integrator", value=str(self.integrator)),
+                        P("drives", value="servo" if self.controller == "servo" else "force"),
                         P("autostart", value=False)]
         sim += marker_overrides(self)
         if self.force_limit is not None:
             sim.append(P("force_limit", value=[float(v) for v in self.force_limit]))
         if self.disturbance is not None:
             sim.append(P("initial_disturbance", value=[float(v) for v in self.disturbance]))
+        if self.sensor_noise_std is not None:
+            sim.append(P("sensor_noise_std", value=[float(v) for v in self.sensor_noise_std]))
+            sim.append(P("noise_seed", value=int(self.noise_seed)))
         return planner, controller, sim
 
 
@@ -303,7 +317,8 @@ def run_task(opts, progress=print, domain_id=None, stop=None):
                              None, None, stop.exit_code)
         bag_path = staged.open() / "bag"
         recorder = BagRecorder(str(bag_path), topic_list(iso.namespace, iso.clock,
-                                                         markers=bool(opts.markers)),
+                                                         markers=bool(opts.markers),
+                                                         servo=opts.controller == "servo"),
                                context=ctx, lean=lean)
         nodes.append(recorder)
         watch = watch_foreign(recorder, sim, iso)
@@ -336,7 +351,7 @@ def run_task(opts, progress=print, domain_id=None, stop=None):
         watch.check_counts(collected["published"], collected["recorded"])
         if watch.reason() and state == "done":
             state, reason = "error", watch.reason()
-    except RunFailed as exc:
+    except (RunFailed, DesignError) as exc:
         failed = exc
     except (KeyboardInterrupt, ExternalShutdownException):
         # without StopSignals (run_task called from Python): Ctrl-C lands anywhere
@@ -425,8 +440,9 @@ def wait_until_ready(executor, planner, controller, sim, recorder, timeout_s, st
             return False
         if sim.state == "error":
             raise RunFailed(f"the simulator could not start: {sim.reason}")
-        if getattr(controller, "error", None):
-            raise RunFailed(f"the controller could not start: {controller.error}")
+        if getattr(controller, "error", None):   # a refused design: before the run starts
+            raise DesignError(f"refused before the run ({controller.settings.controller} on "
+                              f"{controller.mech.name}): {controller.error}")
         if time.monotonic() > deadline:
             raise RunFailed(f"the nodes were not ready within {timeout_s:g} s "
                             f"(schedule: {controller.ready}, sim: {sim.core is not None}, "
@@ -442,7 +458,7 @@ def drain(executor, planner, controller, sim, recorder, iso=None, timeout_s=10.0
 
     def answered():   # a controller that broke the loop (sim error) may never answer
         return (planner.counts["setpoint"] >= sim.counts["clock"]
-                and (controller.counts["delta_u"] >= sim.counts["joint_states"]
+                and (controller.answered >= sim.counts["joint_states"]
                      or sim.state == "error"))
 
     def recorded():
@@ -459,6 +475,7 @@ def collect(planner, controller, sim, recorder, iso=None):
     lo = getattr(controller.schedule, "lowest_constrained_hz", None)
     sched = {"n_points": controller.n_points, "beta": controller.beta,
              "lowest_constrained_hz": None if lo is None else [float(v) for v in lo]}
+    sched.update(_stability(controller, sim.core.dt))
     return {"table": planner.table, "sim_summary": sim.summary(),
             "published": _published(planner, controller, sim, iso),
             "recorded": dict(recorder.counts), "schedule": sched,
@@ -575,7 +592,7 @@ def watch_foreign(node, sim, iso):
     (the run then ends ``error``)."""
     own = {iso.topic(t): 1 for t in (topics.TRAJECTORY, topics.SETPOINT, topics.NOMINAL_TIP,
                                      topics.JOINT_STATES, topics.TIP, topics.DELTA_U,
-                                     topics.SIM_STATUS, topics.CLOCK)}
+                                     SERVO, topics.SIM_STATUS, topics.CLOCK)}
     watch = ForeignWatch(node, own)
 
     def tick():
@@ -599,6 +616,19 @@ def _published(planner, controller, sim, iso=None):
     return out
 
 
+def _stability(controller, h):
+    """Controller type, weights and the sampled closed-loop spectral radius at every point."""
+    built = controller.built
+    if built.radius is not None:
+        radius = built.radius
+    else:
+        from .report import schedule_loop_radii
+        radius = schedule_loop_radii(built.schedule, h)
+    return {"controller": built.settings.controller, "weights": built.settings.describe(),
+            "loop_spectral_radius": [float(r) for r in radius],
+            "loop_spectral_radius_max": float(max(radius))}
+
+
 def summarize(bag_path, table, sim_summary, published, recorded, schedule, out_of_order,
               iso=None):
     """Headline figures of a run from its bag (read back) and the nodes' counters."""
@@ -609,6 +639,9 @@ def summarize(bag_path, table, sim_summary, published, recorded, schedule, out_o
     y0 = data.point.get(_abs(topics.NOMINAL_TIP, iso))
     s = {"n_linearizations": schedule["n_points"], "beta": schedule["beta"],
          "lowest_constrained_hz": schedule["lowest_constrained_hz"]}
+    for k in ("controller", "loop_spectral_radius", "loop_spectral_radius_max", "weights"):
+        if k in schedule:
+            s[k] = schedule[k]
     if schedule["lowest_constrained_hz"]:
         s["lowest_constrained_hz_range"] = [min(schedule["lowest_constrained_hz"]),
                                             max(schedule["lowest_constrained_hz"])]
@@ -752,10 +785,13 @@ def main_from_args(args):
     opts = RunOptions(model=args.model, out=args.out, mode=args.mode, rate_hz=args.rate,
                       tail_s=args.tail, duration=args.duration, t_acc=args.t_acc,
                       n_points=args.n_points, beta=args.beta, force_limit=args.force_limit,
+                      controller=getattr(args, "controller", "pd"),
                       disturbance=args.disturbance, feedforward=not args.no_feedforward,
                       du_timeout_s=args.du_timeout, executor=args.executor,
                       integrator=getattr(args, "integrator", "trbdf2"),
                       lean=not getattr(args, "no_lean", False),
+                      sensor_noise_std=getattr(args, "sensor_noise", None),
+                      noise_seed=getattr(args, "noise_seed", 0),
                       start_timeout_s=getattr(args, "start_timeout", 300.0),
                       domain=getattr(args, "domain", None),
                       namespace=getattr(args, "namespace", None),

@@ -16,7 +16,13 @@ plant, gains scheduled at 13 linearizations, feed-forward u0, beta = 0.8):
   the start configuration A (at rest) held for the whole motion;
 * feed-forward u0 (INVDYN) on (baseline) versus off (u = du only);
 * 1, 5, 13 (baseline) and 25 linearizations;
-* beta 0.7, 0.8 (baseline) and 0.9.
+* beta 0.7, 0.8 (baseline) and 0.9;
+* controller: the PD (baseline), LQR and LQG with the default weights of
+  :mod:`flexarm_control.designs` (the LQG row with seeded sensor noise of the
+  standard deviations its filter assumes, :data:`LQG_NOISE`), and the PD in servo drives (eq. 19 evaluated
+  inside the integration, :mod:`flexarm_model.servo`) on the model's pure force
+  sources (plant ``pure``: every ``drive_inertia`` removed; its own plan u0 and
+  gain schedule, since both depend on the drive inertias).
 
 Every case starts from the task's initial disturbance. The figures of merit
 are those of :func:`flexarm_bringup.report.run_metrics`.
@@ -26,14 +32,16 @@ import time
 from pathlib import Path
 
 
-from flexarm_control.core import PDCore, build_schedule
+from flexarm_control.core import PDCore, build_controller, build_schedule
+from flexarm_control.designs import (DEFAULT_POS_NOISE, DEFAULT_RATE_NOISE, DEFAULT_TIP_NOISE,
+                                     settings_for)
 from flexarm_model.timebase import period_ns, to_ns
 from flexarm_model.plan_table import plan_table, task_disturbance  # noqa: F401 (re-exported)
-from flexarm_sim.core import SimCore, initial_state
+from flexarm_sim.core import SensorNoise, SimCore, initial_state
 
 from .closed_loop import run_closed_loop
-from .variants import (FixedGains, fixed_gains_at, model_data, rigid_data,  # noqa: F401
-                       rigid_variant)
+from .variants import (FixedGains, fixed_gains_at, model_data, pure_variant,  # noqa: F401
+                       rigid_data, rigid_variant)
 from .report import RunData, jsonable, run_metrics, static_target
 
 
@@ -41,15 +49,22 @@ class Case:
     """One variant of the task: label, group and the settings that differ from the baseline."""
 
     def __init__(self, key, group, label, plant="flexible", gains="scheduled",
-                 feedforward=True, n_points=13, beta=0.8):
+                 feedforward=True, n_points=13, beta=0.8, controller="pd", noise=None):
         self.key, self.group, self.label = key, group, label
         self.plant, self.gains, self.feedforward = plant, gains, feedforward
-        self.n_points, self.beta = n_points, beta
+        self.n_points, self.beta, self.controller = n_points, beta, controller
+        self.noise = None if noise is None else tuple(float(v) for v in noise)
 
     def settings(self):
         return {"plant": self.plant, "gains": self.gains, "feedforward": self.feedforward,
-                "n_points": self.n_points, "beta": self.beta}
+                "n_points": self.n_points, "beta": self.beta, "controller": self.controller,
+                "sensor_noise_std": self.noise, "noise_seed": NOISE_SEED}
 
+
+#: Sensor noise of the LQG row (std of positions, velocities, tip): what its filter assumes
+#: (flexarm_control.designs' default R_N), seeded with NOISE_SEED.
+LQG_NOISE = (DEFAULT_POS_NOISE, DEFAULT_RATE_NOISE, DEFAULT_TIP_NOISE)
+NOISE_SEED = 0
 
 BASELINE = Case("baseline", "baseline", "flexible, scheduled (13), u0, beta 0.8")
 
@@ -68,6 +83,12 @@ CASES = [
     ("beta", [Case("beta07", "beta", "0.7", beta=0.7),
               Case("beta08", "beta", "0.8 (baseline)"),
               Case("beta09", "beta", "0.9", beta=0.9)]),
+    ("controller", [Case("ctrl_pd", "controller", "PD (baseline)"),
+                    Case("ctrl_lqr", "controller", "LQR", controller="lqr"),
+                    Case("ctrl_lqg", "controller", "LQG (actuator positions and rates, "
+                         "sensor noise)", controller="lqg", noise=LQG_NOISE),
+                    Case("ctrl_servo", "controller", "servo-mode PD on pure force sources",
+                         plant="pure", controller="servo")]),
 ]
 
 
@@ -103,7 +124,8 @@ class Study:
         self.table = plan_table(self.mech, self.task, self.dt_ns)
         self.end_ns = self.table.end_ns + to_ns(tail_s)
         self.disturbance = task_disturbance(self.mech)
-        self._rigid = None
+        self._rigid = self._pure = None
+        self._pure_table = None
         self._y_s = {}
         self._schedules = {}
 
@@ -114,17 +136,30 @@ class Study:
             if self._rigid is None:
                 self._rigid = rigid_variant(self.model)
             return self._rigid
-        raise ValueError(f"unknown plant {kind!r}; valid: flexible, rigid")
+        if kind == "pure":
+            if self._pure is None:
+                self._pure = pure_variant(self.model)
+            return self._pure
+        raise ValueError(f"unknown plant {kind!r}; valid: flexible, rigid, pure")
+
+    def design_model(self, case):
+        """(mechanism, plan table) the controller is designed on: the flexible model, or
+        for the pure plant the model without drive inertias and its own plan (u0)."""
+        if case.plant != "pure":
+            return self.mech, self.table
+        if self._pure_table is None:
+            self._pure_table = plan_table(self.plant("pure"), self.task, self.dt_ns)
+        return self.plant("pure"), self._pure_table
 
     def schedule(self, case):
+        mech, table = self.design_model(case)
         if case.gains == "fixed":
-            return fixed_gains_at(self.mech, self.table, 0.0, case.beta)
+            return fixed_gains_at(mech, table, 0.0, case.beta)
         if case.gains != "scheduled":
             raise ValueError(f"unknown gains {case.gains!r}; valid: scheduled, fixed")
-        key = (case.n_points, case.beta)
+        key = (case.n_points, case.beta, case.plant == "pure")
         if key not in self._schedules:
-            self._schedules[key] = build_schedule(self.mech, self.table, case.n_points,
-                                                  case.beta)
+            self._schedules[key] = build_schedule(mech, table, case.n_points, case.beta)
         return self._schedules[key]
 
     def run_case(self, case):
@@ -132,15 +167,26 @@ class Study:
         t0 = time.monotonic()
         mech = self.plant(case.plant)
         schedule = self.schedule(case)
-        state0, u_init = initial_state(mech, self.table.e[0], self.disturbance)
-        sim = SimCore(mech, self.dt_ns, state0, u_init)
-        hist = run_closed_loop(sim, PDCore(self.table, schedule), self.table, self.end_ns,
+        design_mech, table = self.design_model(case)
+        state0, u_init = initial_state(mech, table.e[0], self.disturbance)
+        noise = None if case.noise is None else SensorNoise(case.noise, NOISE_SEED)
+        sim = SimCore(mech, self.dt_ns, state0, u_init, sensor_noise=noise)
+        if case.controller == "pd":
+            ctrl, radius = PDCore(table, schedule), None
+        else:
+            built = build_controller(design_mech, table,
+                                     settings_for(design_mech, case.controller),
+                                     schedule=schedule)
+            ctrl, radius = built.core, built.radius
+        hist = run_closed_loop(sim, ctrl, table, self.end_ns,
                                feedforward=case.feedforward)
-        data = RunData.from_history(hist, self.table)
+        data = RunData.from_history(hist, table, true=True)    # the arm, not its sensors
         if case.plant not in self._y_s:
             self._y_s[case.plant] = static_target(mech, data.t, data.e0)
         m = run_metrics(data, mech, self.table.end_ns / 1e9, self.band_m, self.window_s,
                         y_s=self._y_s[case.plant], track_from_s=self.track_from_s)
+        if radius is not None:
+            m["loop_spectral_radius"] = [float(radius.min()), float(radius.max())]
         m["wall_s"] = time.monotonic() - t0
         m["substeps"] = sim.substeps
         return m, data
@@ -242,15 +288,23 @@ def study_spec(model, cases=None, rate_hz=500.0, tail_s=1.0, task=None):
              "cases": list(rows.values())}, key_of)
 
 
+def sweepable(case):
+    """A case that the sweep spec can express (the PD on the flexible or rigid plant)."""
+    return case.controller == "pd" and case.noise is None and case.plant in ("flexible", "rigid")
+
+
 def run_as_sweep(study, cases=None, out_dir=None, workers=None, scheduler=None, say=print):
     """Run the study's cases as one sweep on Dask; the result of :meth:`Study.run`."""
     import shutil
     import tempfile
     from .sweep import load_spec, run_sweep
     cases = all_cases() if cases is None else list(cases)
+    # the sweep spec knows the PD on the flexible and rigid plants; the controller rows
+    # (LQR, LQG with sensor noise, servo drives on the pure plant) run in this process
+    swept = [c for c in cases if sweepable(c)]
     task = {k: study.task[k] for k in ("duration", "t_acc") if k in study.task
             and study.task[k] != (study.mech.task or {}).get(k)}
-    data, key_of = study_spec(study.model, cases, study.rate_hz, study.tail_s, task)
+    data, key_of = study_spec(study.model, swept, study.rate_hz, study.tail_s, task)
     data["base"].update({"metrics.band_m": study.band_m, "metrics.window_s": study.window_s,
                          "metrics.track_from_s": study.track_from_s})
     spec = load_spec(data, source="flexarm study")
@@ -283,8 +337,15 @@ def run_as_sweep(study, cases=None, out_dir=None, workers=None, scheduler=None, 
     bad = [r for r in records.values() if r["status"] != "ok"]
     if bad:
         raise RuntimeError(f"study row {bad[0]['row']['key']!r} failed: {bad[0]['error']}")
+    direct = {}
+    for c in cases:
+        if not sweepable(c):
+            direct[c.key] = study.run_case(c)[0]
+            if say:
+                say(f"  {c.group}: {c.label}: in-process")
     rows = [{"group": c.group, "label": c.label, "key": c.key, "settings": c.settings(),
-             "metrics": records[key_of[c.key]]["metrics"]} for c in cases]
+             "metrics": (records[key_of[c.key]]["metrics"] if sweepable(c)
+                         else direct[c.key])} for c in cases]
     return {"model": str(study.model), "rate_hz": study.rate_hz, "tail_s": study.tail_s,
             "task": {k: study.task[k] for k in ("A", "B", "duration", "t_acc")
                      if k in study.task},

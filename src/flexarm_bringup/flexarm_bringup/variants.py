@@ -1,6 +1,7 @@
 """Variants of a model and of its gains that the study and the sweeps compare.
 
 * the rigid-link variant of a model file (every flexible deformation rigid, no damping);
+* the variant with the paper's pure force sources (every ``drive_inertia`` removed);
 * constant gains designed at one point of the plan (eq. 20-23 from one linearization),
   the "fixed gains" row against the gain schedule.
 """
@@ -60,3 +61,15 @@ def rigid_data(data):
                 del defs[key]
         el.pop("damping", None)
     return data
+
+
+def pure_variant(model):
+    """The model with every ``drive_inertia`` removed: the paper's pure force sources."""
+    data, path = model_data(model)
+    data = copy.deepcopy(data)
+    data["name"] = f"{data.get('name', 'model')}_pure"
+    for el in data.get("elements") or []:
+        for val in (el.get("deformations") or {}).values():
+            if isinstance(val, dict):
+                val.pop("drive_inertia", None)
+    return build(data, f"{path} (pure force sources)")

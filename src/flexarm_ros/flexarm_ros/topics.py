@@ -12,6 +12,7 @@ NOMINAL_TIP = "nominal_tip"     # geometry_msgs/PointStamped: y0
 JOINT_STATES = "joint_states"   # sensor_msgs/JointState: e^m and eps^m
 TIP = "tip"                     # geometry_msgs/PointStamped: measured tip
 DELTA_U = "delta_u"             # sensor_msgs/JointState, effort only
+SERVO = "servo"                 # sensor_msgs/JointState: servo references and gains
 SIM_STATUS = "sim_status"       # diagnostic_msgs/DiagnosticArray, latched
 CLOCK = "/clock"                # rosgraph_msgs/Clock
 
