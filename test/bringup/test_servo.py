@@ -25,7 +25,7 @@ from flexarm_model.plan_table import plan_table
 from flexarm_model.timebase import period_ns
 from flexarm_sim.core import SimCore, initial_state
 from flexarm_sim.node import task_disturbance
-from flexarm_sim.servo import ServoCommand
+from flexarm_model.servo import ServoCommand
 
 from e2e_util import FLEX2, REPO, e2e_domain_id
 

@@ -163,7 +163,7 @@ def test_servo_messages_round_trip_and_bad_ones_are_named():
     from rclpy.serialization import serialize_message
     from flexarm_ros.messages import BadMessage
     from flexarm_ros.joint_states import ServoReader, servo_msg
-    from flexarm_sim.servo import ServoCommand
+    from flexarm_model.servo import ServoCommand
     names = ("e1", "e2")
     cmd = ServoCommand(123_456_789, [[1.0, 2.0], [3.0, 4.0]], [[5.0, 6.0], [7.0, 8.0]],
                        [[9.0, 10.0], [11.0, 12.0]], [[13.0, 14.0], [15.0, 16.0]])
