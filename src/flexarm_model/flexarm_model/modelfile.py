@@ -11,7 +11,12 @@ names the file, the entry and the field, e.g.::
 
     arm.yaml: elements[3] 'upper_arm': field 'section.EA': must be positive, got -1.0
 
-All quantities are SI (m, kg, s, N, rad, Pa).
+All quantities are SI (m, kg, s, N, rad, Pa). Every number is checked against a
+validated range (:data:`RANGES`, docs/model-files.md "Validated ranges and limits"):
+finite, with a magnitude a manipulator can have, so that no product of them
+overflows or loses all precision; an element shorter than
+:data:`MIN_RELATIVE_LENGTH` times the model's size is degenerate; a file larger
+than :data:`MAX_FILE_BYTES` is refused before it is parsed.
 """
 import math
 import os
@@ -25,6 +30,7 @@ from .mechanism import Mechanism, ROLES
 from .elements import (Truss, SliderTruss, PlanarBeam, SpatialBeam, PlanarHinge, SpatialHinge,
                        PointMass, NodeInertia, DriveInertia)
 from .rotations import axis_angle
+from .limits import MAX_LINEARIZATIONS
 from . import sections
 
 #: Element types of the file format -> (class, dims allowed, kind).
@@ -48,6 +54,43 @@ LOAD_KEYS = ("node", "force", "description")
 ROLE_KEYS = ("role", "name", "drive_inertia")
 MATERIAL_KEYS = ("E", "G", "nu", "rho", "name")
 
+#: Largest model file (bytes) the loader parses; a larger one is refused unread.
+MAX_FILE_BYTES = 1_000_000
+#: Most nodes and most elements of a model (the well-posedness SVD is dense, O(n^3)).
+MAX_NODES = 2000
+MAX_ELEMENTS = 2000
+#: Shortest truss or beam, relative to the model's size (the diagonal of the bounding
+#: box of its point nodes): bending stiffness grows as 1/l^3, so a shorter element makes
+#: the equations stiffer than 1e9 : 1 against the rest of the model, beyond what the
+#: tolerances of KIN (1e-11 m), of the rank test (1e-9) and of the integrators resolve.
+MIN_RELATIVE_LENGTH = 1e-3
+#: Shortest truss or beam in any model (m), whatever its size.
+MIN_LENGTH = 1e-6
+#: Task keys the loader checks (other task keys are kept as free-form data).
+TASK_KEYS = ("tip", "A", "B", "duration", "t_acc", "n_linearizations", "initial_disturbance",
+             "e_guess")
+
+#: Validated ranges (SI): kind -> (low, high, unit). For signed kinds the bound is on the
+#: magnitude; ``low`` None means zero is allowed (nonnegative) or sign is free (signed).
+RANGES = {
+    "coordinate": (None, 1e4, "m"),            # node positions, task A, B
+    "gravity": (None, 1e3, "m/s^2"),
+    "force": (None, 1e9, "N"),
+    "angle": (None, 1e3, "rad"),
+    "direction": (None, 1e6, ""),             # axis and orientation vectors (any scale)
+    "modulus": (1e3, 1e13, "Pa"),             # E, G
+    "density": (1e-2, 1e5, "kg/m^3"),
+    "dimension": (1e-6, 1e2, "m"),             # tube and rectangle sizes
+    "shear_coefficient": (1e-3, 10.0, ""),
+    "section": (1e-12, 1e15, "SI"),            # EA, EI, GJ, kGA (N, N m^2), rhoA, rhoI
+    "damping": (0.0, 10.0, "s"),
+    "mass": (1e-9, 1e9, "kg"),
+    "inertia": (0.0, 1e9, "kg m^2"),
+    "drive_inertia": (0.0, 1e9, "kg or kg m^2"),
+    "duration": (1e-3, 1e6, "s"),
+    "actuator": (None, 1e3, "m or rad"),       # initial disturbance, e_guess
+}
+
 
 # ---------------------------------------------------------------------- public API
 def load_file(path):
@@ -67,13 +110,27 @@ def load_file(path):
         the file, the entry and the field).
     """
     path = os.fspath(path)
-    with open(path, encoding="utf-8") as fh:
-        text = fh.read()
+    size = os.path.getsize(path)
+    if size > MAX_FILE_BYTES:
+        raise ModelError(f"{path}: file of {size} bytes is larger than the limit of "
+                         f"{MAX_FILE_BYTES} bytes for a model file")
+    with open(path, "rb") as fh:
+        raw = fh.read(MAX_FILE_BYTES + 1)
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ModelError(f"{path}: not a UTF-8 text file (byte {exc.start}: "
+                         f"{exc.reason})") from None
     return load_string(text, source=path)
 
 
 def load_string(text, source="<string>"):
     """Parse YAML ``text`` (named ``source`` in messages) and build the mechanism."""
+    if not isinstance(text, str):
+        raise ModelError(f"{source}: expected the YAML text as a string, got {_tname(text)}")
+    if len(text) > MAX_FILE_BYTES:
+        raise ModelError(f"{source}: text of {len(text)} characters is larger than the limit "
+                         f"of {MAX_FILE_BYTES} for a model file")
     try:
         data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (safe loader subclass)
     except yaml.MarkedYAMLError as exc:
@@ -83,6 +140,8 @@ def load_string(text, source="<string>"):
         raise ModelError(f"{source}: {where}malformed YAML: {what}") from None
     except yaml.YAMLError as exc:
         raise ModelError(f"{source}: malformed YAML: {exc}") from None
+    except RecursionError:
+        raise ModelError(f"{source}: malformed YAML: nested too deeply") from None
     return build(data, source)
 
 
@@ -146,44 +205,84 @@ class _Entry:
             self.fail(prefix + key, "missing required field")
         return spec[key]
 
-    def number(self, value, field, positive=False, nonnegative=False):
+    def number(self, value, field, positive=False, nonnegative=False, kind=None):
+        """A finite number; ``kind`` (a key of :data:`RANGES`) bounds it."""
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            self.fail(field, f"expected a number, got {_tname(value)} {value!r}")
-        v = float(value)
+            self.fail(field, f"expected a number, got {_tname(value)} {_short(value)}")
+        try:
+            v = float(value)
+        except OverflowError:
+            v = math.inf if value > 0 else -math.inf
         if not math.isfinite(v):
             self.fail(field, f"must be finite, got {v}")
         if positive and not v > 0:
             self.fail(field, f"must be positive, got {v}")
         if nonnegative and v < 0:
             self.fail(field, f"must not be negative, got {v}")
+        if kind is not None:
+            low, high, unit = RANGES[kind]
+            u = f" {unit}" if unit else ""
+            if positive or nonnegative:
+                lo = 0.0 if low is None else low
+                if not lo <= v <= high:
+                    self.fail(field, f"expected a value in [{lo:g}, {high:g}]{u}, got {v:g}")
+            elif abs(v) > high:
+                self.fail(field, f"expected a value in [{-high:g}, {high:g}]{u}, got {v:g}")
         return v
 
-    def vector(self, value, field, n):
+    def vector(self, value, field, n, kind=None):
         if not isinstance(value, (list, tuple)):
-            self.fail(field, f"expected a list of {n} numbers, got {_tname(value)} {value!r}")
+            self.fail(field, f"expected a list of {n} numbers, got {_tname(value)} "
+                             f"{_short(value)}")
         if len(value) != n:
             self.fail(field, f"expected {n} numbers, got {len(value)}")
-        return np.array([self.number(v, f"{field}[{i}]") for i, v in enumerate(value)])
+        return np.array([self.number(v, f"{field}[{i}]", kind=kind)
+                         for i, v in enumerate(value)])
 
-    def matrix(self, value, field, n):
+    def matrix(self, value, field, n, kind=None):
         if not isinstance(value, (list, tuple)) or len(value) != n:
-            self.fail(field, f"expected {n} rows of {n} numbers")
-        return np.array([self.vector(r, f"{field}[{i}]", n) for i, r in enumerate(value)])
+            self.fail(field, f"expected {n} rows of {n} numbers, got {_tname(value)} "
+                             f"{_short(value)}")
+        return np.array([self.vector(r, f"{field}[{i}]", n, kind=kind)
+                         for i, r in enumerate(value)])
 
     def boolean(self, value, field):
         if not isinstance(value, bool):
-            self.fail(field, f"expected true or false, got {value!r}")
+            self.fail(field, f"expected true or false, got {_tname(value)} {_short(value)}")
         return value
 
     def string(self, value, field):
         if not isinstance(value, str) or not value:
-            self.fail(field, f"expected a non-empty string, got {_tname(value)} {value!r}")
+            self.fail(field, f"expected a non-empty string, got {_tname(value)} "
+                             f"{_short(value)}")
+        return value
+
+    def name(self, value, field, what):
+        """A hashable name (a non-empty string): node, element, output names."""
+        if not isinstance(value, str) or not value:
+            self.fail(field, f"{what} names must be non-empty strings, got {_tname(value)} "
+                             f"{_short(value)}")
+        return value
+
+    def integer(self, value, field, low, high):
+        if isinstance(value, bool) or not isinstance(value, int):
+            self.fail(field, f"expected an integer in [{low}, {high}], got {_tname(value)} "
+                             f"{_short(value)}")
+        if not low <= value <= high:
+            self.fail(field, f"expected an integer in [{low}, {high}], got {_short(value)}")
         return value
 
 
 def _tname(v):
     return {dict: "a mapping", list: "a list", str: "a string", bool: "a boolean",
-            type(None): "nothing"}.get(type(v), type(v).__name__)
+            type(None): "nothing", int: "an integer", float: "a number"}.get(
+                type(v), type(v).__name__)
+
+
+def _short(v, limit=60):
+    """repr of a value for a one-line message, cut to ``limit`` characters."""
+    r = repr(v)
+    return r if len(r) <= limit else r[:limit - 3] + "..."
 
 
 # ---------------------------------------------------------------------- builder
@@ -199,18 +298,20 @@ class _Builder:
         d = top.mapping(self.data, None, TOP_KEYS)
         units = d.get("units", "SI")
         if units != "SI":
-            top.fail("units", f"only SI units are supported (m, kg, s, N, rad), got {units!r}")
+            top.fail("units", f"only SI units are supported (m, kg, s, N, rad), got "
+                              f"{_short(units)}")
         dim = d.get("dim")
         if dim is None:
             top.fail("dim", "missing required field (2 for planar, 3 for spatial)")
-        if dim not in (2, 3) or isinstance(dim, bool):
-            top.fail("dim", f"must be 2 or 3, got {dim!r}")
+        if isinstance(dim, bool) or not isinstance(dim, int) or dim not in (2, 3):
+            top.fail("dim", f"expected the integer 2 (planar) or 3 (spatial), got "
+                            f"{_tname(dim)} {_short(dim)}")
         self.dim = dim
         name = top.string(d.get("name", os.path.splitext(os.path.basename(self.source))[0]),
                           "name")
         gravity = None
         if d.get("gravity") is not None:
-            gravity = top.vector(d["gravity"], "gravity", dim)
+            gravity = top.vector(d["gravity"], "gravity", dim, kind="gravity")
         mech = Mechanism(dim=dim, gravity=gravity, name=name)
         self.mech = mech
         self._nodes(top.require(d, "nodes"))
@@ -224,10 +325,71 @@ class _Builder:
             mech.finalize()
         except ModelError as exc:
             raise ModelError(f"{self.source}: {exc}") from None
+        self._check_flexible_mass()
+        self._task(task)
+        if "description" in d and d["description"] is not None:
+            if not isinstance(d["description"], str):
+                top.fail("description", f"expected text, got {_tname(d['description'])}")
         mech.task = dict(task)
         mech.source = self.source
-        mech.description = d.get("description", "")
+        mech.description = d.get("description") or ""
         return mech
+
+    # -- whole-model checks -----------------------------------------------
+    def _model_size(self):
+        """Diagonal of the bounding box of the point nodes (m): the model's size."""
+        pts = [n.x0 for n in self.mech.nodes.values() if n.kind == "point"]
+        if len(pts) < 2:
+            return 0.0
+        pts = np.array(pts)
+        return float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+
+    def _check_flexible_mass(self):
+        """Every flexible deformation must carry mass (docs/model-files.md, roles)."""
+        from .wellposed import massless_flexible
+        bad = massless_flexible(self.mech)
+        if bad:
+            self.top.fail(None, f"flexible deformation(s) {', '.join(bad)} carry no mass "
+                                f"(expected a positive definite flexible block of Mbar at the "
+                                f"reference configuration, got a singular one): give the "
+                                f"element 'rhoA' (or a material with 'rho'), "
+                                f"'rotary_inertia', or a mass or inertia at its nodes")
+
+    def _task(self, task):
+        """Check the task keys that planners read (others stay free-form)."""
+        ent = _Entry(self.source, "task")
+        mech = self.mech
+        if "tip" in task:
+            tip = task["tip"]
+            if not isinstance(tip, str) or tip not in mech.outputs:
+                ent.fail("tip", f"expected the name of an output ({', '.join(mech.outputs) or 'none declared'}), "
+                                f"got {_tname(tip)} {_short(tip)}")
+        for k in ("A", "B"):
+            if k in task:
+                ent.vector(task[k], k, self.dim, kind="coordinate")
+        duration = None
+        if "duration" in task:
+            duration = ent.number(task["duration"], "duration", positive=True, kind="duration")
+        if "t_acc" in task:
+            t_acc = ent.number(task["t_acc"], "t_acc", positive=True, kind="duration")
+            if duration is not None and t_acc > duration / 2 * (1 + 1e-12):
+                ent.fail("t_acc", f"expected at most half the duration ({duration:g} s / 2 = "
+                                  f"{duration / 2:g} s), got {t_acc:g} s")
+        if "n_linearizations" in task:
+            ent.integer(task["n_linearizations"], "n_linearizations", 1, MAX_LINEARIZATIONS)
+        if task.get("initial_disturbance") is not None:
+            d = task["initial_disturbance"]
+            if isinstance(d, dict):
+                for name, v in d.items():
+                    field = f"initial_disturbance.{_short(name, 30)}"
+                    if not isinstance(name, str) or name not in mech.input_names:
+                        ent.fail(field, f"expected an actuator name "
+                                        f"({', '.join(mech.input_names) or 'none'})")
+                    ent.number(v, field, kind="actuator")
+            else:
+                ent.vector(d, "initial_disturbance", mech.n_m, kind="actuator")
+        if task.get("e_guess") is not None:
+            ent.vector(task["e_guess"], "e_guess", mech.n_m, kind="actuator")
 
     # -- nodes -----------------------------------------------------------
     def _nodes(self, nodes):
@@ -235,10 +397,11 @@ class _Builder:
         top.mapping(nodes, "nodes")
         if not nodes:
             top.fail("nodes", "no nodes")
+        if len(nodes) > MAX_NODES:
+            top.fail("nodes", f"expected at most {MAX_NODES} nodes, got {len(nodes)}")
         for name, spec in nodes.items():
-            ent = _Entry(self.source, f"nodes {name!r}")
-            if not isinstance(name, str):
-                ent.fail(None, f"node names must be strings, got {_tname(name)}")
+            ent = _Entry(self.source, f"nodes {_short(name)}")
+            ent.name(name, None, "node")
             spec = ent.mapping(spec if spec is not None else {}, None, NODE_KEYS)
             kind = spec.get("type")
             if kind is None:
@@ -255,7 +418,8 @@ class _Builder:
             if kind == "point":
                 if "orientation" in spec:
                     ent.fail("orientation", "a point node has no orientation (use a frame node)")
-                pos = ent.vector(ent.require(spec, "position"), "position", self.dim)
+                pos = ent.vector(ent.require(spec, "position"), "position", self.dim,
+                                 kind="coordinate")
                 self.mech.add_point(name, pos, fixed=fixed)
             else:
                 if "position" in spec:
@@ -269,23 +433,26 @@ class _Builder:
         if self.dim == 2:
             if isinstance(ori, dict):
                 ent.mapping(ori, "orientation", ("angle",))
-                return ent.number(ent.require(ori, "angle", "orientation."), "orientation.angle")
-            return ent.number(ori, "orientation")
+                return ent.number(ent.require(ori, "angle", "orientation."), "orientation.angle",
+                                  kind="angle")
+            return ent.number(ori, "orientation", kind="angle")
         if isinstance(ori, dict):
             ent.mapping(ori, "orientation", ("axis", "angle", "euler"))
             if "euler" in ori:
                 if len(ori) > 1:
                     ent.fail("orientation", "give either 'euler' or 'axis' and 'angle'")
                 return self._euler(ent, ori["euler"], "orientation.euler")
-            axis = ent.vector(ent.require(ori, "axis", "orientation."), "orientation.axis", 3)
+            axis = ent.vector(ent.require(ori, "axis", "orientation."), "orientation.axis", 3,
+                              kind="direction")
             if np.linalg.norm(axis) < 1e-12:
                 ent.fail("orientation.axis", "axis is zero")
-            angle = ent.number(ent.require(ori, "angle", "orientation."), "orientation.angle")
+            angle = ent.number(ent.require(ori, "angle", "orientation."), "orientation.angle",
+                               kind="angle")
             return axis_angle(axis, angle)
         return self._euler(ent, ori, "orientation")
 
     def _euler(self, ent, value, field):
-        lam = ent.vector(value, field, 4)
+        lam = ent.vector(value, field, 4, kind="direction")
         n = np.linalg.norm(lam)
         if abs(n - 1.0) > 1e-6:
             ent.fail(field, f"Euler parameters must have unit norm, got norm {n:.6g}")
@@ -298,6 +465,9 @@ class _Builder:
             top.fail("elements", f"expected a list of elements, got {_tname(elements)}")
         if not elements:
             top.fail("elements", "no elements")
+        if len(elements) > MAX_ELEMENTS:
+            top.fail("elements", f"expected at most {MAX_ELEMENTS} elements, got {len(elements)}")
+        self.size = self._model_size()
         for i, spec in enumerate(elements):
             label = f"elements[{i}]"
             if isinstance(spec, dict) and isinstance(spec.get("name"), str):
@@ -312,8 +482,9 @@ class _Builder:
         if any(e.name == name for e in self.mech.elements):
             ent.fail("name", f"duplicate element name {name!r}")
         etype = ent.require(spec, "type")
-        if etype not in ELEMENT_TYPES:
-            ent.fail("type", f"unknown element type {etype!r}; valid: {', '.join(ELEMENT_TYPES)}")
+        if not isinstance(etype, str) or etype not in ELEMENT_TYPES:
+            ent.fail("type", f"unknown element type {_short(etype)}; valid: "
+                             f"{', '.join(ELEMENT_TYPES)}")
         cls, dims, kind = ELEMENT_TYPES[etype]
         if dim not in dims:
             ent.fail("type", f"element type {etype!r} needs dim {' or '.join(map(str, dims))}, "
@@ -322,11 +493,11 @@ class _Builder:
         slots = cls.slots
         if not isinstance(nodes, list) or len(nodes) != len(slots):
             ent.fail("nodes", f"expected a list of {len(slots)} node names ({', '.join(slots)}), "
-                              f"got {nodes!r}")
+                              f"got {_tname(nodes)} {_short(nodes)}")
         for k, (n, kind_k) in enumerate(zip(nodes, slots)):
             node = self.mech.nodes.get(n) if isinstance(n, str) else None
             if node is None:
-                ent.fail(f"nodes[{k}]", f"unknown node {n!r}")
+                ent.fail(f"nodes[{k}]", f"unknown node {_short(n)}")
             if node.kind != kind_k:
                 ent.fail(f"nodes[{k}]", f"node {n!r} is a {node.kind} node, slot {k} of a "
                                         f"{etype} needs a {kind_k} node")
@@ -336,15 +507,23 @@ class _Builder:
                                         f"distinct nodes")
         if kind in ("truss", "beam"):
             p, q = self.mech.nodes[nodes[0]], self.mech.nodes[nodes[2 if kind == "beam" else 1]]
-            if np.linalg.norm(q.x0 - p.x0) <= 1e-12:
+            length = float(np.linalg.norm(q.x0 - p.x0))
+            if length <= 1e-12:
                 ent.fail("nodes", f"zero-length element: nodes {p.name!r} and {q.name!r} "
                                   f"are at the same position {p.x0.tolist()}")
+            rel = MIN_RELATIVE_LENGTH * self.size
+            if length < max(MIN_LENGTH, rel):
+                why = (f"{MIN_RELATIVE_LENGTH:g} x the model's size {self.size:.6g} m"
+                       if rel > MIN_LENGTH else "the shortest element allowed")
+                ent.fail("nodes", f"degenerate element: expected a length of at least "
+                                  f"{max(MIN_LENGTH, rel):.3g} m ({why}), got {length:.3g} m "
+                                  f"between nodes {p.name!r} and {q.name!r}")
         # geometry options
         kwargs = {}
         if "orientation" in spec:
             if etype != "spatial_beam":
                 ent.fail("orientation", "only spatial_beam takes an orientation vector")
-            o = ent.vector(spec["orientation"], "orientation", 3)
+            o = ent.vector(spec["orientation"], "orientation", 3, kind="direction")
             d = self.mech.nodes[nodes[2]].x0 - self.mech.nodes[nodes[0]].x0
             if np.linalg.norm(np.cross(o, d)) <= 1e-9 * np.linalg.norm(o) * np.linalg.norm(d):
                 ent.fail("orientation", "orientation vector is zero or parallel to the element axis")
@@ -352,7 +531,7 @@ class _Builder:
         if "axis" in spec:
             if etype != "spatial_hinge":
                 ent.fail("axis", "only spatial_hinge takes an axis (a planar hinge turns about z)")
-            a = ent.vector(spec["axis"], "axis", 3)
+            a = ent.vector(spec["axis"], "axis", 3, kind="direction")
             if np.linalg.norm(a) < 1e-12:
                 ent.fail("axis", "hinge axis is zero")
             kwargs["axis"] = a
@@ -370,7 +549,7 @@ class _Builder:
             except ValueError as exc:
                 ent.fail("section", str(exc))
         if "damping" in spec:
-            alpha = ent.number(spec["damping"], "damping", nonnegative=True)
+            alpha = ent.number(spec["damping"], "damping", nonnegative=True, kind="damping")
             el.set_damping(alpha)
         # roles
         roles = self._roles(ent, spec.get("deformations") or {}, el)
@@ -405,8 +584,11 @@ class _Builder:
                      "a section from a material needs both 'material' and 'tube' or 'rectangle'")
         if has_mat:
             m = ent.mapping(spec["material"], "material", MATERIAL_KEYS)
-            vals = {k: ent.number(m[k], f"material.{k}", positive=(k != "nu"))
+            kinds = {"E": "modulus", "G": "modulus", "rho": "density", "nu": None}
+            vals = {k: ent.number(m[k], f"material.{k}", positive=(k != "nu"), kind=kinds[k])
                     for k in ("E", "G", "nu", "rho") if m.get(k) is not None}
+            if m.get("name") is not None:
+                ent.string(m["name"], "material.name")
             if "E" not in vals:
                 ent.fail("material.E", "missing required field (Young's modulus, Pa)")
             try:
@@ -417,7 +599,7 @@ class _Builder:
             keys = ("outer_diameter", "wall") if shape_name == "tube" else ("width", "height")
             shp = ent.mapping(spec[shape_name], shape_name, keys)
             args = {k: ent.number(ent.require(shp, k, f"{shape_name}."), f"{shape_name}.{k}",
-                                  positive=True) for k in keys}
+                                  positive=True, kind="dimension") for k in keys}
             try:
                 shape = getattr(sections, shape_name)(**args)
             except ValueError as exc:
@@ -426,7 +608,8 @@ class _Builder:
             if "shear_coefficient" in spec:
                 if kind != "beam":
                     ent.fail("shear_coefficient", "only beams have a shear stiffness")
-                k = ent.number(spec["shear_coefficient"], "shear_coefficient", positive=True)
+                k = ent.number(spec["shear_coefficient"], "shear_coefficient", positive=True,
+                               kind="shear_coefficient")
             rot = False
             if "rotary_inertia" in spec:
                 if kind != "beam":
@@ -448,7 +631,7 @@ class _Builder:
                 ent.fail("section", "hinges take no section")
             s = ent.mapping(spec["section"], "section", valid)
             for k, v in s.items():
-                sec[k] = ent.number(v, f"section.{k}", positive=True)
+                sec[k] = ent.number(v, f"section.{k}", positive=True, kind="section")
         return sec
 
     def _check_flexible_stiffness(self, ent, el, roles, sec):
@@ -470,8 +653,8 @@ class _Builder:
         out = {}
         for key, val in defs.items():
             field = f"deformations.{key}"
-            if key not in el.def_names:
-                ent.fail(field, f"unknown deformation {key!r} of a {type(el).__name__}; "
+            if not isinstance(key, str) or key not in el.def_names:
+                ent.fail(field, f"unknown deformation {_short(key)} of a {type(el).__name__}; "
                                 f"valid: {', '.join(el.def_names)}")
             gname = None
             if isinstance(val, dict):
@@ -481,8 +664,8 @@ class _Builder:
                     gname = ent.string(val["name"], field + ".name")
             else:
                 role = val
-            if role not in ROLES:
-                ent.fail(field, f"unknown role {role!r}; valid: {', '.join(ROLES)}")
+            if not isinstance(role, str) or role not in ROLES:
+                ent.fail(field, f"unknown role {_short(role)}; valid: {', '.join(ROLES)}")
             out[key] = (role, gname)
         return out
 
@@ -494,7 +677,7 @@ class _Builder:
             field = f"deformations.{key}.drive_inertia"
             if roles[key][0] != "input":
                 ent.fail(field, "a drive inertia belongs to an actuator (role input)")
-            m_d = ent.number(val["drive_inertia"], field, nonnegative=True)
+            m_d = ent.number(val["drive_inertia"], field, nonnegative=True, kind="drive_inertia")
             if m_d > 0:
                 self.mech.add_element(DriveInertia(f"{el.name}.drive", el, key, m_d))
 
@@ -511,7 +694,7 @@ class _Builder:
             node = ent.require(spec, "node")
             n = self.mech.nodes.get(node) if isinstance(node, str) else None
             if n is None:
-                ent.fail("node", f"unknown node {node!r}")
+                ent.fail("node", f"unknown node {_short(node)}")
             has_m, has_j = "mass" in spec, "inertia" in spec
             if has_m == has_j:
                 ent.fail("mass", "give either 'mass' (kg, on a point node) or 'inertia' "
@@ -519,7 +702,7 @@ class _Builder:
             if has_m:
                 if n.kind != "point":
                     ent.fail("node", f"node {node!r} is a frame node; a point mass needs a point node")
-                m = ent.number(spec["mass"], "mass", positive=True)
+                m = ent.number(spec["mass"], "mass", positive=True, kind="mass")
                 name = spec.get("name") or f"mass_{node}"
                 self._check_name(ent, name)
                 self.mech.add_element(PointMass(name, (node,), self.dim, m))
@@ -536,15 +719,15 @@ class _Builder:
 
     def _inertia(self, ent, J):
         if self.dim == 2:
-            return ent.number(J, "inertia", positive=True)
+            return ent.number(J, "inertia", positive=True, kind="inertia")
         if isinstance(J, (int, float)) and not isinstance(J, bool):
-            return ent.number(J, "inertia", positive=True) * np.eye(3)
+            return ent.number(J, "inertia", positive=True, kind="inertia") * np.eye(3)
         if isinstance(J, list) and len(J) == 3 and not any(isinstance(r, list) for r in J):
-            d = ent.vector(J, "inertia", 3)
+            d = ent.vector(J, "inertia", 3, kind="inertia")
             if np.any(d < 0) or not np.any(d > 0):
                 ent.fail("inertia", f"principal moments must be >= 0 and not all zero, got {d.tolist()}")
             return np.diag(d)
-        M = ent.matrix(J, "inertia", 3)
+        M = ent.matrix(J, "inertia", 3, kind="inertia")
         if not np.allclose(M, M.T):
             ent.fail("inertia", "inertia tensor must be symmetric")
         return M
@@ -563,19 +746,20 @@ class _Builder:
             node = ent.require(spec, "node")
             n = self.mech.nodes.get(node) if isinstance(node, str) else None
             if n is None:
-                ent.fail("node", f"unknown node {node!r}")
+                ent.fail("node", f"unknown node {_short(node)}")
             if n.kind != "point":
                 ent.fail("node", f"node {node!r} is a frame node; loads act on point nodes")
-            f = ent.vector(ent.require(spec, "force"), "force", self.dim)
+            f = ent.vector(ent.require(spec, "force"), "force", self.dim, kind="force")
             self.mech.add_load(node, f)
 
     def _outputs(self, outputs):
         self.top.mapping(outputs, "outputs")
         for name, node in outputs.items():
-            ent = _Entry(self.source, f"outputs {name!r}")
+            ent = _Entry(self.source, f"outputs {_short(name)}")
+            ent.name(name, None, "output")
             n = self.mech.nodes.get(node) if isinstance(node, str) else None
             if n is None:
-                ent.fail(None, f"unknown node {node!r}")
+                ent.fail(None, f"unknown node {_short(node)}")
             if n.kind != "point":
                 ent.fail(None, f"node {node!r} is a frame node; an output must be a point node")
             self.mech.add_output(name, node)

@@ -79,3 +79,49 @@ def check_well_posed(mech, x=None):
                   f"{info['n_flexible']} flexible)")
         raise ModelError(f"mechanism {mech.name!r} is not well posed: {counts}; " + "; ".join(problems))
     return info
+
+
+#: A flexible coordinate whose share of the mass matrix is below this (relative to the
+#: largest diagonal entry of Mbar, or as the smallest eigenvalue of the diagonally scaled
+#: flexible block) carries no mass.
+MASS_TOL = 1e-12
+
+
+def massless_flexible(mech):
+    """Names of flexible coordinates that carry no mass at the reference configuration.
+
+    The flexible block of Mbar = DW^T M_w DW (eq. 10) at q = 0 must be positive
+    definite for the equations of motion (eq. 13) and the constrained modes (eq. 18).
+    Returns the flexible names of a null direction of that block (empty if it is
+    regular), computed with the python element formulas (no compiled kernels).
+    """
+    n_m, n_eps = mech.n_m, mech.n_eps
+    if n_eps == 0:
+        return []
+    x = mech.x0
+    _, De, _ = mech.deformations(x)
+    A = De[np.ix_(mech.idx_sel, mech.idx_c)]
+    rhs = np.zeros((len(mech.idx_sel), mech.n_q))
+    rhs[mech.n_o:, :] = np.eye(mech.n_q)
+    DF = np.zeros((mech.n_x, mech.n_q))
+    try:
+        DF[mech.idx_c] = np.linalg.solve(A, rhs)
+    except np.linalg.LinAlgError:
+        return []   # a singular A is reported by check_well_posed
+    _, Dw, _ = mech.mass_coordinates(x)
+    DW = Dw @ DF
+    M = DW.T @ (mech.M_w @ DW)
+    if not np.all(np.isfinite(M)):
+        return list(mech.flexible_names)
+    Mee = M[n_m:, n_m:]
+    d = np.diag(Mee).copy()
+    scale = max(float(np.abs(np.diag(M)).max()), 1e-300)
+    zero = d <= MASS_TOL * scale
+    if np.any(zero):
+        return [mech.flexible_names[k] for k in np.flatnonzero(zero)]
+    s = 1.0 / np.sqrt(d)
+    lam, V = np.linalg.eigh(Mee * s[:, None] * s[None, :])
+    if lam[0] > MASS_TOL * max(1.0, float(lam[-1])):
+        return []
+    v = np.abs(V[:, 0])
+    return [mech.flexible_names[k] for k in np.flatnonzero(v > 0.1 * v.max())]
