@@ -487,6 +487,10 @@ def plan_actuators(mech, e_fun, duration, dt, tip="tip"):
 
 
 TASK_KEYS = ("tip", "A", "B", "duration", "t_acc")
+#: Fewest sampling intervals in the acceleration phase of a task: coarser samples do not
+#: resolve the velocity profile, and the branch check of :func:`plan_path` (actuator
+#: increments against their trapezoidal velocity integral) cannot tell a jump from it.
+MIN_SAMPLES_PER_ACC = 4
 
 
 def plan_task(mech, task=None, dt=0.002):
@@ -515,6 +519,14 @@ def plan_task(mech, task=None, dt=0.002):
         raise TrajectoryError(f"task of {mech.name!r} lacks {', '.join(missing)}; "
                               f"needed keys: {', '.join(TASK_KEYS)}")
     profile = TrapezoidalProfile(task["duration"], task["t_acc"])
+    dt = float(dt)
+    dt_max = profile.t_acc / MIN_SAMPLES_PER_ACC
+    if not (np.isfinite(dt) and 0 < dt <= dt_max * (1 + 1e-12)):
+        raise TrajectoryError(
+            f"sampling interval dt: expected a value in (0, {dt_max:.6g}] s (the acceleration "
+            f"time t_acc = {profile.t_acc:g} s sampled by at least {MIN_SAMPLES_PER_ACC} "
+            f"intervals, so that the inverse kinematics can follow the path sample by "
+            f"sample), got {dt:g} s")
     path = StraightLine(task["A"], task["B"], profile)
     return plan_path(mech, path, profile.duration, dt, tip=task["tip"],
                      e_guess=task.get("e_guess"))

@@ -35,6 +35,7 @@ import numpy as np
 from scipy.linalg import eig, eigh
 
 from .dynamics import Dynamics
+from .errors import ConvergenceError, ModelError
 
 ZERO_EIG = 1e-6
 """Eigenvalues below this fraction of the largest are rigid-body (zero) modes."""
@@ -137,14 +138,23 @@ class LinearModel:
             return np.zeros(0), np.zeros((0, 0))
         Mee = self.M0[m:, m:]
         K = self.stiffness(stiffness == "total")[m:, m:]
-        if np.allclose(K, K.T, rtol=1e-10, atol=1e-12 * np.abs(K).max()):
-            lam, V = eigh(0.5 * (K + K.T), Mee)
-        else:
-            lam, V = eig(K, Mee)
-            lam, V = lam.real, V.real
-            V = V / np.sqrt(np.abs(np.einsum("ik,ij,jk->k", V, Mee, V)))[None, :]
+        if not (np.all(np.isfinite(K)) and np.all(np.isfinite(Mee))):
+            raise ConvergenceError("constrained modes: the stiffness or mass matrix is not "
+                                   "finite at the nominal point")
+        try:
+            if np.allclose(K, K.T, rtol=1e-10, atol=1e-12 * np.abs(K).max()):
+                lam, V = eigh(0.5 * (K + K.T), Mee)
+            else:
+                lam, V = eig(K, Mee)
+                lam, V = lam.real, V.real
+                V = V / np.sqrt(np.abs(np.einsum("ik,ij,jk->k", V, Mee, V)))[None, :]
+        except np.linalg.LinAlgError as exc:
+            raise ModelError(f"constrained modes: the flexible block of the mass matrix is not "
+                             f"positive definite ({exc}); every flexible deformation needs "
+                             f"mass") from None
         order = np.argsort(lam)
         lam, V = lam[order], V[:, order]
+        _check_resolved(lam, "constrained modes")
         freq = np.sign(lam) * np.sqrt(np.abs(lam)) / (2 * np.pi)
         return freq, V
 
@@ -191,8 +201,15 @@ class LinearModel:
             K = (U * sv) @ Vt
         A = np.zeros((2 * n, 2 * n))
         A[:n, n:] = np.eye(n)
-        A[n:, :n] = -np.linalg.solve(self.M0, K)
-        A[n:, n:] = -np.linalg.solve(self.M0, self.damping(full))
+        try:
+            A[n:, :n] = -np.linalg.solve(self.M0, K)
+            A[n:, n:] = -np.linalg.solve(self.M0, self.damping(full))
+        except np.linalg.LinAlgError:
+            raise ModelError("system modes: the mass matrix Mbar is singular at the nominal "
+                             "point; every coordinate (actuators included) needs inertia") from None
+        if not np.all(np.isfinite(A)):
+            raise ConvergenceError("system modes: the state matrix is not finite at the nominal "
+                                   "point")
         lam = np.linalg.eigvals(A)
         scale = max(1e-300, float(np.abs(lam).max())) if lam.size else 1.0
         zero = np.abs(lam) < ZERO_EIG * scale
@@ -463,3 +480,30 @@ def linearize_plan(mech, plan, t, full=True, dyn=None):
 
 
 __all__ = ["LinearModel", "linearize", "linearize_plan", "transfer_second", "mass_second"]
+
+
+#: Eigenvalues of a modal problem smaller than this fraction of the largest one are
+#: below the resolution of the double-precision eigenproblem (their sign is noise).
+EIG_RESOLUTION = 1e-10
+
+
+def _check_resolved(lam, what):
+    """Raise if eigenvalues are not finite, or negative at the noise level.
+
+    A negative eigenvalue is a statically unstable mode (a negative frequency) only when
+    it is resolved; one smaller in magnitude than EIG_RESOLUTION x the largest is the
+    round-off of a stiffness spread over more than 1/EIG_RESOLUTION, not a result.
+    """
+    if not np.all(np.isfinite(lam)):
+        raise ConvergenceError(f"{what}: eigenvalues are not finite")
+    if lam.size == 0:
+        return
+    top = float(np.abs(lam).max())
+    noise = (lam < 0) & (-lam <= EIG_RESOLUTION * top)
+    if np.any(noise):
+        k = int(np.flatnonzero(noise)[0])
+        raise ConvergenceError(
+            f"{what}: eigenvalue {lam[k]:.3g} 1/s^2 is negative at the round-off level of the "
+            f"largest ({top:.3g} 1/s^2): the stiffness of the model spreads over more than "
+            f"{1 / EIG_RESOLUTION:.0e} : 1, beyond double precision; check the sections and "
+            f"lengths")

@@ -43,7 +43,9 @@ def static_equilibrium(mech, e_m=None, eps0=None, tol=1e-10, max_iter=50, dyn=No
     Raises
     ------
     ConvergenceError
-        Newton did not converge (names the residual and iteration count).
+        Newton did not converge (names the residual and iteration count), its tangent
+        is singular, or the mechanism cannot be assembled with the actuators at ``e_m``
+        (out of reach: names how far towards ``e_m`` it can be assembled).
     """
     dyn = dyn or Dynamics(mech)
     n_m, n_eps = mech.n_m, mech.n_eps
@@ -57,7 +59,15 @@ def static_equilibrium(mech, e_m=None, eps0=None, tol=1e-10, max_iter=50, dyn=No
     def h_of(qq):
         return dyn.terms(qq, zero).h
 
-    h = h_of(q)
+    try:
+        h = h_of(q)
+    except ConvergenceError as exc:
+        if e_m is None or not np.any(q[:n_m]):
+            raise
+        raise _out_of_reach(mech, q[:n_m], exc) from None
+    if not np.all(np.isfinite(h)):
+        raise ConvergenceError(f"static equilibrium: the generalized forces are not finite "
+                               f"at the start (q = {np.array2string(q, precision=6)})")
     # residual scale: the generalized forces of the initial guess, actuator rows included
     # (if the guess is already balanced on eps, its own residual is round-off and cannot
     # be reduced by a further factor tol)
@@ -79,9 +89,48 @@ def static_equilibrium(mech, e_m=None, eps0=None, tol=1e-10, max_iter=50, dyn=No
             qp[n_m + k] += dk
             qm[n_m + k] -= dk
             J[:, k] = (h_of(qp)[n_m:] - h_of(qm)[n_m:]) / (2 * dk)
-        q[n_m:] -= np.linalg.solve(J, r)
+        try:
+            q[n_m:] -= np.linalg.solve(J, r)
+        except np.linalg.LinAlgError:
+            raise ConvergenceError(f"static equilibrium: the tangent stiffness of the flexible "
+                                   f"coordinates is singular after {it} iterations (residual "
+                                   f"{res:.3e} N); the structure has no stiffness against the "
+                                   f"load") from None
         h = h_of(q)
         it += 1
     kin = dyn.kin.solve(q)
     res = float(np.abs(h[n_m:]).max()) if n_eps else 0.0
     return StaticResult(q, -h[:n_m].copy(), kin.x, it, res)
+
+
+def _out_of_reach(mech, e_m, exc, n_bisect=14):
+    """The error for actuator coordinates at which the mechanism cannot be assembled.
+
+    Bisects the fraction s of the way from the reference configuration (e^m = 0) to
+    ``e_m`` at which KIN (rigid links, eps = 0) still assembles, and names it.
+    """
+    from .kinematics import Kinematics
+    names = mech.input_names
+
+    def assembles(frac):
+        q = np.zeros(mech.n_q)
+        q[:mech.n_m] = frac * e_m
+        try:
+            Kinematics(mech).solve(q, second=False)
+            return True
+        except ConvergenceError:
+            return False
+
+    lo, hi = 0.0, 1.0
+    for _ in range(n_bisect):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if assembles(mid) else (lo, mid)
+    want = ", ".join(f"{n} = {v:.6g}" for n, v in zip(names, e_m) if v != 0)
+    got = ", ".join(f"{n} = {lo * v:.4g}" for n, v in zip(names, e_m) if v != 0)
+    from .errors import SingularConfigurationError
+    why = ("the constraint Jacobian becomes singular" if isinstance(exc, SingularConfigurationError)
+           else "the kinematics does not converge")
+    return ConvergenceError(
+        f"actuators out of reach: the mechanism {mech.name!r} cannot be assembled with "
+        f"{want} (m or rad); on the way from the reference configuration it assembles up to "
+        f"{got} ({lo:.0%} of the way), then {why}")
