@@ -38,7 +38,7 @@ def test_midpoint_rule():
     np.testing.assert_allclose(b, np.arange(14) * 0.2, rtol=1e-14, atol=1e-15)
     np.testing.assert_allclose(b[1:-1], 0.5 * (t[1:] + t[:-1]), rtol=1e-14)
     for bad in (0, -1, 1.5):
-        with pytest.raises(ValueError, match="integer >= 1"):
+        with pytest.raises(ValueError, match=r"integer in \[1, 1000\]"):
             linearization_times(1.0, bad)
     with pytest.raises(ValueError, match="duration must be > 0"):
         linearization_times(0.0, 3)

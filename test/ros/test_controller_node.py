@@ -104,7 +104,7 @@ def test_schedule_parameters_override_rejection_and_swap(ros, loop):
 
 def test_core_validation_reasons():
     from flexarm_control.core import validate_settings
-    with pytest.raises(ValueError, match="n_points must be an integer >= 1"):
+    with pytest.raises(ValueError, match=r"n_points must be an integer in \[1, 1000\]"):
         validate_settings(2.5, 0.8)
     with pytest.raises(ValueError, match="beta must be a positive relative damping"):
         validate_settings(13, float("nan"))

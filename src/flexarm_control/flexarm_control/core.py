@@ -32,9 +32,11 @@ def build_schedule(mech, table, n_points=13, beta=0.8):
 
 def validate_settings(n_points, beta):
     """Raise ValueError naming the setting if the schedule settings are unusable."""
-    if isinstance(n_points, bool) or int(n_points) != n_points or n_points < 1:
-        raise ValueError(f"n_points must be an integer >= 1 (number of linearizations), "
-                         f"got {n_points!r}")
+    from flexarm_model.limits import MAX_LINEARIZATIONS
+    if (isinstance(n_points, bool) or int(n_points) != n_points
+            or not 1 <= n_points <= MAX_LINEARIZATIONS):
+        raise ValueError(f"n_points must be an integer in [1, {MAX_LINEARIZATIONS}] (number of "
+                         f"linearizations), got {n_points!r}")
     beta = float(beta)
     if not (np.isfinite(beta) and beta > 0):
         raise ValueError(f"beta must be a positive relative damping (paper: 0.7 ... 0.9), "

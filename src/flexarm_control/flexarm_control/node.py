@@ -22,7 +22,8 @@ controller can answer.
 Parameters
 ----------
 model (string, read-only): built-in model name or YAML path (the same as the sim's).
-n_points (int, 1..1000): number of linearization points (the paper's 13).
+n_points (int, 1..1000 = flexarm_model.limits.MAX_LINEARIZATIONS): number of linearization
+    points (the paper's 13).
 beta (double, (0, 10]): relative damping of the servo loops (paper 0.7 ... 0.9).
 Changing n_points or beta recomputes the schedule and swaps it in between two
 messages; a setting that is invalid, or for which LINEAR fails, is rejected
@@ -31,6 +32,7 @@ with the reason.
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
+from flexarm_model.limits import MAX_LINEARIZATIONS
 from flexarm_planner import cdr
 from flexarm_planner.messages import (DELTA_U, JOINT_STATES, NAMESPACE, QOS_LATCHED, QOS_STREAM,
                                       TRAJECTORY, BadMessage, table_from_trajectory)
@@ -46,7 +48,7 @@ class ControllerNode(FlexarmNode):
         super().__init__(node_name, lean=lean, namespace=namespace, **kwargs)
         self.declare_model()
         self.n_points = declare(self, "n_points", 13, "number of linearization points of the "
-                                "gain schedule", low=1, high=1000)
+                                "gain schedule", low=1, high=MAX_LINEARIZATIONS)
         self.beta = declare(self, "beta", 0.8, "relative damping of the servo loops "
                             "(paper 0.7 ... 0.9)", low=1e-6, high=10.0)
         core.validate_settings(self.n_points, self.beta)

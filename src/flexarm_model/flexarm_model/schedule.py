@@ -29,6 +29,7 @@ frequency overall.
 import numpy as np
 
 from .errors import ModelError
+from .limits import MAX_LINEARIZATIONS
 from .linear import linearize_plan
 
 COUPLING_SHARE = 0.05
@@ -52,8 +53,9 @@ def linearization_times(duration, n):
     T = float(duration)
     if not np.isfinite(T) or T <= 0:
         raise ValueError(f"duration must be > 0 s, got {duration!r}")
-    if int(n) != n or n < 1:
-        raise ValueError(f"number of linearization points must be an integer >= 1, got {n!r}")
+    if int(n) != n or not 1 <= n <= MAX_LINEARIZATIONS:
+        raise ValueError(f"number of linearization points: expected an integer in "
+                         f"[1, {MAX_LINEARIZATIONS}], got {n!r}")
     n = int(n)
     return (np.arange(1, n + 1) - 0.5) * T / n
 

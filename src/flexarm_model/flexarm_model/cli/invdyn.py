@@ -8,7 +8,8 @@ actuator coordinates and the nominal tip y0 at the start and the end.
 """
 import numpy as np
 
-from .common import add_model_argument, add_json_argument, load, print_json, fmt_vec, named
+from .common import (add_model_argument, add_json_argument, load, print_json, fmt_vec, named,
+                     require_finite)
 
 
 def register(subparsers):
@@ -31,6 +32,7 @@ def run(args):
     if not (np.isfinite(args.dt) and args.dt > 0):
         raise CommandError(f"--dt must be > 0 s, got {args.dt}")
     plan = plan_task(mech, dt=args.dt)
+    require_finite("INVDYN", u0=plan.u0, e=plan.e, y0=plan.y0)
     k = np.argmax(np.abs(plan.u0), axis=0)
     peaks = {n: {"abs_max": float(abs(plan.u0[k[i], i])), "value": float(plan.u0[k[i], i]),
                  "t": float(plan.t[k[i]])} for i, n in enumerate(plan.actuator_names)}

@@ -15,7 +15,9 @@ import os
 
 import numpy as np
 
-from .common import add_model_argument, add_json_argument, load, print_json
+from ..limits import MAX_LINEARIZATIONS
+from .common import (add_model_argument, add_json_argument, load, print_json, positive,
+                     require_finite)
 
 
 def register(subparsers):
@@ -25,8 +27,9 @@ def register(subparsers):
     add_model_argument(p)
     p.add_argument("--out", required=True, metavar="FILE.mat", help="output file (.mat or .npz)")
     p.add_argument("--points", type=int, default=None, metavar="N",
-                   help="number of linearization points along the task (default 13)")
-    p.add_argument("--beta", type=float, default=0.8, help="servo damping ratio (0.8)")
+                   help=f"number of linearization points along the task (default 13, at most "
+                        f"{MAX_LINEARIZATIONS})")
+    p.add_argument("--beta", type=positive, default=0.8, help="servo damping ratio (0.8)")
     p.add_argument("--simplified", action="store_true",
                    help="state matrices of eq. 17 (C0, K0N, G0 dropped) instead of eq. 15")
     add_json_argument(p)
@@ -35,15 +38,16 @@ def register(subparsers):
 
 def run(args):
     from . import CommandError
-    from ..export import save_mat, save_npz
+    from ..export import export_dict, save_mat, save_npz
     from ..linear import linearize
     from ..schedule import gain_schedule
     from .modes import nominal_point, plan_of
     ext = os.path.splitext(args.out)[1].lower()
     if ext not in (".mat", ".npz"):
         raise CommandError(f"--out must end in .mat or .npz, got {args.out!r}")
-    if args.points is not None and args.points < 1:
-        raise CommandError(f"--points must be >= 1, got {args.points}")
+    if args.points is not None and not 1 <= args.points <= MAX_LINEARIZATIONS:
+        raise CommandError(f"--points: expected an integer in [1, {MAX_LINEARIZATIONS}], got "
+                           f"{args.points}")
     mech = load(args)
     full = not args.simplified
     if getattr(mech, "task", None):
@@ -59,6 +63,8 @@ def run(args):
         obj = linearize(mech, q0, qd, qdd)
         f = obj.constrained_modes()[0]
         t, f_low = np.array([np.nan]), np.array([f[0] if f.size else np.nan])
+    d = export_dict(obj, full=full)
+    require_finite("linearization", A=d["A"], B=d["B"], C=d["C"])
     saver = save_mat if ext == ".mat" else save_npz
     d = saver(args.out, obj, full=full)
     payload = {"model": mech.name, "nominal": where, "out": args.out, "t": t,

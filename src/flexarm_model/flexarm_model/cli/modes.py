@@ -12,7 +12,7 @@ q0 = static, q0_dot = q0_dd = 0).
 """
 import numpy as np
 
-from .common import add_model_argument, add_json_argument, load, print_json, named
+from .common import add_model_argument, add_json_argument, load, print_json, named, require_finite
 
 
 def register(subparsers):
@@ -61,6 +61,7 @@ def run(args):
     fc, _ = lm.constrained_modes()
     fs, zs = lm.system_modes()
     ctrl, coupling = lm.controllability()
+    require_finite("modes", constrained_frequencies=fc, system_frequencies=fs)
     payload = {
         "model": mech.name,
         "nominal": where,

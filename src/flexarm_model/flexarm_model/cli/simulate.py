@@ -36,12 +36,14 @@ only: before it, the same integration over the first 1e-6 of the interval runs
 on a separate workspace, which loads (or, on a first run, compiles) the numba
 kernels.
 """
+import os
+import re
 import time
 
 import numpy as np
 
 from .common import (add_model_argument, add_json_argument, load, print_json, fmt_vec, named,
-                     positive as _positive)
+                     positive as _positive, require_finite)
 from .static import add_actuator_argument, parse_actuators
 
 METHODS = ("Radau", "BDF", "LSODA", "RK45", "DOP853", "RK23")
@@ -77,7 +79,9 @@ def register(subparsers):
                         f"times the tolerance ({NEWTON_TOL:g})")
     p.add_argument("--samples", type=int, default=201,
                    help="output samples for deflection and --out (default 201)")
-    p.add_argument("--out", metavar="FILE.npz", help="save t, q, q_dot, names and outputs")
+    p.add_argument("--out", metavar="FILE.npz",
+                   help="save t, q, q_dot, names and outputs to FILE.npz (a NumPy archive; an "
+                        "existing directory DIR gets DIR/<model>.npz; any other name is refused)")
     add_json_argument(p)
     p.set_defaults(func=run)
 
@@ -93,6 +97,7 @@ def run(args):
         raise CommandError(f"--newton-tol must be < 1, got {args.newton_tol:g}")
     mech = load(args)
     e_m = parse_actuators(mech, args.e)
+    out = out_path(args.out, mech.name)
     n_m, n_q = mech.n_m, mech.n_q
     if args.from_rigid:
         q0 = np.zeros(n_q)
@@ -127,6 +132,7 @@ def run(args):
     if not res.success:
         from ..errors import ConvergenceError
         raise ConvergenceError(f"integration failed at t = {res.t[-1]:.6g} s: {res.message}")
+    require_finite("simulation", q=res.q, q_dot=res.q_dot)
     # output positions along the run, and of the rigid mechanism (eps = 0) for the deflection
     kin, kin_rigid = Kinematics(mech), Kinematics(mech)
     outs = {k: np.empty((len(res.t), mech.dim)) for k in mech.outputs}
@@ -161,11 +167,11 @@ def run(args):
         "wall_time_s": wall,
         "real_time_factor": float(res.t[-1]) / wall if wall > 0 else None,
     }
-    if args.out:
-        np.savez(args.out, t=res.t, q=res.q, q_dot=res.q_dot, q_names=np.array(mech.q_names),
+    if out:
+        np.savez(out, t=res.t, q=res.q, q_dot=res.q_dot, q_names=np.array(mech.q_names),
                  **{f"output_{k}": v for k, v in outs.items()},
                  **{f"deflection_{k}": v for k, v in defl.items()})
-        payload["out"] = args.out
+        payload["out"] = out
     if args.json:
         print_json(payload)
         return 0
@@ -180,7 +186,35 @@ def run(args):
     print(f"  function evaluations: {payload['nfev']}"
           + (f" ({steps} steps, {res.stats['njev']} Jacobians)" if steps is not None else ""))
     print(f"  wall time:           {wall:.3f} s (real-time factor {payload['real_time_factor']:.3g})")
-    if args.out:
-        print(f"  saved: {args.out}")
+    if out:
+        print(f"  saved: {out}")
     return 0
 
+
+
+def out_path(out, model_name):
+    """The file ``--out`` names, checked before anything is computed.
+
+    ``FILE.npz`` (its directory must exist) is written as given; an existing
+    directory DIR gets ``DIR/<model>.npz``; any other name is refused, since
+    NumPy would silently append ``.npz`` to it.
+    """
+    from . import CommandError
+    if out is None:
+        return None
+    if os.path.isdir(out):
+        stem = re.sub(r"[^A-Za-z0-9_.-]", "_", model_name) or "simulation"
+        path = os.path.join(out, stem + ".npz")
+        if os.path.isdir(path):
+            raise CommandError(f"--out: {path!r} (the file for directory {out!r}) is a directory")
+    elif out.lower().endswith(".npz") and not out.endswith(os.sep):
+        path = out
+    else:
+        raise CommandError(f"--out: expected a FILE.npz or an existing directory, got {out!r} "
+                           f"(the result is a NumPy .npz archive)")
+    parent = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(parent):
+        raise CommandError(f"--out: directory {os.path.dirname(path) or '.'!r} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise CommandError(f"--out: directory {os.path.dirname(path) or '.'!r} is not writable")
+    return path

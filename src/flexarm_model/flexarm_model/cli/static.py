@@ -5,7 +5,8 @@ geometry of the model file) unless given with ``--e NAME=VALUE``; Newton on
 the flexible coordinates gives eps (DESIGN.md STATIC), and the actuator
 forces u that hold the configuration (N or N m, dual to e^m, eq. 11-12).
 """
-from .common import add_model_argument, add_json_argument, load, print_json, named, fmt_vec
+from .common import (add_model_argument, add_json_argument, load, print_json, named, fmt_vec,
+                     require_finite)
 
 
 def register(subparsers):
@@ -48,6 +49,7 @@ def run(args):
     mech = load(args)
     e_m = parse_actuators(mech, args.e)
     st = static_equilibrium(mech, e_m=e_m)
+    require_finite("static equilibrium", q=st.q, u=st.u, x=st.x)
     outputs = {k: mech.output_position(st.x, k).tolist() for k in mech.outputs}
     payload = {
         "model": mech.name,

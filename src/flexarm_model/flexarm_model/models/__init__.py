@@ -18,8 +18,8 @@ def builtin_names():
 def builtin_path(name):
     """Path of the YAML file of built-in model ``name``."""
     if name not in builtin_names():
-        raise FileNotFoundError(f"no built-in model {name!r}; built-in models: "
-                                f"{', '.join(builtin_names())}")
+        raise FileNotFoundError(f"no built-in model {name!r}{_did_you_mean(name)}; built-in "
+                                f"models: {', '.join(builtin_names())}")
     return os.path.join(_HERE, name + ".yaml")
 
 
@@ -49,8 +49,19 @@ def load_model(name_or_path):
         return load_file(s)
     if s in builtin_names():
         return load_file(os.path.join(_HERE, s + ".yaml"))
-    raise FileNotFoundError(f"model {s!r} is neither a built-in model "
-                            f"({', '.join(builtin_names())}) nor an existing file")
+    raise FileNotFoundError(f"model {s!r} is neither a built-in model nor an existing file"
+                            f"{_did_you_mean(s)}; built-in models: {', '.join(builtin_names())}")
+
+
+def _did_you_mean(name):
+    """`` (did you mean 'x'?)`` for the closest built-in names (difflib), or ''."""
+    import difflib
+    base = os.path.basename(name)
+    stem = base[:-5] if base.endswith((".yaml", ".yml")) and len(base) > 5 else base
+    close = difflib.get_close_matches(stem, builtin_names(), n=3, cutoff=0.6)
+    if not close:
+        return ""
+    return " (did you mean " + " or ".join(repr(c) for c in close) + "?)"
 
 
 __all__ = ["load_model", "builtin_names", "builtin_path"]
