@@ -381,7 +381,7 @@ class _Builder:
             d = task["initial_disturbance"]
             if isinstance(d, dict):
                 for name, v in d.items():
-                    field = f"initial_disturbance.{_short(name, 30)}"
+                    field = f"initial_disturbance.{name if isinstance(name, str) else _short(name, 30)}"
                     if not isinstance(name, str) or name not in mech.input_names:
                         ent.fail(field, f"expected an actuator name "
                                         f"({', '.join(mech.input_names) or 'none'})")

@@ -71,7 +71,7 @@ def static_equilibrium(mech, e_m=None, eps0=None, tol=1e-10, max_iter=50, dyn=No
     # residual scale: the generalized forces of the initial guess, actuator rows included
     # (if the guess is already balanced on eps, its own residual is round-off and cannot
     # be reduced by a further factor tol)
-    scale = max(float(np.abs(h).max()), 1e-300)
+    scale = max(float(np.abs(h).max(initial=0.0)), 1e-300)
     it = 0
     while n_eps:
         r = h[n_m:]

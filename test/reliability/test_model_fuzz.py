@@ -1,0 +1,185 @@
+"""Fuzz of the model loader: mutated built-in models give the project's own errors only.
+
+Each example takes one built-in model (flexarm_model/models/*.yaml), applies one to
+three mutations (a value replaced by an extreme or non-finite number, a string, a list
+or a mapping; a number scaled by 10^k; a key dropped, renamed or duplicated; a list
+item dropped or duplicated), loads the text and, if it loads, runs the cheap commands
+with bounded work: ``info`` (summary), ``static`` (Newton, at most 50 iterations),
+``modes`` about the static equilibrium (LINEAR and two eigenproblems) and, for a model
+with a task, INVDYN sampled at the coarsest allowed interval (t_acc / 4).
+
+Accepted outcomes: success with finite results, or ModelError, ConvergenceError
+(SingularConfigurationError) or TrajectoryError with a one-line message (a load error
+also names the file). Anything else (TypeError, IndexError, OverflowError,
+LinAlgError, a non-finite result printed as one) fails the test.
+
+Time bound per example, and why it cannot depend on machine speed: the work of an
+example is bounded by the solvers' own iteration caps (KIN 25 Newton iterations and at
+most 400 continuation steps, static 50, INVDYN t_acc / 4 sampling: at most a few dozen
+samples), so the bound is on work; on top of that hypothesis' wall-clock ``deadline``
+is a generous 60 s per example, a "must not hang" bound about 100 times the slowest
+example measured here under load (the numba kernels are compiled or loaded once before
+the first example, outside the deadline).
+
+Examples: ``FLEXARM_FUZZ_EXAMPLES`` (default 60, about 30 s); the default run is
+derandomized (the same examples every time, so a verdict is reproducible); with the
+variable set the examples are drawn at random, e.g.
+``FLEXARM_FUZZ_EXAMPLES=5000 ./scripts/test.sh test/reliability/test_model_fuzz.py``.
+"""
+import copy
+import math
+import os
+import re
+
+import numpy as np
+import pytest
+import yaml
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+from flexarm_model.errors import ConvergenceError, ModelError, TrajectoryError
+from flexarm_model.modelfile import _UniqueKeyLoader, load_string
+from flexarm_model.models import builtin_names, builtin_path
+
+PROJECT_ERRORS = (ModelError, ConvergenceError, TrajectoryError)
+EXAMPLES = int(os.environ.get("FLEXARM_FUZZ_EXAMPLES", "60"))
+RANDOM = "FLEXARM_FUZZ_EXAMPLES" in os.environ
+SOURCE = "fuzzed.yaml"
+
+
+def _parsed(name):
+    with open(builtin_path(name), encoding="utf-8") as fh:
+        return yaml.load(fh.read(), Loader=_UniqueKeyLoader)  # noqa: S506 (safe subclass)
+
+
+MODELS = {name: _parsed(name) for name in builtin_names()}
+
+#: Values that broke the loader or produced garbage once, and their relatives.
+SPECIAL = [1e300, -1e300, 1e-300, -3.4e301, 1.0e200, 1e-11, 1e-6, 1e13, 1e16, 0, 0.0, -0.0,
+           -1, -1.0, 2.0, 3.0, 10 ** 30, 10 ** 400, float("nan"), float("inf"), float("-inf"),
+           True, False, None, "long", "", "1.0", "2", [], {}, [1.0], [[1.0]], {"a": 1.0},
+           "planar_beam", "point", "frame", "input", "flexible", "released", "rigid"]
+
+
+def _paths(node, prefix=()):
+    """Every path (tuple of keys / indices) into a parsed model, the root excluded."""
+    out = []
+    items = node.items() if isinstance(node, dict) else (
+        enumerate(node) if isinstance(node, list) else ())
+    for k, v in items:
+        out.append(prefix + (k,))
+        out.extend(_paths(v, prefix + (k,)))
+    return out
+
+
+def _parent(data, path):
+    for k in path[:-1]:
+        data = data[k]
+    return data
+
+
+values = st.one_of(
+    st.sampled_from(SPECIAL),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.integers(min_value=-10 ** 6, max_value=10 ** 6),
+    st.text(max_size=8),
+    st.lists(st.floats(min_value=-10.0, max_value=10.0), max_size=4),
+)
+
+
+@st.composite
+def mutated_model(draw):
+    name = draw(st.sampled_from(sorted(MODELS)))
+    data = copy.deepcopy(MODELS[name])
+    dup_line = None
+    for _ in range(draw(st.integers(min_value=1, max_value=3))):
+        paths = _paths(data)
+        if not paths:
+            break
+        path = draw(st.sampled_from(paths))
+        parent, key = _parent(data, path), path[-1]
+        old = parent[key]
+        kind = draw(st.sampled_from(("replace", "replace", "scale", "scale", "wrap", "string",
+                                     "drop", "rename", "duplicate_item", "duplicate_key")))
+        if kind == "replace":
+            parent[key] = draw(values)
+        elif kind == "scale":
+            if isinstance(old, (int, float)) and not isinstance(old, bool):
+                k = draw(st.integers(min_value=-320, max_value=320))
+                parent[key] = float(old) * 10.0 ** (k // 2) * 10.0 ** (k - k // 2)  # may be inf
+            else:
+                parent[key] = draw(values)
+        elif kind == "wrap":
+            parent[key] = [old]
+        elif kind == "string":
+            parent[key] = str(old)
+        elif kind == "drop":
+            del parent[key]
+        elif kind == "rename" and isinstance(parent, dict):
+            parent[str(key) + draw(st.sampled_from(("x", "_", "s")))] = parent.pop(key)
+        elif kind == "duplicate_item" and isinstance(parent, list):
+            parent.insert(key, copy.deepcopy(old))
+        elif kind == "duplicate_key":
+            dup_line = draw(st.integers(min_value=0, max_value=10 ** 6))
+    text = yaml.safe_dump(data, sort_keys=False, allow_unicode=True)
+    if dup_line is not None:
+        keyed = [i for i, line in enumerate(text.splitlines()) if re.match(r"\s*[\w.]+:", line)]
+        if keyed:
+            lines = text.splitlines()
+            i = keyed[dup_line % len(keyed)]
+            lines.insert(i + 1, lines[i])
+            text = "\n".join(lines) + "\n"
+    return name, text
+
+
+def _finite(what, **arrays):
+    for k, a in arrays.items():
+        a = np.asarray(a, dtype=float)
+        assert np.all(np.isfinite(a)), f"{what}: {k} is not finite but was returned as a result"
+
+
+def exercise(mech):
+    """The cheap commands, with bounded work (module docstring); results must be finite."""
+    from flexarm_model.invdyn import plan_task
+    from flexarm_model.linear import linearize
+    from flexarm_model.statics import static_equilibrium
+    info = mech.summary()
+    assert math.isfinite(info["total_mass_kg"])
+    st_ = static_equilibrium(mech)
+    _finite("static", q=st_.q, u=st_.u, x=st_.x)
+    if mech.n_q:
+        z = np.zeros(mech.n_q)
+        lm = linearize(mech, st_.q, z, z)
+        fc, _ = lm.constrained_modes()
+        fs, _ = lm.system_modes()
+        _finite("modes", constrained=fc, system=fs)
+    task = mech.task
+    if task and all(k in task for k in ("tip", "A", "B", "duration", "t_acc")):
+        plan = plan_task(mech, dt=float(task["t_acc"]) / 4)
+        _finite("invdyn", u0=plan.u0, e=plan.e)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def warm_kernels():
+    """Compile or load the numba kernels before the first timed example."""
+    from flexarm_model.models import load_model
+    for name in ("pendulum", "paper_manipulator"):
+        exercise(load_model(name))
+
+
+@settings(max_examples=EXAMPLES, deadline=60_000, derandomize=not RANDOM, database=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
+                                 HealthCheck.filter_too_much], print_blob=True)
+@given(mutated_model())
+def test_mutated_builtin_models_give_project_errors_only(model):
+    name, text = model
+    try:
+        mech = load_string(text, source=SOURCE)
+    except ModelError as exc:
+        msg = str(exc)
+        assert "\n" not in msg, f"{name}: multi-line error: {msg!r}"
+        assert msg.startswith(SOURCE + ":"), f"{name}: error does not name the file: {msg!r}"
+        return
+    try:
+        exercise(mech)
+    except PROJECT_ERRORS as exc:
+        assert "\n" not in str(exc), f"{name}: multi-line error: {str(exc)!r}"
