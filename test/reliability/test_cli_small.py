@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from flexarm_model.cli import main
-from flexarm_model.limits import MAX_LINEARIZATIONS
+
+MAX_LINEARIZATIONS = 1000   # flexarm_model.limits.MAX_LINEARIZATIONS (test_controller_cap_is_the_same_limit)
 
 SIM = ["simulate", "double_pendulum", "--drive", "force", "--from-rigid", "--t-end", "0.05",
        "--samples", "5"]
@@ -66,6 +67,8 @@ def test_linearize_points_capped(tmp_path, capsys):
 
 def test_controller_cap_is_the_same_limit():
     from flexarm_control.core import validate_settings
+    from flexarm_model.limits import MAX_LINEARIZATIONS as source
+    assert source == MAX_LINEARIZATIONS
     validate_settings(MAX_LINEARIZATIONS, 0.8)
     with pytest.raises(ValueError, match=rf"\[1, {MAX_LINEARIZATIONS}\]"):
         validate_settings(MAX_LINEARIZATIONS + 1, 0.8)

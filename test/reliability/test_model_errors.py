@@ -13,8 +13,7 @@ import pytest
 from flexarm_model import ModelError
 from flexarm_model.cli import main
 from flexarm_model.errors import ConvergenceError
-from flexarm_model.linear import _check_resolved
-from flexarm_model.modelfile import MAX_FILE_BYTES, load_file, load_string
+from flexarm_model.modelfile import load_file, load_string
 from flexarm_model.models import builtin_path
 
 # The paper arm's forearm E -> T, shortened to 1e-6 m along its own direction.
@@ -125,6 +124,7 @@ def test_invdyn_coarse_dt_says_what_is_wrong(capsys):
 
 def test_model_file_size_is_limited(tmp_path, capsys):
     """A 50 MB file is refused from its size alone, unread (it was parsed for minutes)."""
+    from flexarm_model.modelfile import MAX_FILE_BYTES
     path = tmp_path / "big.yaml"
     with open(path, "wb") as fh:
         fh.truncate(50 * 2 ** 20)   # sparse: the size counts, not the content
@@ -158,6 +158,7 @@ def test_range_edges_load_and_give_finite_results(tmp_path):
 
 def test_round_off_negative_eigenvalue_is_an_error():
     """-8.1e138 Hz next to 1.5e291 Hz (E: 1e300) is round-off, not an unstable mode."""
+    from flexarm_model.linear import _check_resolved
     with pytest.raises(ConvergenceError, match="round-off level"):
         _check_resolved(np.array([-(2 * math.pi * 8.1e138) ** 2, 1.0e290]), "constrained modes")
     with pytest.raises(ConvergenceError, match="not finite"):

@@ -1,9 +1,9 @@
 """Fuzz of the model loader: mutated built-in models give the project's own errors only.
 
 Each example takes one built-in model (flexarm_model/models/*.yaml), applies one to
-three mutations (a value replaced by an extreme or non-finite number, a string, a list
-or a mapping; a number scaled by 10^k; a key dropped, renamed or duplicated; a list
-item dropped or duplicated), loads the text and, if it loads, runs the cheap commands
+three mutations (a number nudged, scaled by 10^k or replaced by an extreme or
+non-finite number; any value replaced by a string, a list or a mapping; a key dropped,
+renamed or duplicated; a list item dropped or duplicated), loads the text and, if it loads, runs the cheap commands
 with bounded work: ``info`` (summary), ``static`` (Newton, at most 50 iterations),
 ``modes`` about the static equilibrium (LINEAR and two eigenproblems) and, for a model
 with a task, INVDYN sampled at the coarsest allowed interval (t_acc / 4).
@@ -91,23 +91,37 @@ def mutated_model(draw):
     name = draw(st.sampled_from(sorted(MODELS)))
     data = copy.deepcopy(MODELS[name])
     dup_line = None
-    for _ in range(draw(st.integers(min_value=1, max_value=3))):
+    rnd = draw(st.randoms(use_true_random=False))
+    for _ in range(draw(st.sampled_from((1, 1, 1, 2, 3)))):
         paths = _paths(data)
+        numeric = [p for p in paths if isinstance(_parent(data, p)[p[-1]], float)]
         if not paths:
             break
-        path = draw(st.sampled_from(paths))
+        # half of the mutations hit a float: those models often still load and drive the
+        # solvers with extreme but accepted values. Paths are drawn uniformly (sampled_from
+        # favours the first ones, 'name' and 'dim').
+        on_number = bool(numeric) and draw(st.booleans())
+        path = rnd.choice(numeric if on_number else paths)
         parent, key = _parent(data, path), path[-1]
         old = parent[key]
-        kind = draw(st.sampled_from(("replace", "replace", "scale", "scale", "wrap", "string",
-                                     "drop", "rename", "duplicate_item", "duplicate_key")))
-        if kind == "replace":
-            parent[key] = draw(values)
+        if on_number:
+            kind = draw(st.sampled_from(("nudge", "scale", "scale", "replace")))
+        else:
+            kind = draw(st.sampled_from(("scale", "replace", "replace", "wrap", "string", "drop",
+                                         "rename", "duplicate_item", "duplicate_key")))
+        if kind == "nudge":
+            parent[key] = old * draw(st.floats(min_value=-3.0, max_value=3.0)) + draw(
+                st.sampled_from((0.0, 1e-3, -0.1, 0.5)))
+        elif kind == "replace":
+            parent[key] = copy.deepcopy(draw(values))  # SPECIAL holds lists
         elif kind == "scale":
             if isinstance(old, (int, float)) and not isinstance(old, bool):
-                k = draw(st.integers(min_value=-320, max_value=320))
+                k = draw(st.one_of(st.integers(min_value=-3, max_value=3),
+                                   st.integers(min_value=-12, max_value=12),
+                                   st.integers(min_value=-320, max_value=320)))
                 parent[key] = float(old) * 10.0 ** (k // 2) * 10.0 ** (k - k // 2)  # may be inf
             else:
-                parent[key] = draw(values)
+                parent[key] = copy.deepcopy(draw(values))  # SPECIAL holds lists
         elif kind == "wrap":
             parent[key] = [old]
         elif kind == "string":

@@ -14,7 +14,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from . import kernels
-from .errors import ModelError
+from .errors import ModelError, fmt_array
 from .kinematics import Kinematics
 from .integrators import STEPPERS
 
@@ -436,6 +436,6 @@ def _massless_message(M, q, names=None):
     k = int(np.argmax(np.abs(V[:, 0])))
     which = names[k] if names is not None else f"q[{k}]"
     return (f"reduced mass matrix is not positive definite at q = "
-            f"{np.array2string(np.asarray(q), precision=6)}: {which!r} carries no mass "
+            f"{fmt_array(q)}: {which!r} carries no mass "
             f"(smallest eigenvalue {lam[0]:.3g}); give the element rotary inertia, a point mass "
             f"or a drive inertia")

@@ -2,7 +2,15 @@
 
 All subclass built-in exceptions so that callers may catch either the
 specific class or the generic one (STYLE.md, python-control habit).
+Their messages are one line: :func:`fmt_array` prints a vector for them.
 """
+import numpy as np
+
+
+def fmt_array(a, precision=6, separator=" "):
+    """A vector for an error message, on one line however long (numpy wraps at 75)."""
+    return np.array2string(np.asarray(a, float), precision=precision, separator=separator,
+                           max_line_width=10 ** 9)
 
 
 class ModelError(ValueError):

@@ -16,7 +16,7 @@ the monitored output y0 is the tip position.
 import numpy as np
 
 from .dynamics import Dynamics
-from .errors import ConvergenceError, ModelError, TrajectoryError
+from .errors import ConvergenceError, ModelError, TrajectoryError, fmt_array
 from .trajectory import StraightLine, TrapezoidalProfile
 
 COND_MAX = 1e6
@@ -555,4 +555,4 @@ def _check_point(mech, p, what):
 
 
 def _fmt(p):
-    return np.array2string(np.asarray(p, float), precision=4, separator=", ")
+    return fmt_array(p, precision=4, separator=", ")

@@ -13,7 +13,7 @@ from scipy.linalg import lu_factor, lu_solve, LinAlgWarning
 import warnings
 
 from . import kernels
-from .errors import ConvergenceError, SingularConfigurationError
+from .errors import ConvergenceError, SingularConfigurationError, fmt_array
 
 TWO_PI = 2.0 * np.pi
 
@@ -146,7 +146,7 @@ class Kinematics:
                 k = idx_sel[int(np.argmax(np.abs(r)))]
                 raise ConvergenceError(
                     f"kinematics did not converge after {it} Newton iterations at q = "
-                    f"{np.array2string(q, precision=6)}; largest residual {res:.3e} in "
+                    f"{fmt_array(q)}; largest residual {res:.3e} in "
                     f"deformation {m.def_name[k]!r}")
             x[idx_c] -= lu_solve(lu, r, check_finite=False)
             it += 1
@@ -192,11 +192,11 @@ class Kinematics:
         jump = float(np.abs(dq).max()) if q.size else 0.0
         if not jump <= self.max_jump:  # also catches nan and inf
             if not np.all(np.isfinite(q)):
-                raise ValueError(f"q is not finite: {np.array2string(q, precision=6)}")
+                raise ValueError(f"q is not finite: {fmt_array(q)}")
             n = int(np.ceil(jump / self.max_jump))
             if n > self.max_continuation:
                 raise ConvergenceError(
-                    f"q = {np.array2string(q, precision=6)} is {jump:.3g} (m or rad) away from the "
+                    f"q = {fmt_array(q)} is {jump:.3g} (m or rad) away from the "
                     f"last solution: more than {self.max_continuation} continuation steps; solve "
                     f"intermediate configurations first")
             if self._DF is None:
@@ -216,13 +216,13 @@ class Kinematics:
             k = m.idx_sel[worst]
             raise ConvergenceError(
                 f"kinematics did not converge after {it} Newton iterations at q = "
-                f"{np.array2string(q, precision=6)}; largest residual {res:.3e} in "
+                f"{fmt_array(q)}; largest residual {res:.3e} in "
                 f"deformation {m.def_name[k]!r}")
         if De is None:
             De = m.deformations(x)[1]
         self._factor(De[np.ix_(m.idx_sel, m.idx_c)], q, x)  # raises with a diagnosis
         raise SingularConfigurationError(
-            f"singular configuration at q = {np.array2string(q, precision=6)}")
+            f"singular configuration at q = {fmt_array(q)}")
 
     def commit(self, x, q, DF, e):
         """Record a converged solution as the next predictor's base."""
@@ -281,7 +281,7 @@ class Kinematics:
         from .wellposed import diagnose
         _, problems = diagnose(self.mech, x)
         raise SingularConfigurationError(
-            f"singular configuration at q = {np.array2string(np.asarray(q), precision=6)}: "
+            f"singular configuration at q = {fmt_array(q)}: "
             + ("; ".join(problems) if problems else "constraint Jacobian is singular"))
 
 

@@ -13,7 +13,7 @@ local error estimate, RMS over the components of err / (atol + rtol |y|), stays 
 import numpy as np
 
 from . import kernels
-from .errors import ConvergenceError
+from .errors import ConvergenceError, fmt_array
 
 #: Jacobian reuse threshold (RADAU5's THET): J is recomputed after an accepted step only
 #: when its Newton contraction exceeded this. A finite-difference Jacobian costs 2 n_q
@@ -219,7 +219,7 @@ def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=
         dyn.rhs(t_stop, y_fail, uu)
         raise ConvergenceError(
             f"compiled Radau: the plant failed (status {pst}) at t = {t_stop:.6g} s near "
-            f"q = {np.array2string(y_fail[:n], precision=6)} even with the smallest step")
+            f"q = {fmt_array(y_fail[:n])} even with the smallest step")
     elif status == kernels.RADAU_STEP_TOO_SMALL:
         message, success = (f"Required step size is less than spacing between numbers "
                             f"(t = {t_stop:.6g} s)."), False

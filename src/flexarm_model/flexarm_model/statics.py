@@ -8,7 +8,7 @@ are then ``u = -h_e``.
 import numpy as np
 
 from .dynamics import Dynamics
-from .errors import ConvergenceError
+from .errors import ConvergenceError, fmt_array
 
 
 class StaticResult:
@@ -67,7 +67,7 @@ def static_equilibrium(mech, e_m=None, eps0=None, tol=1e-10, max_iter=50, dyn=No
         raise _out_of_reach(mech, q[:n_m], exc) from None
     if not np.all(np.isfinite(h)):
         raise ConvergenceError(f"static equilibrium: the generalized forces are not finite "
-                               f"at the start (q = {np.array2string(q, precision=6)})")
+                               f"at the start (q = {fmt_array(q)})")
     # residual scale: the generalized forces of the initial guess, actuator rows included
     # (if the guess is already balanced on eps, its own residual is round-off and cannot
     # be reduced by a further factor tol)
