@@ -37,9 +37,7 @@ def test_simulate_out_existing_directory_writes_inside(tmp_path, capsys):
     assert not (tmp_path / "results.npz").exists()
     with np.load(target) as d:
         assert d["q"].shape == (5, 2) and list(d["q_names"]) == ["theta1", "theta2"]
-
-
-def test_simulate_out_npz_file_as_named(tmp_path, capsys):
+    # a FILE.npz is written as named
     target = tmp_path / "run.npz"
     assert main(SIM + ["--out", str(target)]) == 0
     assert target.is_file() and f"saved: {target}" in capsys.readouterr().out
@@ -82,8 +80,5 @@ def test_mistyped_model_name_did_you_mean(capsys, typed, meant):
     assert f"model {typed!r} is neither a built-in model nor an existing file " \
            f"(did you mean {meant!r}" in line, line
     assert "built-in models: cantilever," in line
-
-
-def test_unrelated_name_has_no_suggestion(capsys):
-    line = error_line(capsys, ["info", "zzzz"])
+    line = error_line(capsys, ["info", "zzzz"])   # nothing close: no suggestion
     assert "did you mean" not in line and "built-in models:" in line

@@ -101,6 +101,7 @@ def test_bad_model_gives_one_line_naming_file_entry_field(tmp_path, capsys, labe
         assert p in line, f"{p!r} not in {line!r}"
 
 
+@pytest.mark.timeout(60)   # "must not hang": it used to simulate for minutes
 def test_short_forearm_is_refused_before_simulating(tmp_path, capsys):
     """The 1e-6 m forearm made `simulate --t-end 0.1` run for minutes; now it never starts."""
     path = edited(tmp_path, "paper_manipulator", PAPER_T,
