@@ -16,20 +16,25 @@ LinAlgError, a non-finite result printed as one) fails the test.
 Time bound per example, and why it cannot depend on machine speed: the work of an
 example is bounded by the solvers' own iteration caps (KIN 25 Newton iterations and at
 most 400 continuation steps, static 50, INVDYN t_acc / 4 sampling: at most a few dozen
-samples), so the bound is on work; on top of that hypothesis' wall-clock ``deadline``
-is a generous 60 s per example, a "must not hang" bound about 100 times the slowest
-example measured here under load (the numba kernels are compiled or loaded once before
-the first example, outside the deadline).
+samples), so the bound is on work. On top of that each example runs under a CPU-time
+limit of EXAMPLE_CPU_S = 30 s (``setitimer(ITIMER_PROF)``: the process's own CPU time,
+so other load on a shared machine does not count), which interrupts an example that
+would hang and fails it with the model. The slowest of 14,000 examples measured took
+under 2 s of CPU. Hypothesis' wall-clock ``deadline`` is off, since wall time on a
+loaded machine says nothing about the code. The numba kernels are compiled or loaded
+once before the first example.
 
-Examples: ``FLEXARM_FUZZ_EXAMPLES`` (default 60, about 30 s); the default run is
+Examples: ``FLEXARM_FUZZ_EXAMPLES`` (default 200, about 10 s); the default run is
 derandomized (the same examples every time, so a verdict is reproducible); with the
 variable set the examples are drawn at random, e.g.
 ``FLEXARM_FUZZ_EXAMPLES=5000 ./scripts/test.sh test/reliability/test_model_fuzz.py``.
 """
+import contextlib
 import copy
 import math
 import os
 import re
+import signal
 
 import numpy as np
 import pytest
@@ -41,9 +46,29 @@ from flexarm_model.modelfile import _UniqueKeyLoader, load_string
 from flexarm_model.models import builtin_names, builtin_path
 
 PROJECT_ERRORS = (ModelError, ConvergenceError, TrajectoryError)
-EXAMPLES = int(os.environ.get("FLEXARM_FUZZ_EXAMPLES", "60"))
+EXAMPLES = int(os.environ.get("FLEXARM_FUZZ_EXAMPLES", "200"))
 RANDOM = "FLEXARM_FUZZ_EXAMPLES" in os.environ
 SOURCE = "fuzzed.yaml"
+#: CPU-time limit of one example (s): a "must not hang" bound (module docstring).
+EXAMPLE_CPU_S = 30.0
+
+
+class ExampleTooLong(Exception):
+    """An example used more than EXAMPLE_CPU_S of CPU time."""
+
+
+@contextlib.contextmanager
+def cpu_time_limit(seconds):
+    """Raise ExampleTooLong in the block once the process has used ``seconds`` of CPU."""
+    def expired(signum, frame):
+        raise ExampleTooLong(f"example used more than {seconds:g} s of CPU time")
+    old = signal.signal(signal.SIGPROF, expired)
+    signal.setitimer(signal.ITIMER_PROF, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_PROF, 0)
+        signal.signal(signal.SIGPROF, old)
 
 
 def _parsed(name):
@@ -180,20 +205,21 @@ def warm_kernels():
         exercise(load_model(name))
 
 
-@settings(max_examples=EXAMPLES, deadline=60_000, derandomize=not RANDOM, database=None,
+@settings(max_examples=EXAMPLES, deadline=None, derandomize=not RANDOM, database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                  HealthCheck.filter_too_much], print_blob=True)
 @given(mutated_model())
 def test_mutated_builtin_models_give_project_errors_only(model):
     name, text = model
-    try:
-        mech = load_string(text, source=SOURCE)
-    except ModelError as exc:
-        msg = str(exc)
-        assert "\n" not in msg, f"{name}: multi-line error: {msg!r}"
-        assert msg.startswith(SOURCE + ":"), f"{name}: error does not name the file: {msg!r}"
-        return
-    try:
-        exercise(mech)
-    except PROJECT_ERRORS as exc:
-        assert "\n" not in str(exc), f"{name}: multi-line error: {str(exc)!r}"
+    with cpu_time_limit(EXAMPLE_CPU_S):
+        try:
+            mech = load_string(text, source=SOURCE)
+        except ModelError as exc:
+            msg = str(exc)
+            assert "\n" not in msg, f"{name}: multi-line error: {msg!r}"
+            assert msg.startswith(SOURCE + ":"), f"{name}: error does not name the file: {msg!r}"
+            return
+        try:
+            exercise(mech)
+        except PROJECT_ERRORS as exc:
+            assert "\n" not in str(exc), f"{name}: multi-line error: {str(exc)!r}"
