@@ -143,12 +143,16 @@ def test_binary_file_is_one_line(tmp_path, capsys):
     assert "not a UTF-8 text file" in line
 
 
-def test_range_edges_load_and_give_finite_results(tmp_path):
-    """The extreme accepted modulus still gives finite, positive constrained modes."""
+def test_modulus_range_edge(tmp_path):
+    """Just above the modulus range is refused; its edge loads and gives finite, positive
+    constrained modes (the range is where the numbers are still resolved)."""
     from flexarm_model.linear import linearize
     from flexarm_model.statics import static_equilibrium
     text = open(builtin_path("paper_manipulator"), encoding="utf-8").read()
     path = tmp_path / "stiff.yaml"
+    path.write_text(text.replace("E: 210.0e9", "E: 1.01e13"))
+    with pytest.raises(ModelError, match=r"'material.E': expected a value in \[1000, 1e\+13\] Pa"):
+        load_file(path)
     path.write_text(text.replace("E: 210.0e9", "E: 1.0e13"))
     mech = load_file(path)
     st = static_equilibrium(mech)
