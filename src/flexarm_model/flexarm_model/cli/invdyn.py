@@ -17,7 +17,8 @@ def register(subparsers):
                               description=__doc__.split("\n\n", 1)[1],
                               formatter_class=__import__("argparse").RawDescriptionHelpFormatter)
     add_model_argument(p)
-    p.add_argument("--dt", type=float, default=0.002, help="sampling interval (s, 0.002)")
+    p.add_argument("--dt", type=float, default=0.002,
+                   help="sampling interval (s, 0.002; at most the task's t_acc / 4)")
     add_json_argument(p)
     p.set_defaults(func=run)
 
