@@ -119,7 +119,7 @@ def test_stroke_out_of_reach_is_named(capsys):
 
 def test_invdyn_coarse_dt_says_what_is_wrong(capsys):
     line = one_line_error(capsys, ["invdyn", "paper_manipulator", "--dt", "100"])
-    assert "sampling interval dt: expected a value in (0, 0.125] s" in line, line
+    assert "sampling interval dt: expected a value in (0, 0.5] s" in line, line
     assert "got 100 s" in line and "singular" not in line, line
 
 

@@ -6,7 +6,7 @@ non-finite number; any value replaced by a string, a list or a mapping; a key dr
 renamed or duplicated; a list item dropped or duplicated), loads the text and, if it loads, runs the cheap commands
 with bounded work: ``info`` (summary), ``static`` (Newton, at most 50 iterations),
 ``modes`` about the static equilibrium (LINEAR and two eigenproblems) and, for a model
-with a task, INVDYN sampled at the coarsest allowed interval (t_acc / 4).
+with a task, INVDYN sampled at a coarse interval (t_acc / 4).
 
 Accepted outcomes: success with finite results, or ModelError, ConvergenceError
 (SingularConfigurationError) or TrajectoryError with a one-line message (a load error
@@ -15,8 +15,8 @@ LinAlgError, a non-finite result printed as one) fails the test.
 
 Time bound per example, and why it cannot depend on machine speed: the work of an
 example is bounded by the solvers' own iteration caps (KIN 25 Newton iterations and at
-most 400 continuation steps, static 50, INVDYN t_acc / 4 sampling: at most a few dozen
-samples), so the bound is on work. On top of that each example runs under a CPU-time
+most 400 continuation steps, static 50, INVDYN t_acc / 4 sampling: a few dozen
+samples for the built-in tasks), so the bound is on work. On top of that each example runs under a CPU-time
 limit of EXAMPLE_CPU_S = 30 s (``setitimer(ITIMER_PROF)``: the process's own CPU time,
 so other load on a shared machine does not count), which interrupts an example that
 would hang and fails it with the model. The slowest of 14,000 examples measured took

@@ -416,6 +416,9 @@ def plan_path(mech, path, duration, dt, tip="tip", e_guess=None, cond_max=COND_M
                                   f"{f.reason}{note}")
     if sing is not None:
         k, why = sing
+        if why.startswith("the actuator coordinates jump"):
+            why += (f"; if the path is regular there, a smaller sampling interval than "
+                    f"dt = {t[1] - t[0]:.4g} s resolves it")
         raise TrajectoryError(f"tip path passes through a singular configuration at t = "
                               f"{t[k]:.4f} s (tip {_fmt(path(t[k])[0])} m): {why}")
     return Plan(mech, t, E, Ed, Edd, U, Y, Yd, tip, evaluator=ev)
@@ -487,10 +490,11 @@ def plan_actuators(mech, e_fun, duration, dt, tip="tip"):
 
 
 TASK_KEYS = ("tip", "A", "B", "duration", "t_acc")
-#: Fewest sampling intervals in the acceleration phase of a task: coarser samples do not
-#: resolve the velocity profile, and the branch check of :func:`plan_path` (actuator
+#: Fewest sampling intervals in the acceleration phase of a task: coarser samples step
+#: over the velocity profile, and the branch check of :func:`plan_path` (actuator
 #: increments against their trapezoidal velocity integral) cannot tell a jump from it.
-MIN_SAMPLES_PER_ACC = 4
+#: (The planner node samples at its output rate, e.g. 100 Hz against t_acc = 30 ms.)
+MIN_SAMPLES_PER_ACC = 1
 
 
 def plan_task(mech, task=None, dt=0.002):
@@ -523,10 +527,9 @@ def plan_task(mech, task=None, dt=0.002):
     dt_max = profile.t_acc / MIN_SAMPLES_PER_ACC
     if not (np.isfinite(dt) and 0 < dt <= dt_max * (1 + 1e-12)):
         raise TrajectoryError(
-            f"sampling interval dt: expected a value in (0, {dt_max:.6g}] s (the acceleration "
-            f"time t_acc = {profile.t_acc:g} s sampled by at least {MIN_SAMPLES_PER_ACC} "
-            f"intervals, so that the inverse kinematics can follow the path sample by "
-            f"sample), got {dt:g} s")
+            f"sampling interval dt: expected a value in (0, {dt_max:.6g}] s (at most the "
+            f"acceleration time t_acc = {profile.t_acc:g} s, so that the inverse kinematics "
+            f"can follow the path sample by sample), got {dt:g} s")
     path = StraightLine(task["A"], task["B"], profile)
     return plan_path(mech, path, profile.duration, dt, tip=task["tip"],
                      e_guess=task.get("e_guess"))

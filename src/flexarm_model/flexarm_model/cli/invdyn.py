@@ -18,7 +18,7 @@ def register(subparsers):
                               formatter_class=__import__("argparse").RawDescriptionHelpFormatter)
     add_model_argument(p)
     p.add_argument("--dt", type=float, default=0.002,
-                   help="sampling interval (s, 0.002; at most the task's t_acc / 4)")
+                   help="sampling interval (s, 0.002; at most the task's t_acc)")
     add_json_argument(p)
     p.set_defaults(func=run)
 
