@@ -35,7 +35,8 @@ def test_unreachable_disturbance_fails_at_once(flexarm_run, tmp_path, compiled_k
     assert time.monotonic() - t0 < 30
     assert rc == 1, p.text()
     line = _one_error_line(p, "flexarm run: error: the simulator could not start: ")
-    assert "singular configuration" in line
+    # the static start names how far the disturbed start assembles (issue 9 item 5)
+    assert "out of reach" in line and "singular" in line
     assert not out.exists() and not list(tmp_path.iterdir())
 
 

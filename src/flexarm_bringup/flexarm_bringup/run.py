@@ -475,7 +475,8 @@ def collect(planner, controller, sim, recorder, iso=None):
     lo = getattr(controller.schedule, "lowest_constrained_hz", None)
     sched = {"n_points": controller.n_points, "beta": controller.beta,
              "lowest_constrained_hz": None if lo is None else [float(v) for v in lo]}
-    sched.update(_stability(controller, sim.core.dt))
+    if sim.core is not None and getattr(controller, "built", None) is not None:
+        sched.update(_stability(controller, sim.core.dt))
     return {"table": planner.table, "sim_summary": sim.summary(),
             "published": _published(planner, controller, sim, iso),
             "recorded": dict(recorder.counts), "schedule": sched,

@@ -61,7 +61,10 @@ class DomainLease:
         self.release()
 
     def __del__(self):
-        self.release()
+        try:
+            self.release()
+        except Exception:  # noqa: BLE001 - at interpreter exit the modules may be gone;
+            pass           # the kernel drops the lock with the process anyway
 
     def __repr__(self):
         return f"DomainLease({self.domain_id}, {'held' if self.held else 'released'})"

@@ -189,7 +189,7 @@ def run(args):
         "real_time_factor": float(res.t[-1]) / wall if wall > 0 else None,
     }
     if out:
-        np.savez(args.out, t=res.t, q=res.q, q_dot=res.q_dot, q_names=np.array(mech.q_names),
+        np.savez(out, t=res.t, q=res.q, q_dot=res.q_dot, q_names=np.array(mech.q_names),
                  **{f"output_{k}": v for k, v in series.items()},
                  **{f"deflection_{k}": v for k, v in defl.items()})
         payload["out"] = out
