@@ -2,9 +2,12 @@
 not per install; no change to the environment; the compile lock and its message."""
 import io
 import os
+import subprocess
+import sys
 import threading
 
 import numba
+import pytest
 
 from flexarm_model import kernels, numba_cache
 
@@ -56,3 +59,44 @@ def test_compile_lock_says_it_compiles_and_serializes(tmp_path, monkeypatch):
 def _second(order):
     with numba_cache.compile_lock(io.StringIO()):
         order.append("second in")
+
+
+_LOAD = """
+import sys
+from numba.core.registry import CPUDispatcher
+from flexarm_model import kernels
+from flexarm_model.warmup import load_kernels
+load_kernels()
+d = [f for f in vars(kernels).values() if isinstance(f, CPUDispatcher)]
+print("misses", sum(sum(f.stats.cache_misses.values()) for f in d),
+      "hits", sum(sum(f.stats.cache_hits.values()) for f in d))
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(1200)
+def test_two_processes_starting_together_compile_once(tmp_path):
+    """Two processes that load the kernels (what every node does first, flexarm_ros.node.
+    run_node) start together on an empty shared cache: exactly one compiles (numba cache
+    misses, and the "compiling" message), the other waits for its lock and loads the
+    cache (hits only). Holds whichever of them starts first or however slow the machine."""
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("NUMBA_CACHE_DIR", "NUMBA_CACHE_LOCATOR_CLASSES")}
+    env["XDG_CACHE_HOME"] = str(tmp_path)
+    procs = [subprocess.Popen([sys.executable, "-c", _LOAD], env=env, text=True,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+             for _ in range(2)]
+    outs = [p.communicate(timeout=1100) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], outs
+    counts = sorted((int(o.split()[1]), int(o.split()[3])) for o, _ in outs)
+    assert counts[0][0] == 0 and counts[0][1] > 0, outs     # one only loaded
+    assert counts[1][0] > 0, outs                           # the other compiled
+    said = [e.count("flexarm: compiling the numba kernels") for _, e in outs]
+    assert sorted(said) == [0, 1], outs
+    assert numba_cache_is_compiled(env)
+
+
+def numba_cache_is_compiled(env):
+    code = "from flexarm_model import numba_cache; print(numba_cache.is_compiled())"
+    return subprocess.run([sys.executable, "-c", code], env=env, text=True,
+                          capture_output=True, timeout=120).stdout.strip() == "True"

@@ -80,8 +80,9 @@ def is_compiled():
 def compile_lock(stream=None):
     """Hold an exclusive lock on the shared cache while the kernels are first loaded.
 
-    A second process waits here and then loads the kernels the first compiled. When the
-    cache is empty, says on ``stream`` (stderr) that it compiles and about how long.
+    A second process waits here (and says so on ``stream``, stderr) and then loads the
+    kernels the first compiled. The holder of the lock says that it compiles, and about how
+    long, when the cache is empty: of processes starting together, only one says it.
     """
     stream = sys.stderr if stream is None else stream
     path = cache_dir()
@@ -95,12 +96,17 @@ def compile_lock(stream=None):
         yield
         return
     with fh:
-        if not is_compiled():
-            print(f"flexarm: compiling the numba kernels once for this version (about 1-3 "
-                  f"minutes; cached in {path}; another flexarm process starting now waits "
-                  f"for it)", file=stream, flush=True)
-        fcntl.flock(fh, fcntl.LOCK_EX)
         try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            print(f"flexarm: waiting for another flexarm process that compiles the numba "
+                  f"kernels (cached in {path})", file=stream, flush=True)
+            fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            if not is_compiled():
+                print(f"flexarm: compiling the numba kernels once for this version (about 1-3 "
+                      f"minutes; cached in {path}; another flexarm process starting now waits "
+                      f"for it)", file=stream, flush=True)
             yield
         finally:
             fcntl.flock(fh, fcntl.LOCK_UN)

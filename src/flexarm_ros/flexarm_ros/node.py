@@ -13,6 +13,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from flexarm_model.threads import single_threaded_blas
+from flexarm_model.warmup import load_kernels
 
 
 #: Shortest interval (s) between two log lines of one message counter (FlexarmNode.count).
@@ -199,6 +200,8 @@ def run_node(make_node, args=None, finished=None):
     the environment variable ``FLEXARM_EXECUTOR`` is ``single``. Either way it
     spins with a 0.1 s timeout (never without one, see :func:`make_executor`).
     BLAS is limited to one thread (:func:`flexarm_model.threads.single_threaded_blas`).
+    The kernels are loaded first (:func:`flexarm_model.warmup.load_kernels`: compiled once
+    per machine, under a lock that nodes starting together share).
     """
     single_threaded_blas()
     rclpy.init(args=args)
@@ -214,6 +217,9 @@ def run_node(make_node, args=None, finished=None):
             print(f"[ERROR] FLEXARM_EXECUTOR: {exc}", file=sys.stderr)
             return 1
         try:
+            # the first start on this machine compiles the kernels (and says so on
+            # stderr); nodes starting together compile once, the others wait and load
+            load_kernels()
             node = make_node()
         except Exception as exc:   # noqa: BLE001 - report any construction failure, then exit 1
             print(f"[ERROR] {exc}", file=sys.stderr)

@@ -1,0 +1,78 @@
+#!/usr/bin/env python3
+"""Cold start of the numba kernels (issue 12), written to bench/out/cold_start.json.
+
+1. ``compile``: a fresh process on an empty shared cache (``XDG_CACHE_HOME`` pointed at a
+   new temporary directory, the user override of flexarm_model.numba_cache) loads the
+   kernels (flexarm_model.warmup.load_kernels, what every node and ``flexarm simulate``
+   do first): the cold compile.
+2. ``second_start``: another fresh process on the same cache, as a second venv or colcon
+   install space of the same version starts (the cache directory is keyed by the source of
+   kernels.py, numba and Python, not by the install): loads the cached kernels and runs
+   ``flexarm simulate pendulum --t-end 1`` end to end.
+
+Wall and CPU time (the child's user + system time, resource.getrusage) of each; repeated
+``--reps`` times with a new cache each (medians). Targets: compile at most 30 s, second
+start under 5 s.
+
+Usage: ``.venv/bin/python bench/bench_cold_start.py [--reps N]``
+"""
+import argparse
+import json
+import os
+import platform
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "bench" / "out"
+LOAD = "from flexarm_model.warmup import load_kernels; load_kernels()"
+RUN = ("import sys; from flexarm_model.cli import main; "
+       "sys.exit(main(['simulate', 'pendulum', '--t-end', '1', '--json']))")
+
+
+def timed(code, env):
+    """(wall s, CPU s) of one ``python -c code`` in ``env``."""
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    w0 = time.perf_counter()
+    p = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - w0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if p.returncode != 0:
+        raise SystemExit(f"bench_cold_start: {code!r} failed: {p.stderr.strip()[-500:]}")
+    cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
+    return wall, cpu
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--reps", type=int, default=1, help="cold compiles to make (each 1-3 min)")
+    args = ap.parse_args()
+    base = {k: v for k, v in os.environ.items()
+            if k not in ("NUMBA_CACHE_DIR", "NUMBA_CACHE_LOCATOR_CLASSES")}
+    runs = []
+    for _ in range(args.reps):
+        with tempfile.TemporaryDirectory(prefix="flexarm-cold-") as cache:
+            env = dict(base, XDG_CACHE_HOME=cache)
+            cw, cc = timed(LOAD, env)
+            sw, sc = timed(RUN, env)
+            runs.append({"compile_wall_s": cw, "compile_cpu_s": cc,
+                         "second_start_wall_s": sw, "second_start_cpu_s": sc})
+            print(json.dumps(runs[-1]), flush=True)
+    med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
+    results = {"machine": platform.node(), "python": platform.python_version(),
+               "load_avg_1min": os.getloadavg()[0], "runs": runs, "median": med,
+               "targets": {"compile_s": 30.0, "second_start_s": 5.0}}
+    OUT.mkdir(parents=True, exist_ok=True)
+    path = OUT / "cold_start.json"
+    path.write_text(json.dumps(results, indent=2))
+    print(json.dumps(results["median"], indent=1))
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
