@@ -73,7 +73,8 @@ def test_spin_up_mesh_convergence_order():
     d = [abs(peaks[2 * n] - peaks[n]) for n in (1, 2, 4)]
     assert d[1] < d[0] / 8 and d[2] < d[1] / 8, peaks
     # ... and the order from the three coarsest meshes is the expected 4 (observed 4.8;
-    # from 2, 4, 8 it is 3.6: the error changes sign between 4 and 8 elements)
+    # from 2, 4, 8 it is 3.6: the change reverses sign between 4 and 8 elements). From
+    # 4, 8, 16 elements it is only 1 (docs/benchmarks.md): not checked here
     assert abs(orders[1] - EXPECTED) < 1.0, orders
     assert orders[2] > EXPECTED - 1.0, orders
     assert abs(peaks[8] - 0.5738) < 1e-3
