@@ -8,7 +8,7 @@
 2. ``second_start``: another fresh process on the same cache, as a second venv or colcon
    install space of the same version starts (the cache directory is keyed by the source of
    kernels.py, numba and Python, not by the install): loads the cached kernels and runs
-   ``flexarm simulate pendulum --t-end 1`` end to end.
+   ``flexarm simulate spin_up_beam --t-end 1`` end to end.
 
 Wall and CPU time (the child's user + system time, resource.getrusage) of each; repeated
 ``--reps`` times with a new cache each (medians). Targets: compile at most 30 s, second
@@ -32,7 +32,7 @@ ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "bench" / "out"
 LOAD = "from flexarm_model.warmup import load_kernels; load_kernels()"
 RUN = ("import sys; from flexarm_model.cli import main; "
-       "sys.exit(main(['simulate', 'pendulum', '--t-end', '1', '--json']))")
+       "sys.exit(main(['simulate', 'spin_up_beam', '--t-end', '1', '--json']))")
 
 
 def timed(code, env):
@@ -59,6 +59,7 @@ def main():
         with tempfile.TemporaryDirectory(prefix="flexarm-cold-") as cache:
             env = dict(base, XDG_CACHE_HOME=cache)
             cw, cc = timed(LOAD, env)
+            print(f"compile: wall {cw:.1f} s, CPU {cc:.1f} s", flush=True)
             sw, sc = timed(RUN, env)
             runs.append({"compile_wall_s": cw, "compile_cpu_s": cc,
                          "second_start_wall_s": sw, "second_start_cpu_s": sc})
