@@ -9,7 +9,7 @@ e2e_util.
 import numpy as np
 import pytest
 
-import paths  # noqa: F401  (sets the loopback DDS environment before any test runs)
+import paths  # sets the loopback DDS environment before any test runs
 
 
 @pytest.fixture
@@ -17,6 +17,21 @@ def rng(request):
     """A generator seeded from the test's node id: reproducible, different per test."""
     seed = sum(ord(c) * (i + 1) for i, c in enumerate(request.node.nodeid)) % (2 ** 32)
     return np.random.default_rng(seed)
+
+
+@pytest.fixture(scope="session")
+def mech():
+    """The small planar test model (test/support/models/flex2.yaml, a 0.1 s task)."""
+    from flexarm_model.models import load_model
+    return load_model(paths.FLEX2)
+
+
+@pytest.fixture(scope="session")
+def table(mech):
+    """The plan table of ``mech``'s task at 500 Hz."""
+    from flexarm_model.plan_table import plan_table
+    from flexarm_model.timebase import period_ns
+    return plan_table(mech, mech.task, period_ns(500.0))
 
 
 @pytest.fixture

@@ -2,21 +2,8 @@
 import numpy as np
 import pytest
 
-from flexarm_model.models import load_model
-from flexarm_model.plan_table import plan_table
-from flexarm_model.timebase import period_ns, to_ns
+from flexarm_model.timebase import to_ns
 
-from paths import FLEX2
-
-
-@pytest.fixture(scope="module")
-def mech():
-    return load_model(FLEX2)
-
-
-@pytest.fixture(scope="module")
-def table(mech):
-    return plan_table(mech, mech.task, period_ns(500.0))
 
 
 def test_pd_law_opposes_the_error_and_the_loop_converges(mech, table):

@@ -3,21 +3,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-from flexarm_model.models import load_model
-from flexarm_model.plan_table import PlanTable, plan_table
+from flexarm_model.plan_table import PlanTable
 from flexarm_model.timebase import period_ns, to_ns, to_s
 
-from paths import FLEX2
-
-
-@pytest.fixture(scope="module")
-def mech():
-    return load_model(FLEX2)
-
-
-@pytest.fixture(scope="module")
-def table(mech):
-    return plan_table(mech, mech.task, period_ns(500.0))
 
 
 def test_ns_round_trip_is_exact():

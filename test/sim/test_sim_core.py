@@ -3,23 +3,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-from flexarm_model.models import load_model
-from flexarm_model.timebase import period_ns
-from flexarm_model.plan_table import plan_table
 from flexarm_model.integrators import jacobian_fd
 from flexarm_sim.core import SimCore, initial_state, stable_substeps, system_frequency_max
 
-from paths import FLEX2
-
-
-@pytest.fixture(scope="module")
-def mech():
-    return load_model(FLEX2)
-
-
-@pytest.fixture(scope="module")
-def table(mech):
-    return plan_table(mech, mech.task, period_ns(500.0))
 
 
 def test_system_frequency_bounds_the_constrained_ones(mech):
