@@ -281,7 +281,7 @@ class Dynamics:
             fun = lambda tt, yy: self.rhs(tt, yy, u(tt, yy))  # noqa: E731
             for k in range(substeps):
                 y = stepper.step(fun, t + k * h, y, h)
-            self._fix_prescribed(t + dt, y)
+            self.fix_prescribed(t + dt, y)
             return y
         uu = None if u is None else np.asarray(u, float)
         if uu is not None and uu.shape != (self.n_m,):
