@@ -40,7 +40,8 @@ are in ``counters`` and in the node's last log line (``message counters:
 Parameters
 ----------
 model (string, read-only): built-in model name or YAML path (the same as the sim's).
-n_points (int, 1..1000): number of linearization points (the paper's 13).
+n_points (int, 1..1000 = flexarm_model.limits.MAX_LINEARIZATIONS): number of linearization
+    points (the paper's 13).
 beta (double, (0, 10]): relative damping of the servo loops (paper 0.7 ... 0.9).
 controller (string): pd (eq. 19-23, sampled), lqr or lqg (:mod:`flexarm_control.designs`),
     or servo (eq. 19-23 in the sim's servo drives). Switching between servo and the others
@@ -68,6 +69,7 @@ from rcl_interfaces.msg import ParameterType
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
+from flexarm_model.limits import MAX_LINEARIZATIONS
 from flexarm_ros import cdr
 from flexarm_ros.joint_states import JointStateReader, delta_u_msg, servo_arrays, servo_msg
 from flexarm_ros.messages import BadMessage, stamp_ns, table_from_trajectory
@@ -94,7 +96,7 @@ class ControllerNode(FlexarmNode):
         super().__init__(node_name, lean=lean, namespace=namespace, **kwargs)
         self.declare_model()
         self.n_points = declare(self, "n_points", 13, "number of linearization points of the "
-                                "gain schedule", low=1, high=1000)
+                                "gain schedule", low=1, high=MAX_LINEARIZATIONS)
         self.beta = declare(self, "beta", 0.8, "relative damping of the servo loops "
                             "(paper 0.7 ... 0.9)", low=1e-6, high=10.0)
         core.validate_settings(self.n_points, self.beta)

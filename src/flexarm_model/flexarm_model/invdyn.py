@@ -16,7 +16,7 @@ the monitored output y0 is the tip position.
 import numpy as np
 
 from .dynamics import Dynamics
-from .errors import ConvergenceError, ModelError, TrajectoryError
+from .errors import ConvergenceError, ModelError, TrajectoryError, fmt_array
 from .trajectory import StraightLine, TrapezoidalProfile
 
 COND_MAX = 1e6
@@ -444,6 +444,9 @@ def plan_path(mech, path, duration, dt, tip="tip", e_guess=None, cond_max=COND_M
                                   f"{f.reason}{note}")
     if sing is not None:
         k, why = sing
+        if why.startswith("the actuator coordinates jump"):
+            why += (f"; if the path is regular there, a smaller sampling interval than "
+                    f"dt = {t[1] - t[0]:.4g} s resolves it")
         raise TrajectoryError(f"tip path passes through a singular configuration at t = "
                               f"{t[k]:.4f} s (tip {_fmt(path(t[k])[0])} m): {why}")
     return Plan(mech, t, E, Ed, Edd, U, Y, Yd, tip, evaluator=ev)
@@ -515,6 +518,11 @@ def plan_actuators(mech, e_fun, duration, dt, tip="tip"):
 
 
 TASK_KEYS = ("tip", "A", "B", "duration", "t_acc")
+#: Fewest sampling intervals in the acceleration phase of a task: coarser samples step
+#: over the velocity profile, and the branch check of :func:`plan_path` (actuator
+#: increments against their trapezoidal velocity integral) cannot tell a jump from it.
+#: (The planner node samples at its output rate, e.g. 100 Hz against t_acc = 30 ms.)
+MIN_SAMPLES_PER_ACC = 1
 
 
 def plan_task(mech, task=None, dt=0.002):
@@ -543,6 +551,13 @@ def plan_task(mech, task=None, dt=0.002):
         raise TrajectoryError(f"task of {mech.name!r} lacks {', '.join(missing)}; "
                               f"needed keys: {', '.join(TASK_KEYS)}")
     profile = TrapezoidalProfile(task["duration"], task["t_acc"])
+    dt = float(dt)
+    dt_max = profile.t_acc / MIN_SAMPLES_PER_ACC
+    if not (np.isfinite(dt) and 0 < dt <= dt_max * (1 + 1e-12)):
+        raise TrajectoryError(
+            f"sampling interval dt: expected a value in (0, {dt_max:.6g}] s (at most the "
+            f"acceleration time t_acc = {profile.t_acc:g} s, so that the inverse kinematics "
+            f"can follow the path sample by sample), got {dt:g} s")
     path = StraightLine(task["A"], task["B"], profile)
     return plan_path(mech, path, profile.duration, dt, tip=task["tip"],
                      e_guess=task.get("e_guess"))
@@ -571,4 +586,4 @@ def _check_point(mech, p, what):
 
 
 def _fmt(p):
-    return np.array2string(np.asarray(p, float), precision=4, separator=", ")
+    return fmt_array(p, precision=4, separator=", ")

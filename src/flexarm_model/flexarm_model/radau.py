@@ -14,7 +14,7 @@ import numpy as np
 
 from . import kernels
 from .dynamics import CompiledPlant
-from .errors import ConvergenceError
+from .errors import ConvergenceError, fmt_array
 from .results import SimulationResult
 
 #: Jacobian reuse threshold (RADAU5's THET): J is recomputed after an accepted step only
@@ -220,7 +220,7 @@ def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=
         dyn.rhs(t_stop, y_fail, uu)
         raise ConvergenceError(
             f"compiled Radau: the plant failed (status {pst}) at t = {t_stop:.6g} s near "
-            f"q = {np.array2string(y_fail[:n], precision=6)} even with the smallest step")
+            f"q = {fmt_array(y_fail[:n])} even with the smallest step")
     elif status == kernels.RADAU_STEP_TOO_SMALL:
         message, success = (f"Required step size is less than spacing between numbers "
                             f"(t = {t_stop:.6g} s)."), False

@@ -8,7 +8,8 @@ actuator coordinates and the nominal tip y0 at the start and the end.
 """
 import numpy as np
 
-from .common import add_model_argument, add_json_argument, load, print_json, fmt_vec, named
+from .common import (add_model_argument, add_json_argument, load, print_json, fmt_vec, named,
+                     require_finite)
 
 
 def register(subparsers):
@@ -16,7 +17,8 @@ def register(subparsers):
                               description=__doc__.split("\n\n", 1)[1],
                               formatter_class=__import__("argparse").RawDescriptionHelpFormatter)
     add_model_argument(p)
-    p.add_argument("--dt", type=float, default=0.002, help="sampling interval (s, 0.002)")
+    p.add_argument("--dt", type=float, default=0.002,
+                   help="sampling interval (s, 0.002; at most the task's t_acc)")
     add_json_argument(p)
     p.set_defaults(func=run)
 
@@ -31,6 +33,7 @@ def run(args):
     if not (np.isfinite(args.dt) and args.dt > 0):
         raise CommandError(f"--dt must be > 0 s, got {args.dt}")
     plan = plan_task(mech, dt=args.dt)
+    require_finite("INVDYN", u0=plan.u0, e=plan.e, y0=plan.y0)
     k = np.argmax(np.abs(plan.u0), axis=0)
     peaks = {n: {"abs_max": float(abs(plan.u0[k[i], i])), "value": float(plan.u0[k[i], i]),
                  "t": float(plan.t[k[i]])} for i, n in enumerate(plan.actuator_names)}

@@ -36,12 +36,14 @@ only: before it, the same integration over the first 1e-6 of the interval runs
 on a separate workspace, which loads (or, on a first run, compiles) the numba
 kernels.
 """
+import os
+import re
 import time
 
 import numpy as np
 
 from .common import (add_model_argument, add_json_argument, load, print_json, fmt_vec, named,
-                     positive as _positive)
+                     positive as _positive, require_finite)
 from .static import add_actuator_argument, parse_actuators
 from ..profiles import KINDS as PROFILE_KINDS
 
@@ -86,7 +88,9 @@ def register(subparsers):
                         f"times the tolerance ({NEWTON_TOL:g})")
     p.add_argument("--samples", type=int, default=201,
                    help="output samples for deflection and --out (default 201)")
-    p.add_argument("--out", metavar="FILE.npz", help="save t, q, q_dot, names and outputs")
+    p.add_argument("--out", metavar="FILE.npz",
+                   help="save t, q, q_dot, names and outputs to FILE.npz (a NumPy archive; an "
+                        "existing directory DIR gets DIR/<model>.npz; any other name is refused)")
     add_json_argument(p)
     p.set_defaults(func=run)
 
@@ -102,6 +106,7 @@ def run(args):
         raise CommandError(f"--newton-tol must be < 1, got {args.newton_tol:g}")
     mech = load(args)
     e_m = parse_actuators(mech, args.e)
+    out = out_path(args.out, mech.name)
     mode, drives = _drives(mech, args)
     for name, d in drives.items():
         if d.mode == "motion" and any(x.partition("=")[0] == name for x in args.e):
@@ -148,6 +153,7 @@ def run(args):
     if not res.success:
         from ..errors import ConvergenceError
         raise ConvergenceError(f"integration failed at t = {res.t[-1]:.6g} s: {res.message}")
+    require_finite("simulation", q=res.q, q_dot=res.q_dot)
     # every output along the run; point outputs also as the distance from the rigid tip
     from ..outputs import time_series, extrema, all_outputs
     specs = all_outputs(mech)
@@ -182,13 +188,13 @@ def run(args):
         "wall_time_s": wall,
         "real_time_factor": float(res.t[-1]) / wall if wall > 0 else None,
     }
-    if args.out:
+    if out:
         np.savez(args.out, t=res.t, q=res.q, q_dot=res.q_dot, q_names=np.array(mech.q_names),
                  **{f"output_{k}": v for k, v in series.items()},
                  **{f"deflection_{k}": v for k, v in defl.items()})
-        payload["out"] = args.out
+        payload["out"] = out
         if series:
-            payload["plot"] = plot_outputs(args.out, res.t, series, specs, mech.name)
+            payload["plot"] = plot_outputs(out, res.t, series, specs, mech.name)
     if args.json:
         print_json(payload)
         return 0
@@ -211,8 +217,8 @@ def run(args):
         peak = ", ".join(f"{e['max_abs']:.6g} at {e['t_max_abs']:.4g} s" for e in ex.values())
         print(f"  output {k} ({o.kind}, {o.unit}): final {fmt_vec(series[k][-1], o.unit)}, "
               f"peak |.| {peak}")
-    if args.out:
-        print(f"  saved: {args.out}" + (f", plot {payload['plot']}" if series else ""))
+    if out:
+        print(f"  saved: {out}" + (f", plot {payload['plot']}" if series else ""))
     return 0
 
 
@@ -256,3 +262,31 @@ def plot_outputs(npz_path, t, series, specs, title):
     fig.savefig(png, dpi=90)
     plt.close(fig)
     return png
+
+
+def out_path(out, model_name):
+    """The file ``--out`` names, checked before anything is computed.
+
+    ``FILE.npz`` (its directory must exist) is written as given; an existing
+    directory DIR gets ``DIR/<model>.npz``; any other name is refused, since
+    NumPy would silently append ``.npz`` to it.
+    """
+    from . import CommandError
+    if out is None:
+        return None
+    if os.path.isdir(out):
+        stem = re.sub(r"[^A-Za-z0-9_.-]", "_", model_name) or "simulation"
+        path = os.path.join(out, stem + ".npz")
+        if os.path.isdir(path):
+            raise CommandError(f"--out: {path!r} (the file for directory {out!r}) is a directory")
+    elif out.lower().endswith(".npz") and not out.endswith(os.sep):
+        path = out
+    else:
+        raise CommandError(f"--out: expected a FILE.npz or an existing directory, got {out!r} "
+                           f"(the result is a NumPy .npz archive)")
+    parent = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(parent):
+        raise CommandError(f"--out: directory {os.path.dirname(path) or '.'!r} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise CommandError(f"--out: directory {os.path.dirname(path) or '.'!r} is not writable")
+    return path
