@@ -10,6 +10,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 CORE_TESTS = ["test/model/test_plan_table.py", "test/sim/test_sim_core.py",
+              "test/sim/test_protocol.py",
               "test/control/test_pd_core.py"]
 
 

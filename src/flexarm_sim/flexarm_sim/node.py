@@ -48,6 +48,7 @@ Service
 
 Modes
 -----
+(the decisions and their counters: :mod:`flexarm_sim.protocol`, ROS-free)
 ``lockstep``: after publishing the measurement at t_k the sim waits for du
 (or the servo command)
 stamped t_k, then integrates to t_{k+1} at once: deterministic, equal bit
@@ -123,12 +124,13 @@ from flexarm_ros.topics import (CLOCK, DELTA_U, JOINT_STATES, NAMESPACE, QOS_LAT
 from flexarm_ros.messages import BadMessage, point_msg, table_from_trajectory, time_msg
 from flexarm_ros.node import FlexarmNode, accept, declare, reject, run_node
 from . import core
+from . import protocol
+from .protocol import MODES
 from flexarm_model.servo import ServoCommand
 from flexarm_ros.joint_states import DeltaUReader, ServoReader, joint_state_msg
 from flexarm_ros.topics import SERVO
 from .markers import MarkerStream
 
-MODES = ("lockstep", "realtime")
 #: Actuator drives: force sources fed u0 + du, or servo drives running eq. 19.
 DRIVES = ("force", "servo")
 #: Longest wait (s) for every known joint_states/delta_u endpoint to match (controller_present).
@@ -260,15 +262,13 @@ class SimNode(FlexarmNode):
         self.stats = {"du_received": 0, "dropped": 0, "stale": 0, "missed": 0, "late": 0,
                       "overruns": 0, "ticks": 0, "trajectories_dropped": 0,
                       "trajectories_ignored": 0, "holds": 0}
-        self._last_du_wall = None      # real time: wall time of the last fresh du
-        self._hold_since = self._last_republish = None
+        #: the stepping decisions and their counters (in self.stats): flexarm_sim.protocol
+        self.protocol = protocol.StepProtocol(
+            self.mode, to_s(self.dt_ns), self.du_timeout_s, self.watchdog_s,
+            held_du=None if self.servo else np.zeros(m.n_m),   # du or ServoCommand
+            what="servo command" if self.servo else "delta_u", stats=self.stats)
         self._published_drops = None
-        self.held_du = None if self.servo else np.zeros(m.n_m)   # du or ServoCommand
-        self.held_stamp = -1
-        self.expect_ns = None
-        self.wait_since = None
         self.wall_start = self.wall_end = None
-        self._last_tick = None
         self._last_status = 0.0
         self._publish_status()
         self.get_logger().info(
@@ -307,9 +307,9 @@ class SimNode(FlexarmNode):
             elif p.name == "feedforward":
                 self.feedforward = bool(p.value)
             elif p.name == "du_timeout_s":
-                self.du_timeout_s = float(p.value)
+                self.du_timeout_s = self.protocol.du_timeout_s = float(p.value)
             elif p.name == "watchdog_s":
-                self.watchdog_s = float(p.value)
+                self.watchdog_s = self.protocol.watchdog_s = float(p.value)
             elif p.name == "autostart":
                 self.autostart = bool(p.value)
         return accept()
@@ -425,8 +425,7 @@ class SimNode(FlexarmNode):
         self._set_state(RUNNING, "running")
         self.wall_start = time.monotonic()
         self._publish_measurement()
-        self.expect_ns = self.core.t_ns
-        self.wait_since = time.monotonic()
+        self.protocol.start(self.core.t_ns, self.core.k, time.monotonic())
         # real time: the wall-clock timer starts once the controller has answered this
         # first measurement (_on_delta_u), or after du_timeout_s without it (_supervise):
         # a step never begins before the loop is closed, whatever DDS's matching order
@@ -437,10 +436,46 @@ class SimNode(FlexarmNode):
         if not self.finished:
             self._fail(reason)
 
-    def _start_timer(self):
-        if self._rt_timer is None and self.state == RUNNING:
-            self._last_tick = self._last_du_wall = time.monotonic()
-            self._rt_timer = self.create_timer(self.core.dt, self._rt_tick)
+    # ------------------------------------------------------------------ protocol
+    @property
+    def expect_ns(self):
+        """The stamp (ns) of the measurement waiting for its du."""
+        return self.protocol.expect_ns
+
+    @property
+    def held_du(self):
+        """The du (or servo command) applied over the next step."""
+        return self.protocol.held_du
+
+    @property
+    def held_stamp(self):
+        """The stamp (ns) of the measurement the held du answered (-1: none yet)."""
+        return self.protocol.held_stamp
+
+    def _act(self, action):
+        """Do what the protocol decided (:mod:`flexarm_sim.protocol`)."""
+        kind = action.kind
+        if kind == protocol.ADVANCE:
+            self._advance()
+        elif kind == protocol.START_TIMER:
+            if action.reason:
+                self.get_logger().warn(action.reason)
+            if self._rt_timer is None and self.state == RUNNING:
+                self._rt_timer = self.create_timer(self.core.dt, self._rt_tick)
+        elif kind == protocol.HOLD:
+            if self._rt_timer is not None:
+                self._rt_timer.cancel()
+            self._set_state(HOLDING, action.reason)
+            self.get_logger().warn(self.reason)
+        elif kind == protocol.RESUME:
+            self._set_state(RUNNING, action.reason)
+            self.get_logger().info(self.reason)
+            if self._rt_timer is not None:
+                self._rt_timer.reset()
+        elif kind == protocol.REPUBLISH:
+            self._publish_measurement()
+        elif kind == protocol.FAIL:
+            self._fail(action.reason)
 
     def _on_delta_u(self, data):
         try:
@@ -451,30 +486,8 @@ class SimNode(FlexarmNode):
                                    f"({self.stats['dropped']} dropped so far)",
                                    throttle_duration_sec=1.0)
             return
-        if self.state == HOLDING and t_ns == self.expect_ns:
-            self._resume()
-        if self.state != RUNNING:
-            return
-        self.stats["du_received"] += 1
-        if self.mode == "lockstep":
-            if t_ns != self.expect_ns:
-                self.stats["stale"] += 1
-                return
-            self.held_du, self.held_stamp = du, t_ns
-            self._advance()
-        else:
-            if t_ns == self.expect_ns:
-                self.held_du, self.held_stamp = du, t_ns
-                self._last_du_wall = time.monotonic()
-                if self._rt_timer is None:
-                    self._start_timer()
-            elif t_ns < self.expect_ns:
-                self.stats["late"] += 1
-                if t_ns > self.held_stamp:
-                    self.held_du, self.held_stamp = du, t_ns
-                    self._last_du_wall = time.monotonic()
-            else:
-                self.stats["stale"] += 1
+        for action in self.protocol.on_du(t_ns, du, time.monotonic()):
+            self._act(action)
 
     # ------------------------------------------------------------------ stepping
     def _advance(self):
@@ -491,14 +504,13 @@ class SimNode(FlexarmNode):
                 sim.advance(u)
         except Exception as exc:  # noqa: BLE001 - numerical failure: report, do not die
             self._fail(f"integration failed at t = {to_s(t_k):.6g} s: {exc}"
-                       + self._miss_note())
+                       + self.protocol.miss_note())
             return
         self._publish_measurement()
         if sim.t_ns >= self.end_ns:
             self._finish()
             return
-        self.expect_ns = sim.t_ns
-        self.wait_since = time.monotonic()
+        self.protocol.advanced(sim.t_ns, sim.k, time.monotonic())
 
     def _advance_servo(self, sim, t_k):
         """The step with the servo drives: the held command (none yet: hold the position)."""
@@ -512,58 +524,9 @@ class SimNode(FlexarmNode):
         sim.advance_servo(cmd, u0a, u0b)
 
     def _rt_tick(self):
-        if self.state != RUNNING:
-            return
-        now = time.monotonic()
-        if self._last_tick is not None and now - self._last_tick > 1.5 * self.core.dt:
-            self.stats["overruns"] += 1
-        self._last_tick = now
-        if self.held_stamp != self.expect_ns:
-            self._take_pending_du()
-            if self.state != RUNNING:
-                return
-        if self.held_stamp != self.expect_ns and now - self._last_du_wall > self.watchdog_s:
-            self._hold(now)
-            return
-        self.stats["ticks"] += 1
-        if self.held_stamp != self.expect_ns:
-            self.stats["missed"] += 1
-        self._advance()
-
-    def _miss_note(self):
-        """Real time with misses: the closed loop ran on du a period old; say how often."""
-        if self.mode != "realtime" or not self.stats["missed"]:
-            return ""
-        s = self.stats
-        return (f"; the closed loop diverged in real time: {s['missed']} of {s['ticks']} steps "
-                f"missed their du ({s['late']} late), each applying a du one period old")
-
-    def _hold(self, now):
-        """Real-time watchdog: freeze the plant at the last step (the safe state) and say so."""
-        self.stats["holds"] += 1
-        self._hold_since = self._last_republish = now
-        if self._rt_timer is not None:
-            self._rt_timer.cancel()
-        last = ("none yet" if self.held_stamp < 0
-                else f"last du stamped t = {to_s(self.held_stamp):.6g} s")
-        self._set_state(HOLDING, (
-            f"real-time watchdog: no fresh delta_u for watchdog_s = {self.watchdog_s:g} s "
-            f"({last}); holding the safe state: plant frozen at t = "
-            f"{to_s(self.core.t_ns):.6g} s, step {self.core.k} (no more steps); a du for "
-            f"that measurement resumes, none within du_timeout_s = {self.du_timeout_s:g} s "
-            f"stops the run"))
-        self.get_logger().warn(self.reason)
-
-    def _resume(self):
-        now = time.monotonic()
-        held = now - self._hold_since
-        self._hold_since = None
-        self._last_du_wall = self._last_tick = now
-        self._set_state(RUNNING, f"running (resumed after holding {held:.3g} s at step "
-                                 f"{self.core.k})")
-        self.get_logger().info(self.reason)
-        if self._rt_timer is not None:
-            self._rt_timer.reset()
+        action = self.protocol.tick(time.monotonic(), self._take_pending_du)
+        if action is not None:
+            self._act(action)
 
     def _take_pending_du(self):
         """Handle the delta_u messages that have reached this node's subscription but whose
@@ -618,30 +581,12 @@ class SimNode(FlexarmNode):
                     self.start()
                 elif self.state != READY:
                     self._set_state(READY, "ready: call ~/start")
-        elif self.state == RUNNING and self.mode == "lockstep":
-            if now - self.wait_since > self.du_timeout_s:
-                what = "servo command" if self.servo else "delta_u"
-                self._fail(f"lock-step: no valid {what} for t = {to_s(self.expect_ns):.6g} s "
-                           f"within du_timeout_s = {self.du_timeout_s:g} s (controller stopped "
-                           f"or not answering); stopped at step {self.core.k}")
-                return
-        elif self.state == RUNNING and self._rt_timer is None:
-            if now - self.wait_since > self.du_timeout_s:
-                self.get_logger().warn(
-                    f"real time: no delta_u for the first measurement within du_timeout_s = "
-                    f"{self.du_timeout_s:g} s; the timer starts without it")
-                self._start_timer()
-        elif self.state == HOLDING:
-            if now - self._hold_since > self.du_timeout_s:
-                self._fail(f"real-time watchdog: no delta_u for {now - self._hold_since:.3g} s "
-                           f"of holding (du_timeout_s = {self.du_timeout_s:g} s; controller "
-                           f"stopped or not answering); stopped at t = "
-                           f"{to_s(self.core.t_ns):.6g} s, step {self.core.k}"
-                           + self._miss_note())
-                return
-            if now - self._last_republish >= self.watchdog_s:
-                self._last_republish = now
-                self._publish_measurement()
+        elif self.state in (RUNNING, HOLDING):
+            action = self.protocol.supervise(now)
+            if action is not None:
+                self._act(action)
+                if action.kind == protocol.FAIL:
+                    return
         if self.state in (RUNNING, HOLDING) and now - self._last_status >= 1.0:
             self._publish_status()
         elif (now - self._last_status >= STATUS_MIN_S
@@ -652,6 +597,7 @@ class SimNode(FlexarmNode):
         return tuple(self.stats[k] for k in _DROP_KEYS)
 
     def _finish(self):
+        self.protocol.end()
         self.wall_end = time.monotonic()
         self._stop_timer()
         s = self.summary()
@@ -667,6 +613,7 @@ class SimNode(FlexarmNode):
         with ``reason``; the counters keep what was done so far."""
         if self.state in ENDED:
             return
+        self.protocol.end()
         self.wall_end = time.monotonic()
         self._stop_timer()
         self._set_state(STOPPED, reason)
@@ -674,6 +621,7 @@ class SimNode(FlexarmNode):
         self.get_logger().warn(f"stopped at step {self.core.k if self.core else 0}: {reason}")
 
     def _fail(self, reason):
+        self.protocol.end()
         self.wall_end = time.monotonic()
         self._stop_timer()
         self._set_state(ERROR, reason)
