@@ -4,6 +4,7 @@ import re
 import numpy as np
 
 from flexarm_control.core import build_schedule
+from flexarm_model.defaults import SETTINGS
 from flexarm_model.export import save_mat
 from flexarm_model.models import load_model
 from flexarm_model.timebase import period_ns
@@ -61,3 +62,30 @@ def test_parameter_table_matches_the_nodes():
         for n in nodes:
             listed[n] |= set(re.findall(r"`(\w+)`", row[1]))
     assert listed == declared
+
+
+def _readme_defaults():
+    """(nodes, parameter) -> the default column of the README's parameter table."""
+    section = README[README.index("### Parameters"):README.index("## Your own arm")]
+    out = {}
+    for nodes, names, default in re.findall(
+            r"^\| ([a-z, ]+) \| ((?:`\w+`(?:, )?)+) \| [^|]* \| ([^|]*) \|", section, re.M):
+        for name in re.findall(r"`(\w+)`", names):
+            out[name] = default.strip().strip("`")
+    return out
+
+
+def test_parameter_table_defaults_are_the_settings_table():
+    """The README's defaults of the loop settings are flexarm_model.defaults' (the one source
+    the nodes declare with)."""
+    listed = _readme_defaults()
+    shown = [s for s in SETTINGS.values() if s.name in listed]
+    assert {s.name for s in shown} >= {"rate_hz", "n_points", "beta", "tail_s", "du_timeout_s",
+                                       "watchdog_s", "integrator", "marker_rate_hz",
+                                       "deflection_scale"}
+    for s in shown:
+        got = listed[s.name]
+        if isinstance(s.default, str):
+            assert got == s.default, s.name
+        else:
+            assert float(got) == s.default, (s.name, got, s.default)

@@ -13,6 +13,7 @@ far). ROS 2 (rclpy) is imported only when the command runs, so the rest of
 """
 import argparse
 
+from flexarm_model import defaults as D
 from flexarm_model.cli.common import nonnegative as _nonnegative, positive as _positive
 
 
@@ -27,18 +28,18 @@ def register(subparsers):
                    help="output directory (default results/<model>-<date-time>)")
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
                    help="lockstep (deterministic, default) or realtime (wall-clock timer)")
-    p.add_argument("--rate", type=_positive, default=500.0, metavar="HZ",
-                   help="control rate (default 500 Hz)")
-    p.add_argument("--tail", type=_nonnegative, default=1.0, metavar="S",
-                   help="settling time simulated after the motion (default 1 s)")
+    p.add_argument("--rate", type=_positive, default=D.RATE_HZ, metavar="HZ",
+                   help=f"control rate (default {D.RATE_HZ:g} Hz)")
+    p.add_argument("--tail", type=_nonnegative, default=D.TAIL_S, metavar="S",
+                   help=f"settling time simulated after the motion (default {D.TAIL_S:g} s)")
     p.add_argument("--duration", type=_positive, metavar="S",
                    help="motion time (default: the model's task)")
     p.add_argument("--t-acc", type=_positive, metavar="S",
                    help="acceleration time (default: the model's task)")
-    p.add_argument("--n-points", type=int, default=13, metavar="N",
-                   help="linearizations of the gain schedule (default 13)")
-    p.add_argument("--beta", type=_positive, default=0.8,
-                   help="relative damping of the servo loops (default 0.8)")
+    p.add_argument("--n-points", type=int, default=D.N_POINTS, metavar="N",
+                   help=f"linearizations of the gain schedule (default {D.N_POINTS})")
+    p.add_argument("--beta", type=_positive, default=D.BETA,
+                   help=f"relative damping of the servo loops (default {D.BETA:g})")
     p.add_argument("--controller", choices=("pd", "lqr", "lqg", "servo"), default="pd",
                    help="pd (the paper's eq. 19-23, sampled, default), lqr or lqg (designed "
                         "from the linear models with the controller node's default weights), "
@@ -56,9 +57,10 @@ def register(subparsers):
                    help="initial actuator disturbance, actuator order (m, rad; default: the "
                         "model's task)")
     p.add_argument("--no-feedforward", action="store_true", help="do not apply u0")
-    p.add_argument("--du-timeout", type=_positive, default=5.0, metavar="S",
-                   help="lock-step: stop with an error when du does not come (default 5 s)")
-    p.add_argument("--integrator", choices=("trbdf2", "rk4"), default="trbdf2",
+    p.add_argument("--du-timeout", type=_positive, default=D.DU_TIMEOUT_S, metavar="S",
+                   help=f"lock-step: stop with an error when du does not come (default "
+                        f"{D.DU_TIMEOUT_S:g} s)")
+    p.add_argument("--integrator", choices=("trbdf2", "rk4"), default=D.INTEGRATOR,
                    help="fixed-step integrator of the plant (default trbdf2, L-stable)")
     p.add_argument("--executor", choices=("single", "events"), default="events",
                    help="rclpy executor: events (rclpy's EventsExecutor, default: several "
@@ -76,15 +78,18 @@ def register(subparsers):
     p.add_argument("--no-markers", action="store_true",
                    help="the sim publishes no visualization markers (the animation is then drawn "
                         "from joint_states)")
-    p.add_argument("--marker-rate", type=_positive, default=30.0, metavar="HZ",
-                   help="marker rate in simulated time, <= --rate (default 30 Hz)")
-    p.add_argument("--deflection-scale", type=_nonnegative, default=1.0, metavar="X",
+    p.add_argument("--marker-rate", type=_positive, default=D.MARKER_RATE_HZ, metavar="HZ",
+                   help=f"marker rate in simulated time, <= --rate (default "
+                        f"{D.MARKER_RATE_HZ:g} Hz)")
+    p.add_argument("--deflection-scale", type=_nonnegative, default=D.DEFLECTION_SCALE,
+                   metavar="X",
                    help="draw the flexible deformations X times exaggerated in the markers and "
                         "the animation (default 1: true size)")
     p.add_argument("--no-animation", action="store_true",
                    help="do not write animation.gif (see 'flexarm animate')")
-    p.add_argument("--start-timeout", type=_positive, default=300.0, metavar="S",
-                   help="longest wait for the nodes to be ready (default 300 s)")
+    p.add_argument("--start-timeout", type=_positive, default=D.START_TIMEOUT_S, metavar="S",
+                   help=f"longest wait for the nodes to be ready (default "
+                        f"{D.START_TIMEOUT_S:g} s)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=run)
 

@@ -11,6 +11,7 @@ only when the command runs.
 """
 import argparse
 
+from flexarm_model import defaults as D
 from flexarm_model.cli.common import nonnegative as _nonnegative, positive as _positive
 from .cli_sweep import _workers as _positive_int
 
@@ -24,10 +25,10 @@ def register(subparsers):
                    help="built-in model name or YAML path (default paper_manipulator)")
     p.add_argument("--out", metavar="DIR",
                    help="output directory (default results/study-<date-time>)")
-    p.add_argument("--rate", type=_positive, default=500.0, metavar="HZ",
-                   help="control rate (default 500 Hz)")
-    p.add_argument("--tail", type=_nonnegative, default=1.0, metavar="S",
-                   help="settling time simulated after the motion (default 1 s)")
+    p.add_argument("--rate", type=_positive, default=D.RATE_HZ, metavar="HZ",
+                   help=f"control rate (default {D.RATE_HZ:g} Hz)")
+    p.add_argument("--tail", type=_nonnegative, default=D.TAIL_S, metavar="S",
+                   help=f"settling time simulated after the motion (default {D.TAIL_S:g} s)")
     p.add_argument("--duration", type=_positive, metavar="S",
                    help="motion time (default: the model's task)")
     p.add_argument("--t-acc", type=_positive, metavar="S",

@@ -18,6 +18,7 @@ The loop ends with the measurement at the first t_k >= ``end_ns``.
 import numpy as np
 
 from flexarm_control.core import PDCore, build_controller, build_schedule
+from flexarm_model.defaults import BETA, INTEGRATOR, N_POINTS, RATE_HZ, TAIL_S
 from flexarm_model.timebase import period_ns, to_ns
 from flexarm_model.plan_table import plan_table
 from flexarm_sim.core import SensorNoise, SimCore, initial_state
@@ -157,9 +158,9 @@ class LoopSetup:
         Its seed (the sim node's ``noise_seed``).
     """
 
-    def __init__(self, mech, task, rate_hz=500.0, tail_s=1.0, disturbance=None, n_points=13,
-                 beta=0.8, force_limit=None, substeps=None, table=None,
-                 integrator="trbdf2", schedule=None, settings=None, sensor_noise_std=None,
+    def __init__(self, mech, task, rate_hz=RATE_HZ, tail_s=TAIL_S, disturbance=None,
+                 n_points=N_POINTS, beta=BETA, force_limit=None, substeps=None, table=None,
+                 integrator=INTEGRATOR, schedule=None, settings=None, sensor_noise_std=None,
                  noise_seed=0):
         self.mech = mech
         self.dt_ns = period_ns(rate_hz)

@@ -41,6 +41,7 @@ from visualization_msgs.msg import MarkerArray
 
 from flexarm_control.designs import DesignError
 from flexarm_control.node import ControllerNode
+from flexarm_model import defaults
 from flexarm_model.errors import ConvergenceError
 from flexarm_planner.node import PlannerNode
 from flexarm_ros import topics
@@ -139,28 +140,28 @@ class RunOptions:
         self.model = "paper_manipulator"
         self.out = None
         self.mode = "lockstep"
-        self.rate_hz = 500.0
-        self.tail_s = 1.0
+        self.rate_hz = defaults.RATE_HZ
+        self.tail_s = defaults.TAIL_S
         self.duration = self.t_acc = self.A = self.B = None
-        self.n_points = 13
-        self.beta = 0.8
+        self.n_points = defaults.N_POINTS
+        self.beta = defaults.BETA
         self.controller = "pd"
         self.force_limit = None
         self.disturbance = None
         self.feedforward = True
-        self.du_timeout_s = 5.0
+        self.du_timeout_s = defaults.DU_TIMEOUT_S
         self.substeps = 0
-        self.integrator = "trbdf2"
+        self.integrator = defaults.INTEGRATOR
         self.sensor_noise_std = None
         self.noise_seed = 0
-        self.start_timeout_s = 300.0
+        self.start_timeout_s = defaults.START_TIMEOUT_S
         self.executor = "events"
         self.lean = True
         self.domain = None
         self.namespace = None
         self.markers = True
-        self.marker_rate_hz = 30.0
-        self.deflection_scale = 1.0
+        self.marker_rate_hz = defaults.MARKER_RATE_HZ
+        self.deflection_scale = defaults.DEFLECTION_SCALE
         self.animation = True
         for k, v in kw.items():
             if not hasattr(self, k):
@@ -788,16 +789,17 @@ def main_from_args(args):
                       controller=getattr(args, "controller", "pd"),
                       disturbance=args.disturbance, feedforward=not args.no_feedforward,
                       du_timeout_s=args.du_timeout, executor=args.executor,
-                      integrator=getattr(args, "integrator", "trbdf2"),
+                      integrator=getattr(args, "integrator", defaults.INTEGRATOR),
                       lean=not getattr(args, "no_lean", False),
                       sensor_noise_std=getattr(args, "sensor_noise", None),
                       noise_seed=getattr(args, "noise_seed", 0),
-                      start_timeout_s=getattr(args, "start_timeout", 300.0),
+                      start_timeout_s=getattr(args, "start_timeout", defaults.START_TIMEOUT_S),
                       domain=getattr(args, "domain", None),
                       namespace=getattr(args, "namespace", None),
                       markers=not getattr(args, "no_markers", False),
-                      marker_rate_hz=getattr(args, "marker_rate", 30.0),
-                      deflection_scale=getattr(args, "deflection_scale", 1.0),
+                      marker_rate_hz=getattr(args, "marker_rate", defaults.MARKER_RATE_HZ),
+                      deflection_scale=getattr(args, "deflection_scale",
+                                               defaults.DEFLECTION_SCALE),
                       animation=not getattr(args, "no_animation", False))
     quiet = getattr(args, "quiet", False)
     with StopSignals() as stop:

@@ -35,6 +35,7 @@ from pathlib import Path
 from flexarm_control.core import PDCore, build_controller, build_schedule
 from flexarm_control.designs import (DEFAULT_POS_NOISE, DEFAULT_RATE_NOISE, DEFAULT_TIP_NOISE,
                                      settings_for)
+from flexarm_model.defaults import BETA, N_POINTS, RATE_HZ, TAIL_S
 from flexarm_model.timebase import period_ns, to_ns
 from flexarm_model.plan_table import plan_table, task_disturbance  # noqa: F401 (re-exported)
 from flexarm_sim.core import SensorNoise, SimCore, initial_state
@@ -49,7 +50,7 @@ class Case:
     """One variant of the task: label, group and the settings that differ from the baseline."""
 
     def __init__(self, key, group, label, plant="flexible", gains="scheduled",
-                 feedforward=True, n_points=13, beta=0.8, controller="pd", noise=None):
+                 feedforward=True, n_points=N_POINTS, beta=BETA, controller="pd", noise=None):
         self.key, self.group, self.label = key, group, label
         self.plant, self.gains, self.feedforward = plant, gains, feedforward
         self.n_points, self.beta, self.controller = n_points, beta, controller
@@ -111,7 +112,7 @@ class Study:
         Metric settings (:func:`~flexarm_bringup.report.run_metrics`).
     """
 
-    def __init__(self, model="paper_manipulator", rate_hz=500.0, tail_s=1.0, task=None,
+    def __init__(self, model="paper_manipulator", rate_hz=RATE_HZ, tail_s=TAIL_S, task=None,
                  band_m=1e-3, window_s=0.5, track_from_s=0.5):
         from flexarm_model.models import load_model
         self.model = model
@@ -262,7 +263,7 @@ def write_study(result, out_dir):
     return pj, pm
 
 
-def study_spec(model, cases=None, rate_hz=500.0, tail_s=1.0, task=None):
+def study_spec(model, cases=None, rate_hz=RATE_HZ, tail_s=TAIL_S, task=None):
     """The study as a sweep spec (:mod:`flexarm_bringup.sweep.spec`): one case per
     distinct setting of ``cases`` (default all; baseline-equal cases share one row).
 

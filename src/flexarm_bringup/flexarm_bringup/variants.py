@@ -10,6 +10,7 @@ import copy
 import numpy as np
 import yaml
 
+from flexarm_model.defaults import BANDWIDTH_RATIO, BETA
 from flexarm_model.linear import linearize_plan
 from flexarm_model.modelfile import build
 from flexarm_model.models import builtin_names, builtin_path
@@ -26,7 +27,7 @@ class FixedGains:
         return self.Kp, self.Kv
 
 
-def fixed_gains_at(mech, table, t=0.0, beta=0.8, bandwidth_ratio=0.5):
+def fixed_gains_at(mech, table, t=0.0, beta=BETA, bandwidth_ratio=BANDWIDTH_RATIO):
     """Eq. 20-23 gains from one linearization at time t of the plan (default: at rest at A)."""
     lm = linearize_plan(mech, table, float(t))
     omega, _, _ = assign_bandwidths(lm, bandwidth_ratio)

@@ -16,11 +16,12 @@ module only evaluates the control law at a time that is passed in.
 import numpy as np
 from scipy.linalg import eigvals, expm
 
+from flexarm_model.defaults import BETA, N_POINTS
 from flexarm_model.schedule import gain_schedule
 from flexarm_model.timebase import to_s
 
 
-def build_schedule(mech, table, n_points=13, beta=0.8):
+def build_schedule(mech, table, n_points=N_POINTS, beta=BETA):
     """The gain schedule of eq. 20-23 along a plan table (LINEAR at ``n_points``).
 
     Parameters
@@ -196,7 +197,7 @@ class Controller:
         return None if self.design is None else self.design.radius
 
 
-def build_controller(mech, table, settings, n_points=13, beta=0.8, schedule=None):
+def build_controller(mech, table, settings, n_points=N_POINTS, beta=BETA, schedule=None):
     """Schedule (LINEAR at ``n_points``) plus the controller ``settings.controller`` on it.
 
     The control period is the plan table's sample interval (the planner samples

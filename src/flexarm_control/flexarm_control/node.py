@@ -69,7 +69,7 @@ from rcl_interfaces.msg import ParameterType
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from flexarm_model.limits import MAX_LINEARIZATIONS
+from flexarm_model import defaults
 from flexarm_ros import cdr
 from flexarm_ros.joint_states import JointStateReader, delta_u_msg, servo_arrays, servo_msg
 from flexarm_ros.messages import BadMessage, stamp_ns, table_from_trajectory
@@ -95,10 +95,10 @@ class ControllerNode(FlexarmNode):
     def __init__(self, node_name="controller", namespace=NAMESPACE, lean=False, **kwargs):
         super().__init__(node_name, lean=lean, namespace=namespace, **kwargs)
         self.declare_model()
-        self.n_points = declare(self, "n_points", 13, "number of linearization points of the "
-                                "gain schedule", low=1, high=MAX_LINEARIZATIONS)
-        self.beta = declare(self, "beta", 0.8, "relative damping of the servo loops "
-                            "(paper 0.7 ... 0.9)", low=1e-6, high=10.0)
+        self.n_points = declare(self, "n_points", description="number of linearization points "
+                                "of the gain schedule", **defaults.declare_args("n_points"))
+        self.beta = declare(self, "beta", description="relative damping of the servo loops "
+                            "(paper 0.7 ... 0.9)", **defaults.declare_args("beta"))
         core.validate_settings(self.n_points, self.beta)
         m = self.mech
         d = designs.settings_for(m, "pd")

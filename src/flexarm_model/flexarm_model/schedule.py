@@ -28,6 +28,7 @@ frequency overall.
 """
 import numpy as np
 
+from .defaults import BANDWIDTH_RATIO, BETA, N_POINTS
 from .errors import ModelError
 from .limits import MAX_LINEARIZATIONS
 from .linear import linearize_plan
@@ -134,7 +135,7 @@ class GainSchedule:
         return self.models[self.index(t)]
 
 
-def assign_bandwidths(model, bandwidth_ratio=0.5, stiffness="total"):
+def assign_bandwidths(model, bandwidth_ratio=BANDWIDTH_RATIO, stiffness="total"):
     """Servo bandwidths omega_i (rad/s) of one model and the mode index behind each.
 
     See the module docstring for the rule.
@@ -163,7 +164,8 @@ def assign_bandwidths(model, bandwidth_ratio=0.5, stiffness="total"):
     return omega, mode, freq
 
 
-def gain_schedule(mech, plan, n_points=13, beta=0.8, bandwidth_ratio=0.5, omega=None,
+def gain_schedule(mech, plan, n_points=N_POINTS, beta=BETA, bandwidth_ratio=BANDWIDTH_RATIO,
+                  omega=None,
                   full=True, stiffness="total"):
     """Linearize along a plan at the midpoint times and design the PD gains (eq. 19-23).
 

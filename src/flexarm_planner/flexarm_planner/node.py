@@ -39,6 +39,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
+from flexarm_model import defaults
 from flexarm_model.plan_table import plan_table
 from flexarm_model.timebase import period_ns
 from flexarm_ros import cdr
@@ -68,8 +69,8 @@ class PlannerNode(FlexarmNode):
                         "acceleration (and deceleration) time, 0 < t_acc <= T/2", "s", True)
         tip = declare(self, "tip", str(task.get("tip", "tip")), "output point that follows "
                       "the line", read_only=True)
-        self.rate_hz = declare(self, "rate_hz", 500.0, "sampling rate of the plan (the control "
-                               "rate)", "Hz", True, low=1.0, high=20000.0)
+        self.rate_hz = declare(self, "rate_hz", description="sampling rate of the plan (the "
+                               "control rate)", read_only=True, **defaults.declare_args("rate_hz"))
         self.frame_id = declare(self, "frame_id", "world", "frame of nominal_tip",
                                 read_only=True)
         for name, v in (("A", A), ("B", B)):

@@ -40,6 +40,8 @@ import struct
 
 import numpy as np
 
+from flexarm_model.defaults import DEFLECTION_SCALE, MARKER_RATE_HZ
+
 #: Topic of the marker arrays (relative to the sim's namespace).
 MARKERS = "markers"
 #: Longest tip path kept (points); older ones are dropped.
@@ -380,9 +382,10 @@ class MarkerStream:
         self.frame_id = frame_id
         self.enabled = declare(node, "publish_markers", True, "publish the deformed arm as "
                                "visualization_msgs/MarkerArray on markers", read_only=True)
-        rate = declare(node, "marker_rate_hz", min(30.0, self.control_rate_hz),
+        rate = declare(node, "marker_rate_hz", min(MARKER_RATE_HZ, self.control_rate_hz),
                        "marker rate in simulated time, 0 < rate <= rate_hz", "Hz")
-        scale = declare(node, "deflection_scale", 1.0, "flexible deformations drawn times this "
+        scale = declare(node, "deflection_scale", DEFLECTION_SCALE, "flexible deformations "
+                        "drawn times this "
                         "(1: true size; >= 0)")
         for reason in (check_marker_rate(rate, self.control_rate_hz),
                        check_deflection_scale(scale)):

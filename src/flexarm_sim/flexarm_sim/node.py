@@ -117,6 +117,7 @@ from trajectory_msgs.msg import JointTrajectory
 from geometry_msgs.msg import PointStamped
 
 from flexarm_ros import cdr
+from flexarm_model import defaults
 from flexarm_model.plan_table import task_disturbance  # noqa: F401  (re-exported)
 from flexarm_model.timebase import period_ns, to_ns, to_s
 from flexarm_ros.topics import (CLOCK, DELTA_U, JOINT_STATES, NAMESPACE, QOS_LATCHED, QOS_STATUS,
@@ -166,11 +167,12 @@ class SimNode(FlexarmNode):
                             "(wall-clock timer)", read_only=True)
         if self.mode not in MODES:
             raise ValueError(f"parameter mode: {self.mode!r} is not one of {', '.join(MODES)}")
-        self.rate_hz = declare(self, "rate_hz", 500.0, "control rate", "Hz", read_only=True,
-                               low=1.0, high=20000.0)
+        self.rate_hz = declare(self, "rate_hz", description="control rate", read_only=True,
+                               **defaults.declare_args("rate_hz"))
         self.dt_ns = period_ns(self.rate_hz)
-        self.tail_ns = to_ns(declare(self, "tail_s", 1.0, "simulated time after the end of "
-                                     "the plan", "s", read_only=True, low=0.0, high=3600.0))
+        self.tail_ns = to_ns(declare(self, "tail_s", description="simulated time after the end "
+                                     "of the plan", read_only=True,
+                                     **defaults.declare_args("tail_s")))
         dist = declare(self, "initial_disturbance", task_disturbance(m).tolist(),
                        "initial actuator-coordinate disturbance de^m added to the plan's start, "
                        "actuator order " + ", ".join(m.input_names), "m or rad",
@@ -183,15 +185,15 @@ class SimNode(FlexarmNode):
         self.force_limit = self._check_limit(lim)
         self.feedforward = declare(self, "feedforward", True,
                                    "apply the planned feed-forward u0 (u = u0 + du)")
-        self.du_timeout_s = declare(self, "du_timeout_s", 5.0, "lock-step: longest wait for du "
-                                    "before stopping with an error; real time: longest "
-                                    "watchdog hold before stopping with an error", "s",
-                                    low=1e-3, high=3600.0)
-        self.watchdog_s = declare(self, "watchdog_s", 0.5, "real time: no fresh du for this "
-                                  "long holds the plant (frozen at the last step)", "s",
-                                  low=1e-3, high=3600.0)
-        self.integrator = declare(self, "integrator", "trbdf2", "fixed-step integrator: "
-                                  "trbdf2 (L-stable implicit) or rk4", read_only=True)
+        self.du_timeout_s = declare(self, "du_timeout_s", description="lock-step: longest wait "
+                                    "for du before stopping with an error; real time: longest "
+                                    "watchdog hold before stopping with an error",
+                                    **defaults.declare_args("du_timeout_s"))
+        self.watchdog_s = declare(self, "watchdog_s", description="real time: no fresh du for "
+                                  "this long holds the plant (frozen at the last step)",
+                                  **defaults.declare_args("watchdog_s"))
+        self.integrator = declare(self, "integrator", defaults.INTEGRATOR, "fixed-step "
+                                  "integrator: trbdf2 (L-stable implicit) or rk4", read_only=True)
         if self.integrator not in core.INTEGRATORS:
             raise ValueError(f"parameter integrator: {self.integrator!r} is not one of "
                              f"{', '.join(core.INTEGRATORS)}")

@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from flexarm_model import defaults
 from flexarm_model.errors import ModelError, TrajectoryError
 from flexarm_model.modelfile import TOP_KEYS, build
 from flexarm_model.models import builtin_names, builtin_path
@@ -101,13 +102,13 @@ def _force_limit(v):
 SETTINGS = {
     "plant": ("flexible", _one_of("flexible", "rigid")),
     "controller.gains": ("scheduled", _one_of("scheduled", "fixed")),
-    "controller.n_points": (13, _integer(1)),
-    "controller.beta": (0.8, _real(0.0, lo_open=True)),
-    "controller.bandwidth_ratio": (0.5, _real(0.0, lo_open=True)),
+    "controller.n_points": (defaults.N_POINTS, _integer(1)),
+    "controller.beta": (defaults.BETA, _real(0.0, lo_open=True)),
+    "controller.bandwidth_ratio": (defaults.BANDWIDTH_RATIO, _real(0.0, lo_open=True)),
     "controller.feedforward": (True, _boolean),
-    "loop.rate_hz": (500.0, _real(0.0, lo_open=True)),
-    "loop.tail_s": (1.0, _real(0.0)),
-    "loop.integrator": ("trbdf2", _one_of("trbdf2", "rk4")),
+    "loop.rate_hz": (defaults.RATE_HZ, _real(0.0, lo_open=True)),
+    "loop.tail_s": (defaults.TAIL_S, _real(0.0)),
+    "loop.integrator": (defaults.INTEGRATOR, _one_of("trbdf2", "rk4")),
     "loop.substeps": (None, lambda v: None if v is None else _integer(1)(v)),
     "loop.force_limit": (None, _force_limit),
     "metrics.band_m": (1e-3, _real(0.0, lo_open=True)),

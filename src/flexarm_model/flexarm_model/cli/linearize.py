@@ -15,6 +15,7 @@ import os
 
 import numpy as np
 
+from ..defaults import BETA, N_POINTS
 from ..limits import MAX_LINEARIZATIONS
 from .common import (add_model_argument, add_json_argument, load, print_json, positive,
                      require_finite)
@@ -27,9 +28,9 @@ def register(subparsers):
     add_model_argument(p)
     p.add_argument("--out", required=True, metavar="FILE.mat", help="output file (.mat or .npz)")
     p.add_argument("--points", type=int, default=None, metavar="N",
-                   help=f"number of linearization points along the task (default 13, at most "
+                   help=f"number of linearization points along the task (default {N_POINTS}, at most "
                         f"{MAX_LINEARIZATIONS})")
-    p.add_argument("--beta", type=positive, default=0.8, help="servo damping ratio (0.8)")
+    p.add_argument("--beta", type=positive, default=BETA, help=f"servo damping ratio ({BETA:g})")
     p.add_argument("--simplified", action="store_true",
                    help="state matrices of eq. 17 (C0, K0N, G0 dropped) instead of eq. 15")
     add_json_argument(p)
@@ -51,7 +52,7 @@ def run(args):
     mech = load(args)
     full = not args.simplified
     if getattr(mech, "task", None):
-        n = args.points or int(mech.task.get("n_linearizations", 13))
+        n = args.points or int(mech.task.get("n_linearizations", N_POINTS))
         obj = gain_schedule(mech, plan_of(mech), n_points=n, beta=args.beta)
         t, f_low = obj.t_points, obj.lowest_constrained_hz
         where = f"task trajectory, {n} points"
