@@ -21,7 +21,6 @@ default, or the SingleThreadedExecutor; no launch files). The run:
 line (``flexarm run``) is :func:`main_from_args`.
 """
 import json
-import math
 import re
 import signal
 import sys
@@ -51,6 +50,7 @@ from flexarm_sim.markers import MARKERS
 from flexarm_sim.node import SimNode
 from .bagio import read_bag
 from .isolation import ForeignWatch, Isolation
+from .outputs import jsonable
 from .outdir import StagedOutput, default_out_dir  # noqa: F401 (default_out_dir re-exported)
 from .recorder import BagRecorder
 from .stop import StopRequest, StopSignals
@@ -390,7 +390,7 @@ def run_task(opts, progress=print, domain_id=None, stop=None):
                                  c["recorded"], c["schedule"], c["out_of_order"], iso))
         if state != "interrupted" and c["gains"] is not None:
             # metrics from the bag read back, linear_models.mat and the plots (report.py)
-            from .report import write_run_outputs
+            from .outputs import write_run_outputs
             try:
                 summary.update(write_run_outputs(
                     stage, bag_path, c["mech"], c["table"], c["gains"], opts.rate_hz,
@@ -412,7 +412,7 @@ def run_task(opts, progress=print, domain_id=None, stop=None):
     def write_summary(final):
         s = _relocate(summary, str(stage), str(final))
         s.update(out_dir=str(final), bag=str(final / "bag"))
-        (stage / "summary.json").write_text(json.dumps(_jsonable(s), indent=2) + "\n")
+        (stage / "summary.json").write_text(json.dumps(jsonable(s), indent=2) + "\n")
         summary.clear()
         summary.update(s)
     out_dir = staged.commit(write_summary)
@@ -623,7 +623,7 @@ def _stability(controller, h):
     if built.radius is not None:
         radius = built.radius
     else:
-        from .report import schedule_loop_radii
+        from .stability import schedule_loop_radii
         radius = schedule_loop_radii(built.schedule, h)
     return {"controller": built.settings.controller, "weights": built.settings.describe(),
             "loop_spectral_radius": [float(r) for r in radius],
@@ -693,18 +693,6 @@ def _relocate(obj, old, new):
     return obj
 
 
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
-
-
 # ---------------------------------------------------------------------- command line
 def format_summary(s):
     """The summary table printed at the end of a run."""
@@ -730,7 +718,7 @@ def format_summary(s):
     if s.get("peak_force"):
         rows.append(("peak actuator forces", ", ".join(f"{k} {v:.4g}"
                                                        for k, v in s["peak_force"].items())))
-    from .report import summary_rows
+    from .outputs import summary_rows
     rows.extend(summary_rows(s))
     num("wall_s", "wall time (loop)", "s")
     num("real_time_factor", "real-time factor")

@@ -43,7 +43,8 @@ from flexarm_sim.core import SensorNoise, SimCore, initial_state
 from .closed_loop import run_closed_loop
 from .variants import (FixedGains, fixed_gains_at, model_data, pure_variant,  # noqa: F401
                        rigid_data, rigid_variant)
-from .report import RunData, jsonable, run_metrics, static_target
+from .metrics import RunData, run_metrics, static_target
+from .outputs import jsonable
 
 
 class Case:

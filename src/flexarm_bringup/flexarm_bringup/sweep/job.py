@@ -100,7 +100,7 @@ class Context:
         return self._schedules[key]
 
     def static_target(self, key, plant, mech, data):
-        from ..report import static_target
+        from ..metrics import static_target
         k = (key, plant)
         if k not in self._y_s:
             self._y_s[k] = static_target(mech, data.t, data.e0)
@@ -152,7 +152,7 @@ def closed_loop_metrics(model_data, settings, source="<model>", steps=None):
     from flexarm_model.timebase import period_ns, to_ns
     from flexarm_sim.core import SimCore, initial_state
     from ..closed_loop import run_closed_loop
-    from ..report import RunData, run_metrics
+    from ..metrics import RunData, run_metrics
     from flexarm_model.plan_table import task_disturbance
     model_ov, _, _ = split_settings(settings)
     ctx = context(model_data, model_ov, source)
