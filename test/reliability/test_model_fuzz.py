@@ -43,7 +43,7 @@ import yaml
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from flexarm_model.errors import ConvergenceError, ModelError, TrajectoryError
-from flexarm_model.modelfile import _UniqueKeyLoader, load_string
+from flexarm_model.modelfile import load_string, parse_file
 from flexarm_model.models import builtin_names, builtin_path
 
 PROJECT_ERRORS = (ModelError, ConvergenceError, TrajectoryError)
@@ -73,8 +73,7 @@ def cpu_time_limit(seconds):
 
 
 def _parsed(name):
-    with open(builtin_path(name), encoding="utf-8") as fh:
-        return yaml.load(fh.read(), Loader=_UniqueKeyLoader)  # noqa: S506 (safe subclass)
+    return parse_file(builtin_path(name))
 
 
 MODELS = {name: _parsed(name) for name in builtin_names()}

@@ -8,11 +8,10 @@
 import copy
 
 import numpy as np
-import yaml
 
 from flexarm_model.defaults import BANDWIDTH_RATIO, BETA
 from flexarm_model.linear import linearize_plan
-from flexarm_model.modelfile import build
+from flexarm_model.modelfile import build, parse_file
 from flexarm_model.models import builtin_names, builtin_path
 from flexarm_model.schedule import assign_bandwidths
 
@@ -38,10 +37,8 @@ def fixed_gains_at(mech, table, t=0.0, beta=BETA, bandwidth_ratio=BANDWIDTH_RATI
 
 def model_data(model):
     """The parsed YAML mapping of a built-in model name or a model file path."""
-    from flexarm_model.modelfile import _UniqueKeyLoader   # YAML 1.2 floats, as the loader
     path = builtin_path(model) if str(model) in builtin_names() else str(model)
-    with open(path, encoding="utf-8") as fh:
-        return yaml.load(fh, Loader=_UniqueKeyLoader), path  # noqa: S506 (safe loader)
+    return parse_file(path), path
 
 
 def rigid_variant(model):

@@ -788,3 +788,51 @@ class _Builder:
             ent.fail(None, f"duplicate output name {name!r}")
         self.mech.output_specs[name] = parse_output(self.mech, name, spec,
                                                     f"{self.source}: {ent.entry}")
+
+
+# ---------------------------------------------------------------------- parsing only
+def parse_file(path, kind="model file"):
+    """The parsed YAML mapping of a file, read as :func:`load_file` reads a model file.
+
+    With the model files' loader (duplicate keys refused, ``2.1e11`` a float as in YAML
+    1.2), UTF-8 and the size limit ``MAX_FILE_BYTES``; nothing is built. Used for the
+    model variants and the sweep specs, which edit the mapping before building.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        YAML file.
+    kind : str
+        What the file is, in messages (``model file``, ``sweep spec``).
+
+    Raises
+    ------
+    FileNotFoundError
+        The file does not exist.
+    ModelError
+        Too large, not UTF-8 or malformed YAML: one line naming the file (and the line
+        and column).
+    """
+    path = os.fspath(path)
+    size = os.path.getsize(path)
+    if size > MAX_FILE_BYTES:
+        raise ModelError(f"{path}: file of {size} bytes is larger than the limit of "
+                         f"{MAX_FILE_BYTES} bytes for a {kind}")
+    with open(path, "rb") as fh:
+        raw = fh.read(MAX_FILE_BYTES + 1)
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ModelError(f"{path}: not a UTF-8 text file (byte {exc.start}: "
+                         f"{exc.reason})") from None
+    try:
+        return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (safe loader subclass)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        what = " ".join(p for p in (exc.context, exc.problem) if p)
+        raise ModelError(f"{path}: {where}malformed YAML: {what}") from None
+    except yaml.YAMLError as exc:
+        raise ModelError(f"{path}: malformed YAML: {exc}") from None
+    except RecursionError:
+        raise ModelError(f"{path}: malformed YAML: nested too deeply") from None

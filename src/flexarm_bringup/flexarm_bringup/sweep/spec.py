@@ -30,11 +30,10 @@ import os
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from flexarm_model import defaults
 from flexarm_model.errors import ModelError, TrajectoryError
-from flexarm_model.modelfile import TOP_KEYS, build
+from flexarm_model.modelfile import TOP_KEYS, build, parse_file
 from flexarm_model.models import builtin_names, builtin_path
 from flexarm_model.overrides import apply_overrides, parse_path
 
@@ -260,15 +259,11 @@ def check_setting(path, value, fail, n_m=None, input_names=()):
 
 
 def _load_yaml(path):
-    from flexarm_model.modelfile import _UniqueKeyLoader   # YAML 1.2 floats, no duplicate keys
+    """The spec file's mapping, read as model files are (YAML 1.2 floats, no duplicate keys)."""
     try:
-        with open(path, encoding="utf-8") as fh:
-            return yaml.load(fh, Loader=_UniqueKeyLoader)  # noqa: S506 (safe loader)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}: " if mark else ""
-        raise SpecError(f"{path}: {where}malformed YAML: "
-                        f"{getattr(exc, 'problem', None) or exc}") from None
+        return parse_file(path, kind="sweep spec")
+    except ModelError as exc:
+        raise SpecError(str(exc)) from None
 
 
 def resolve_model(model, spec_dir):
@@ -347,11 +342,9 @@ class _Checker:
             self.fail("model", f"{model!r} is neither a built-in model "
                                f"({', '.join(builtin_names())}) nor a model file")
         try:
-            with open(model_path, encoding="utf-8") as fh:
-                from flexarm_model.modelfile import _UniqueKeyLoader
-                model_data = yaml.load(fh, Loader=_UniqueKeyLoader)  # noqa: S506
+            model_data = parse_file(model_path)
             mech = build(model_data, model_path)
-        except (ModelError, yaml.YAMLError) as exc:
+        except ModelError as exc:
             self.fail("model", str(exc).replace("\n", " "))
         self.model_path, self.model_data, self.mech = model_path, model_data, mech
         job = d.get("job", "closed_loop")
