@@ -15,6 +15,7 @@ import argparse
 
 from flexarm_model import defaults as D
 from flexarm_model.cli.common import nonnegative as _nonnegative, positive as _positive
+from .cli_options import add_task_arguments
 
 
 def register(subparsers):
@@ -22,20 +23,9 @@ def register(subparsers):
                                           "bag, summary)",
                               description=__doc__.split("\n\n", 1)[1],
                               formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("model", nargs="?", default="paper_manipulator", metavar="MODEL",
-                   help="built-in model name or YAML path (default paper_manipulator)")
-    p.add_argument("--out", metavar="DIR",
-                   help="output directory (default results/<model>-<date-time>)")
+    add_task_arguments(p, "results/<model>-<date-time>")
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
                    help="lockstep (deterministic, default) or realtime (wall-clock timer)")
-    p.add_argument("--rate", type=_positive, default=D.RATE_HZ, metavar="HZ",
-                   help=f"control rate (default {D.RATE_HZ:g} Hz)")
-    p.add_argument("--tail", type=_nonnegative, default=D.TAIL_S, metavar="S",
-                   help=f"settling time simulated after the motion (default {D.TAIL_S:g} s)")
-    p.add_argument("--duration", type=_positive, metavar="S",
-                   help="motion time (default: the model's task)")
-    p.add_argument("--t-acc", type=_positive, metavar="S",
-                   help="acceleration time (default: the model's task)")
     p.add_argument("--n-points", type=int, default=D.N_POINTS, metavar="N",
                    help=f"linearizations of the gain schedule (default {D.N_POINTS})")
     p.add_argument("--beta", type=_positive, default=D.BETA,
@@ -90,7 +80,6 @@ def register(subparsers):
     p.add_argument("--start-timeout", type=_positive, default=D.START_TIMEOUT_S, metavar="S",
                    help=f"longest wait for the nodes to be ready (default "
                         f"{D.START_TIMEOUT_S:g} s)")
-    p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=run)
 
 

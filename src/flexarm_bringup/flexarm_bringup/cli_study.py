@@ -11,8 +11,7 @@ only when the command runs.
 """
 import argparse
 
-from flexarm_model import defaults as D
-from flexarm_model.cli.common import nonnegative as _nonnegative, positive as _positive
+from .cli_options import add_task_arguments
 from .cli_sweep import _workers as _positive_int
 
 
@@ -21,18 +20,7 @@ def register(subparsers):
                                             "loop): study.json, study.md",
                               description=__doc__.split("\n\n", 1)[1],
                               formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("model", nargs="?", default="paper_manipulator", metavar="MODEL",
-                   help="built-in model name or YAML path (default paper_manipulator)")
-    p.add_argument("--out", metavar="DIR",
-                   help="output directory (default results/study-<date-time>)")
-    p.add_argument("--rate", type=_positive, default=D.RATE_HZ, metavar="HZ",
-                   help=f"control rate (default {D.RATE_HZ:g} Hz)")
-    p.add_argument("--tail", type=_nonnegative, default=D.TAIL_S, metavar="S",
-                   help=f"settling time simulated after the motion (default {D.TAIL_S:g} s)")
-    p.add_argument("--duration", type=_positive, metavar="S",
-                   help="motion time (default: the model's task)")
-    p.add_argument("--t-acc", type=_positive, metavar="S",
-                   help="acceleration time (default: the model's task)")
+    add_task_arguments(p, "results/study-<date-time>")
     p.add_argument("--cases", nargs="+", metavar="KEY",
                    help="run only these cases (keys: baseline-equal ones reuse one run), e.g. "
                         "plant_rigid gains_fixed ff_off n1 n5 n25 beta07 beta09")
@@ -41,7 +29,6 @@ def register(subparsers):
                        help="Dask worker processes of the local cluster (default: the cores)")
     where.add_argument("--scheduler", metavar="tcp://HOST:8786",
                        help="run the rows on the Dask cluster of this scheduler")
-    p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=run)
 
 
