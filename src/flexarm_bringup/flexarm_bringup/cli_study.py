@@ -11,7 +11,7 @@ only when the command runs.
 """
 import argparse
 
-from flexarm_model.cli.common import nonnegative as _nonnegative, positive as _positive
+from .cli_options import add_task_arguments
 from .cli_sweep import _workers as _positive_int
 
 
@@ -20,18 +20,7 @@ def register(subparsers):
                                             "loop): study.json, study.md",
                               description=__doc__.split("\n\n", 1)[1],
                               formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("model", nargs="?", default="paper_manipulator", metavar="MODEL",
-                   help="built-in model name or YAML path (default paper_manipulator)")
-    p.add_argument("--out", metavar="DIR",
-                   help="output directory (default results/study-<date-time>)")
-    p.add_argument("--rate", type=_positive, default=500.0, metavar="HZ",
-                   help="control rate (default 500 Hz)")
-    p.add_argument("--tail", type=_nonnegative, default=1.0, metavar="S",
-                   help="settling time simulated after the motion (default 1 s)")
-    p.add_argument("--duration", type=_positive, metavar="S",
-                   help="motion time (default: the model's task)")
-    p.add_argument("--t-acc", type=_positive, metavar="S",
-                   help="acceleration time (default: the model's task)")
+    add_task_arguments(p, "results/study-<date-time>")
     p.add_argument("--cases", nargs="+", metavar="KEY",
                    help="run only these cases (keys: baseline-equal ones reuse one run), e.g. "
                         "plant_rigid gains_fixed ff_off n1 n5 n25 beta07 beta09")
@@ -40,7 +29,6 @@ def register(subparsers):
                        help="Dask worker processes of the local cluster (default: the cores)")
     where.add_argument("--scheduler", metavar="tcp://HOST:8786",
                        help="run the rows on the Dask cluster of this scheduler")
-    p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=run)
 
 

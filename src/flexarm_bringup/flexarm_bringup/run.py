@@ -21,7 +21,6 @@ default, or the SingleThreadedExecutor; no launch files). The run:
 line (``flexarm run``) is :func:`main_from_args`.
 """
 import json
-import math
 import re
 import signal
 import sys
@@ -41,6 +40,7 @@ from visualization_msgs.msg import MarkerArray
 
 from flexarm_control.designs import DesignError
 from flexarm_control.node import ControllerNode
+from flexarm_model import defaults
 from flexarm_model.errors import ConvergenceError
 from flexarm_planner.node import PlannerNode
 from flexarm_ros import topics
@@ -50,6 +50,7 @@ from flexarm_sim.markers import MARKERS
 from flexarm_sim.node import SimNode
 from .bagio import read_bag
 from .isolation import ForeignWatch, Isolation
+from .outputs import jsonable
 from .outdir import StagedOutput, default_out_dir  # noqa: F401 (default_out_dir re-exported)
 from .recorder import BagRecorder
 from .stop import StopRequest, StopSignals
@@ -139,28 +140,28 @@ class RunOptions:
         self.model = "paper_manipulator"
         self.out = None
         self.mode = "lockstep"
-        self.rate_hz = 500.0
-        self.tail_s = 1.0
+        self.rate_hz = defaults.RATE_HZ
+        self.tail_s = defaults.TAIL_S
         self.duration = self.t_acc = self.A = self.B = None
-        self.n_points = 13
-        self.beta = 0.8
+        self.n_points = defaults.N_POINTS
+        self.beta = defaults.BETA
         self.controller = "pd"
         self.force_limit = None
         self.disturbance = None
         self.feedforward = True
-        self.du_timeout_s = 5.0
+        self.du_timeout_s = defaults.DU_TIMEOUT_S
         self.substeps = 0
-        self.integrator = "trbdf2"
+        self.integrator = defaults.INTEGRATOR
         self.sensor_noise_std = None
         self.noise_seed = 0
-        self.start_timeout_s = 300.0
+        self.start_timeout_s = defaults.START_TIMEOUT_S
         self.executor = "events"
         self.lean = True
         self.domain = None
         self.namespace = None
         self.markers = True
-        self.marker_rate_hz = 30.0
-        self.deflection_scale = 1.0
+        self.marker_rate_hz = defaults.MARKER_RATE_HZ
+        self.deflection_scale = defaults.DEFLECTION_SCALE
         self.animation = True
         for k, v in kw.items():
             if not hasattr(self, k):
@@ -389,7 +390,7 @@ def run_task(opts, progress=print, domain_id=None, stop=None):
                                  c["recorded"], c["schedule"], c["out_of_order"], iso))
         if state != "interrupted" and c["gains"] is not None:
             # metrics from the bag read back, linear_models.mat and the plots (report.py)
-            from .report import write_run_outputs
+            from .outputs import write_run_outputs
             try:
                 summary.update(write_run_outputs(
                     stage, bag_path, c["mech"], c["table"], c["gains"], opts.rate_hz,
@@ -411,7 +412,7 @@ def run_task(opts, progress=print, domain_id=None, stop=None):
     def write_summary(final):
         s = _relocate(summary, str(stage), str(final))
         s.update(out_dir=str(final), bag=str(final / "bag"))
-        (stage / "summary.json").write_text(json.dumps(_jsonable(s), indent=2) + "\n")
+        (stage / "summary.json").write_text(json.dumps(jsonable(s), indent=2) + "\n")
         summary.clear()
         summary.update(s)
     out_dir = staged.commit(write_summary)
@@ -623,7 +624,7 @@ def _stability(controller, h):
     if built.radius is not None:
         radius = built.radius
     else:
-        from .report import schedule_loop_radii
+        from .stability import schedule_loop_radii
         radius = schedule_loop_radii(built.schedule, h)
     return {"controller": built.settings.controller, "weights": built.settings.describe(),
             "loop_spectral_radius": [float(r) for r in radius],
@@ -693,18 +694,6 @@ def _relocate(obj, old, new):
     return obj
 
 
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
-
-
 # ---------------------------------------------------------------------- command line
 def format_summary(s):
     """The summary table printed at the end of a run."""
@@ -730,7 +719,7 @@ def format_summary(s):
     if s.get("peak_force"):
         rows.append(("peak actuator forces", ", ".join(f"{k} {v:.4g}"
                                                        for k, v in s["peak_force"].items())))
-    from .report import summary_rows
+    from .outputs import summary_rows
     rows.extend(summary_rows(s))
     num("wall_s", "wall time (loop)", "s")
     num("real_time_factor", "real-time factor")
@@ -789,16 +778,17 @@ def main_from_args(args):
                       controller=getattr(args, "controller", "pd"),
                       disturbance=args.disturbance, feedforward=not args.no_feedforward,
                       du_timeout_s=args.du_timeout, executor=args.executor,
-                      integrator=getattr(args, "integrator", "trbdf2"),
+                      integrator=getattr(args, "integrator", defaults.INTEGRATOR),
                       lean=not getattr(args, "no_lean", False),
                       sensor_noise_std=getattr(args, "sensor_noise", None),
                       noise_seed=getattr(args, "noise_seed", 0),
-                      start_timeout_s=getattr(args, "start_timeout", 300.0),
+                      start_timeout_s=getattr(args, "start_timeout", defaults.START_TIMEOUT_S),
                       domain=getattr(args, "domain", None),
                       namespace=getattr(args, "namespace", None),
                       markers=not getattr(args, "no_markers", False),
-                      marker_rate_hz=getattr(args, "marker_rate", 30.0),
-                      deflection_scale=getattr(args, "deflection_scale", 1.0),
+                      marker_rate_hz=getattr(args, "marker_rate", defaults.MARKER_RATE_HZ),
+                      deflection_scale=getattr(args, "deflection_scale",
+                                               defaults.DEFLECTION_SCALE),
                       animation=not getattr(args, "no_animation", False))
     quiet = getattr(args, "quiet", False)
     with StopSignals() as stop:

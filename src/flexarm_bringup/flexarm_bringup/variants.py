@@ -8,10 +8,10 @@
 import copy
 
 import numpy as np
-import yaml
 
+from flexarm_model.defaults import BANDWIDTH_RATIO, BETA
 from flexarm_model.linear import linearize_plan
-from flexarm_model.modelfile import build
+from flexarm_model.modelfile import build, parse_file
 from flexarm_model.models import builtin_names, builtin_path
 from flexarm_model.schedule import assign_bandwidths
 
@@ -26,7 +26,7 @@ class FixedGains:
         return self.Kp, self.Kv
 
 
-def fixed_gains_at(mech, table, t=0.0, beta=0.8, bandwidth_ratio=0.5):
+def fixed_gains_at(mech, table, t=0.0, beta=BETA, bandwidth_ratio=BANDWIDTH_RATIO):
     """Eq. 20-23 gains from one linearization at time t of the plan (default: at rest at A)."""
     lm = linearize_plan(mech, table, float(t))
     omega, _, _ = assign_bandwidths(lm, bandwidth_ratio)
@@ -37,10 +37,8 @@ def fixed_gains_at(mech, table, t=0.0, beta=0.8, bandwidth_ratio=0.5):
 
 def model_data(model):
     """The parsed YAML mapping of a built-in model name or a model file path."""
-    from flexarm_model.modelfile import _UniqueKeyLoader   # YAML 1.2 floats, as the loader
     path = builtin_path(model) if str(model) in builtin_names() else str(model)
-    with open(path, encoding="utf-8") as fh:
-        return yaml.load(fh, Loader=_UniqueKeyLoader), path  # noqa: S506 (safe loader)
+    return parse_file(path), path
 
 
 def rigid_variant(model):

@@ -30,10 +30,10 @@ import os
 from pathlib import Path
 
 import numpy as np
-import yaml
 
+from flexarm_model import defaults
 from flexarm_model.errors import ModelError, TrajectoryError
-from flexarm_model.modelfile import TOP_KEYS, build
+from flexarm_model.modelfile import TOP_KEYS, build, parse_file
 from flexarm_model.models import builtin_names, builtin_path
 from flexarm_model.overrides import apply_overrides, parse_path
 
@@ -101,13 +101,13 @@ def _force_limit(v):
 SETTINGS = {
     "plant": ("flexible", _one_of("flexible", "rigid")),
     "controller.gains": ("scheduled", _one_of("scheduled", "fixed")),
-    "controller.n_points": (13, _integer(1)),
-    "controller.beta": (0.8, _real(0.0, lo_open=True)),
-    "controller.bandwidth_ratio": (0.5, _real(0.0, lo_open=True)),
+    "controller.n_points": (defaults.N_POINTS, _integer(1)),
+    "controller.beta": (defaults.BETA, _real(0.0, lo_open=True)),
+    "controller.bandwidth_ratio": (defaults.BANDWIDTH_RATIO, _real(0.0, lo_open=True)),
     "controller.feedforward": (True, _boolean),
-    "loop.rate_hz": (500.0, _real(0.0, lo_open=True)),
-    "loop.tail_s": (1.0, _real(0.0)),
-    "loop.integrator": ("trbdf2", _one_of("trbdf2", "rk4")),
+    "loop.rate_hz": (defaults.RATE_HZ, _real(0.0, lo_open=True)),
+    "loop.tail_s": (defaults.TAIL_S, _real(0.0)),
+    "loop.integrator": (defaults.INTEGRATOR, _one_of("trbdf2", "rk4")),
     "loop.substeps": (None, lambda v: None if v is None else _integer(1)(v)),
     "loop.force_limit": (None, _force_limit),
     "metrics.band_m": (1e-3, _real(0.0, lo_open=True)),
@@ -259,15 +259,11 @@ def check_setting(path, value, fail, n_m=None, input_names=()):
 
 
 def _load_yaml(path):
-    from flexarm_model.modelfile import _UniqueKeyLoader   # YAML 1.2 floats, no duplicate keys
+    """The spec file's mapping, read as model files are (YAML 1.2 floats, no duplicate keys)."""
     try:
-        with open(path, encoding="utf-8") as fh:
-            return yaml.load(fh, Loader=_UniqueKeyLoader)  # noqa: S506 (safe loader)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}: " if mark else ""
-        raise SpecError(f"{path}: {where}malformed YAML: "
-                        f"{getattr(exc, 'problem', None) or exc}") from None
+        return parse_file(path, kind="sweep spec")
+    except ModelError as exc:
+        raise SpecError(str(exc)) from None
 
 
 def resolve_model(model, spec_dir):
@@ -346,11 +342,9 @@ class _Checker:
             self.fail("model", f"{model!r} is neither a built-in model "
                                f"({', '.join(builtin_names())}) nor a model file")
         try:
-            with open(model_path, encoding="utf-8") as fh:
-                from flexarm_model.modelfile import _UniqueKeyLoader
-                model_data = yaml.load(fh, Loader=_UniqueKeyLoader)  # noqa: S506
+            model_data = parse_file(model_path)
             mech = build(model_data, model_path)
-        except (ModelError, yaml.YAMLError) as exc:
+        except ModelError as exc:
             self.fail("model", str(exc).replace("\n", " "))
         self.model_path, self.model_data, self.mech = model_path, model_data, mech
         job = d.get("job", "closed_loop")
