@@ -9,6 +9,8 @@ import pytest
 
 pytest.importorskip("rclpy")
 
+from std_srvs.srv import Trigger  # noqa: E402
+
 from nodes_util import START_S, NodeProcs, Session, SimStatus  # noqa: E402
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -16,9 +18,26 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 def test_late_joiner_gets_the_final_state(tmp_path):
     s = Session()
-    procs = NodeProcs(s, tmp_path, params={"sim": {"tail_s": 0.1}})
+    # the sim waits for ~/start, so that the early observer is matched to sim_status before
+    # the run begins (discovery between processes can take seconds on a loaded machine)
+    procs = NodeProcs(s, tmp_path, params={"sim": {"tail_s": 0.1, "autostart": False}})
     try:
-        early = SimStatus(s.probe("early"))
+        early_probe = s.probe("early")
+        early = SimStatus(early_probe)
+        client = early_probe.create_client(Trigger, "/flexarm/sim/start")
+        s.spin_until(lambda: client.service_is_ready()
+                     and early_probe.count("/flexarm/sim_status") >= 1, START_S,
+                     "the sim's start service and its first status")
+        fut = [None]
+
+        def started():
+            if fut[0] is None:
+                fut[0] = client.call_async(Trigger.Request())
+            if fut[0].done() and not fut[0].result().success:
+                fut[0] = None          # the plan or the controller is not there yet: again
+                return False
+            return fut[0].done()
+        s.spin_until(started, START_S, "the sim accepted ~/start")
         s.spin_until(lambda: early.state() in ("done", "error"), START_S, "end of the run")
         assert early.state() == "done", early.last()
         assert procs.alive("sim")                       # exit_when_done is false: it stays up
