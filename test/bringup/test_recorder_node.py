@@ -67,8 +67,10 @@ def test_recorder_node_records_separately_started_nodes(tmp_path):
             "sim": [str(BIN / "sim_node")] + common + [
                 "-p", f"tail_s:={TAIL}", "-p", "autostart:=false", "-p", "exit_when_done:=true"]}
     rec_log = tmp_path / "recorder.log"
+    logs = {k: tmp_path / f"{k}.log" for k in cmds}      # files, not pipes: a full pipe blocks
+    logs["recorder"] = rec_log
     procs = {k: subprocess.Popen(c, env=env, cwd=REPO, text=True, stderr=subprocess.STDOUT,
-                                 stdout=open(rec_log, "w") if k == "recorder" else subprocess.PIPE)
+                                 stdout=open(logs[k], "w"))
              for k, c in cmds.items()}
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
@@ -104,6 +106,14 @@ def test_recorder_node_records_separately_started_nodes(tmp_path):
         _wait(lambda: "topics matched to every publisher" in rec_log.read_text(), 60,
               "the recorder matched to every publisher", spin)
         # the sim's endpoints matched to the recorder and the probe before it starts
+        # the planner's /clock and the controller's joint_states subscriptions are in the
+        # graph too: the planner answers each tick, and a tick it does not get is a
+        # set-point that nobody publishes (discovery between processes takes time)
+        def node_subscribed(topic, node):
+            return any(i.node_name == node for i in probe.get_subscriptions_info_by_topic(topic))
+        _wait(lambda: node_subscribed("/clock", "planner")
+              and node_subscribed("/flexarm/joint_states", "controller"), 60,
+              "the planner and the controller subscribed", spin)
         _wait(lambda: probe.count_publishers("/flexarm/markers") == 1
               and all(s.get_publisher_count() >= 1 for s in probe.subscriptions
                       if s.topic_name != "/flexarm/sim_status"), 30, "probe matched", spin)
@@ -119,12 +129,15 @@ def test_recorder_node_records_separately_started_nodes(tmp_path):
             return fut.done()
         _wait(started, 60, "the sim accepted ~/start", spin)
         _wait(lambda: procs["sim"].poll() is not None, 120, "the sim process to end", spin)
-        assert procs["sim"].returncode == 0, procs["sim"].stdout.read()
+        assert procs["sim"].returncode == 0, logs["sim"].read_text()[-3000:]
         n = counts["joint_states"]
         assert n > 10
         # the planner and controller answer the last measurement too
-        _wait(lambda: counts["delta_u"] >= n and counts["setpoint"] >= n, 30,
-              "the last answers", spin)
+        try:
+            _wait(lambda: counts["delta_u"] >= n and counts["setpoint"] >= n, 30,
+                  "the last answers", spin)
+        except AssertionError as exc:
+            raise AssertionError(f"{exc}: joint_states {n}, the probe's counts {counts}") from None
         procs["recorder"].send_signal(signal.SIGTERM)
         procs["recorder"].wait(timeout=30)
         out = rec_log.read_text()
