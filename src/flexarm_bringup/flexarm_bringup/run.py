@@ -241,6 +241,19 @@ class RunFailed(RuntimeError):
     time. Nothing is left in the output directory."""
 
 
+def _os_message(exc):
+    """One line for an OSError of a model file (as the other commands word it)."""
+    if isinstance(exc, FileNotFoundError) and exc.filename and not exc.args[1:]:
+        return f"no such file: {exc.filename}"
+    if exc.filename:
+        return f"{exc.strerror or exc}: {exc.filename}"
+    return str(exc)
+
+
+class _StoppedBeforeStart(Exception):
+    """A stop request while the nodes were built: the run ends with nothing written."""
+
+
 #: Exceptions of a node's constructor that mean "bad settings" (one line, nothing written).
 _REFUSALS = (ValueError, ConvergenceError, ParameterException)
 
@@ -303,6 +316,15 @@ def run_task(opts, progress=print, domain_id=None, stop=None):
         executor = make_executor(opts.executor, ctx)
         lean = bool(opts.lean)
         say(f"planning the task of {opts.model!r} ...")
+        # the recorder first, in the staging directory: the nodes publish their first
+        # status while they are built, and sim_status keeps only its newest sample for
+        # late joiners. A refused run discards the staging directory: nothing is left.
+        bag_path = staged.open() / "bag"
+        recorder = BagRecorder(str(bag_path), topic_list(iso.namespace, iso.clock,
+                                                         markers=bool(opts.markers),
+                                                         servo=opts.controller == "servo"),
+                               context=ctx, lean=lean)
+        nodes.append(recorder)
         try:
             planner = PlannerNode(parameter_overrides=p_over, lean=lean, **node_kw)
             nodes.append(planner)
@@ -312,16 +334,10 @@ def run_task(opts, progress=print, domain_id=None, stop=None):
             nodes.append(sim)
         except _REFUSALS as exc:
             raise RunRefused(str(exc)) from None
+        except OSError as exc:   # a model file that does not exist or cannot be read
+            raise RunRefused(_os_message(exc)) from None
         if stop.requested:
-            state, reason = "interrupted", stop.reason + " before anything was written"
-            return RunResult({"model": str(opts.model), "state": state, "reason": reason},
-                             None, None, stop.exit_code)
-        bag_path = staged.open() / "bag"
-        recorder = BagRecorder(str(bag_path), topic_list(iso.namespace, iso.clock,
-                                                         markers=bool(opts.markers),
-                                                         servo=opts.controller == "servo"),
-                               context=ctx, lean=lean)
-        nodes.append(recorder)
+            raise _StoppedBeforeStart()
         watch = watch_foreign(recorder, sim, iso)
         for n in (recorder, planner, controller, sim):
             executor.add_node(n)
@@ -352,8 +368,10 @@ def run_task(opts, progress=print, domain_id=None, stop=None):
         watch.check_counts(collected["published"], collected["recorded"])
         if watch.reason() and state == "done":
             state, reason = "error", watch.reason()
-    except (RunFailed, DesignError) as exc:
+    except (RunFailed, DesignError, RunRefused) as exc:
         failed = exc
+    except _StoppedBeforeStart:
+        failed = _StoppedBeforeStart()
     except (KeyboardInterrupt, ExternalShutdownException):
         # without StopSignals (run_task called from Python): Ctrl-C lands anywhere
         stop.request(signal.SIGINT)
@@ -371,6 +389,10 @@ def run_task(opts, progress=print, domain_id=None, stop=None):
         iso.release()
     if failed is not None:
         staged.discard()
+        if isinstance(failed, _StoppedBeforeStart):
+            return RunResult({"model": str(opts.model), "state": "interrupted",
+                              "reason": stop.reason + " before anything was written"},
+                             None, None, stop.exit_code)
         raise failed
     summary = {"model": str(opts.model), "mode": opts.mode, "rate_hz": opts.rate_hz,
                "executor": opts.executor, "lean": bool(opts.lean),
