@@ -110,18 +110,7 @@ def load_file(path):
         the file, the entry and the field).
     """
     path = os.fspath(path)
-    size = os.path.getsize(path)
-    if size > MAX_FILE_BYTES:
-        raise ModelError(f"{path}: file of {size} bytes is larger than the limit of "
-                         f"{MAX_FILE_BYTES} bytes for a model file")
-    with open(path, "rb") as fh:
-        raw = fh.read(MAX_FILE_BYTES + 1)
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ModelError(f"{path}: not a UTF-8 text file (byte {exc.start}: "
-                         f"{exc.reason})") from None
-    return load_string(text, source=path)
+    return load_string(_read_text(path, "model file"), source=path)
 
 
 def load_string(text, source="<string>"):
@@ -131,18 +120,7 @@ def load_string(text, source="<string>"):
     if len(text) > MAX_FILE_BYTES:
         raise ModelError(f"{source}: text of {len(text)} characters is larger than the limit "
                          f"of {MAX_FILE_BYTES} for a model file")
-    try:
-        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (safe loader subclass)
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
-        what = " ".join(p for p in (exc.context, exc.problem) if p)
-        raise ModelError(f"{source}: {where}malformed YAML: {what}") from None
-    except yaml.YAMLError as exc:
-        raise ModelError(f"{source}: malformed YAML: {exc}") from None
-    except RecursionError:
-        raise ModelError(f"{source}: malformed YAML: nested too deeply") from None
-    return build(data, source)
+    return build(_parse_yaml(text, source), source)
 
 
 def build(data, source="<model>"):
@@ -814,6 +792,11 @@ def parse_file(path, kind="model file"):
         and column).
     """
     path = os.fspath(path)
+    return _parse_yaml(_read_text(path, kind), path)
+
+
+def _read_text(path, kind):
+    """The UTF-8 text of a file of at most ``MAX_FILE_BYTES``; one-line ModelError else."""
     size = os.path.getsize(path)
     if size > MAX_FILE_BYTES:
         raise ModelError(f"{path}: file of {size} bytes is larger than the limit of "
@@ -821,18 +804,23 @@ def parse_file(path, kind="model file"):
     with open(path, "rb") as fh:
         raw = fh.read(MAX_FILE_BYTES + 1)
     try:
-        text = raw.decode("utf-8")
+        return raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ModelError(f"{path}: not a UTF-8 text file (byte {exc.start}: "
                          f"{exc.reason})") from None
+
+
+def _parse_yaml(text, source):
+    """The mapping of YAML ``text`` with the model files' loader; one-line ModelError naming
+    ``source`` (and the line and column) when it is malformed."""
     try:
         return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (safe loader subclass)
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
         what = " ".join(p for p in (exc.context, exc.problem) if p)
-        raise ModelError(f"{path}: {where}malformed YAML: {what}") from None
+        raise ModelError(f"{source}: {where}malformed YAML: {what}") from None
     except yaml.YAMLError as exc:
-        raise ModelError(f"{path}: malformed YAML: {exc}") from None
+        raise ModelError(f"{source}: malformed YAML: {exc}") from None
     except RecursionError:
-        raise ModelError(f"{path}: malformed YAML: nested too deeply") from None
+        raise ModelError(f"{source}: malformed YAML: nested too deeply") from None

@@ -8,7 +8,7 @@
 # The flexible manipulator of the paper (reference/flexible-manipulator-paper.txt, Fig. 4)
 # -- OUR RECONSTRUCTION. The paper's Table 1 (kinematic and dynamic properties of the
 # links) is not in our copy, so every length, section and attachment point below is
-# chosen by us (DESIGN.md section 4) and is NOT the paper's data. Taken from the paper:
+# chosen by us (docs/paper-arm.md) and is NOT the paper's data. Taken from the paper:
 # the topology (hinges 3, 5, 7; column 4; upper arm 6; forearm 8; brackets 10, 11;
 # hydraulic cylinders 1, 2), the lumped masses m3 = 10 kg (bearing assembly, top of the
 # column) and m4 = 30 kg (end effector), gravity -9.81 m/s^2 along z on every mass, one
