@@ -27,3 +27,16 @@ class SingularConfigurationError(ConvergenceError):
 
 class TrajectoryError(ValueError):
     """A trajectory is malformed, unreachable or passes through a singularity."""
+
+
+def require_finite(what, **arrays):
+    """Raise ConvergenceError if any named result is not finite: a result that is not
+    finite is an error, never printed as a result."""
+    import numpy as np
+    for name, a in arrays.items():
+        a = np.asarray(a, dtype=float)
+        if not np.all(np.isfinite(a)):
+            raise ConvergenceError(f"{what}: the result {name} is not finite "
+                                   f"({int(np.count_nonzero(~np.isfinite(a)))} of {a.size} "
+                                   f"entries); the model's numbers are beyond what the "
+                                   f"solvers resolve")

@@ -5,6 +5,8 @@ import math
 
 import numpy as np
 
+from ..errors import require_finite  # noqa: F401 (the commands' import point)
+
 
 def add_model_argument(parser):
     """The positional MODEL argument (a built-in name or a YAML path)."""
@@ -79,14 +81,3 @@ def number(text):
     return v
 
 
-def require_finite(what, **arrays):
-    """Raise ConvergenceError if any named result is not finite: a result that is not
-    finite is an error, never printed as a result."""
-    from ..errors import ConvergenceError
-    for name, a in arrays.items():
-        a = np.asarray(a, dtype=float)
-        if not np.all(np.isfinite(a)):
-            raise ConvergenceError(f"{what}: the result {name} is not finite "
-                                   f"({int(np.count_nonzero(~np.isfinite(a)))} of {a.size} "
-                                   f"entries); the model's numbers are beyond what the "
-                                   f"solvers resolve")

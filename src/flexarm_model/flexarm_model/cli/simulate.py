@@ -38,18 +38,15 @@ kernels.
 """
 import os
 import re
-import time
 
 import numpy as np
 
-from .common import (add_model_argument, add_json_argument, load, print_json, fmt_vec, named,
-                     positive as _positive, require_finite)
+from .common import (add_model_argument, add_json_argument, load, print_json, fmt_vec,
+                     positive as _positive)
 from .static import add_actuator_argument, parse_actuators
 from ..profiles import KINDS as PROFILE_KINDS
 
-METHODS = ("Radau", "BDF", "LSODA", "RK45", "DOP853", "RK23")
-#: default tolerances (module docstring: why)
-RTOL, ATOL, RATE_SCALE, NEWTON_TOL = 1e-4, 3e-8, 60.0, 0.1
+from ..response import METHODS, RTOL, ATOL, RATE_SCALE, NEWTON_TOL  # noqa: F401 (docstring: why)
 
 
 def register(subparsers):
@@ -96,9 +93,8 @@ def register(subparsers):
 
 
 def run(args):
-    from ..dynamics import Dynamics, Hold
-    from ..simulation import simulate
-    from ..statics import static_equilibrium
+    from ..response import simulate_model
+    from ..numba_cache import compile_lock
     from . import CommandError
     if args.samples < 2:
         raise CommandError(f"--samples must be >= 2, got {args.samples}")
@@ -112,82 +108,17 @@ def run(args):
         if d.mode == "motion" and any(x.partition("=")[0] == name for x in args.e):
             raise CommandError(f"--e {name}: actuator {name!r} has a motion profile "
                                f"({d.profile.kind}); its initial value is the profile's")
-        if d.mode == "motion":
-            e_m[mech.input_names.index(name)] = d.profile(0.0)[0]
-    n_m, n_q = mech.n_m, mech.n_q
-    if args.from_rigid:
-        q0 = np.zeros(n_q)
-        q0[:n_m] = e_m
-        u = np.zeros(n_m)
-        start = "rigid"
-    else:
-        st = static_equilibrium(mech, e_m=e_m)
-        q0, u = st.q, st.u
-        start = "static equilibrium"
-    prescribed = {name: d.profile for name, d in drives.items() if d.mode == "motion"}
-    forces = {name: d.profile for name, d in drives.items() if d.mode == "force"}
-    if mode == "locked":
-        prescribed.update({name: Hold(q0[i]) for i, name in enumerate(mech.input_names)
-                           if name not in prescribed and name not in forces})
-    if len(prescribed) == n_m:
-        u = None
-    if n_q - len(prescribed) == 0:
-        raise CommandError(f"model {mech.name!r} has no dynamic degrees of freedom with the "
-                           f"actuators locked; use --drive force")
-    dyn = Dynamics(mech, prescribed=prescribed, forces=forces)
-    state0 = np.concatenate((q0, np.zeros(n_q)))
-    t_eval = np.linspace(0.0, args.t_end, args.samples)
-    atol = np.concatenate((np.full(n_q, args.atol), np.full(n_q, args.atol * args.rate_scale)))
-    compiled = (args.method == "Radau" and not args.scipy and dyn.compiled_plant_ok)
-    opts = dict(u=u, method=args.method, rtol=args.rtol, atol=atol, compiled=compiled,
-                newton_tol=args.newton_tol if compiled else None)
-    from ..numba_cache import compile_lock
-    wall0 = time.perf_counter()
-    with compile_lock():   # a first run compiles the kernels (and says so); others wait
-        simulate(Dynamics(mech, prescribed=prescribed, forces=forces), 1e-6 * args.t_end,
-                 state0, **opts)
-    warmup = time.perf_counter() - wall0
-    wall0 = time.perf_counter()
-    res = simulate(dyn, args.t_end, state0, t_eval=t_eval, **opts)
-    wall = time.perf_counter() - wall0
-    if not res.success:
-        from ..errors import ConvergenceError
-        raise ConvergenceError(f"integration failed at t = {res.t[-1]:.6g} s: {res.message}")
-    require_finite("simulation", q=res.q, q_dot=res.q_dot)
-    # every output along the run; point outputs also as the distance from the rigid tip
-    from ..outputs import time_series, extrema, all_outputs
-    specs = all_outputs(mech)
-    series, defl = time_series(mech, res.q, specs)
+    # a first run compiles the kernels (and says so); others wait for it
+    run = simulate_model(mech, args.t_end, from_rigid=args.from_rigid, drive_mode=mode,
+                         drives=drives, e_m=e_m, method=args.method, use_scipy=args.scipy,
+                         rtol=args.rtol, atol=args.atol, rate_scale=args.rate_scale,
+                         newton_tol=args.newton_tol, samples=args.samples,
+                         compile_lock=compile_lock)
+    res, specs, series, defl = run.res, run.specs, run.series, run.deflection
+    payload = run.summary
     outs = {k: series[k] for k in mech.outputs}
     tip = "tip" if "tip" in outs else (next(iter(outs)) if outs else None)
-    payload = {
-        "model": mech.name,
-        "start": start,
-        "drive": mode,
-        "drives": {n: {"mode": d.mode, "kind": d.profile.kind,
-                       "params": {k: v for k, v in d.profile.params.items()
-                                  if not isinstance(v, np.ndarray)}}
-                   for n, d in drives.items()},
-        "method": args.method,
-        "integrator": res.stats.get("integrator", args.method),
-        "rtol": args.rtol,
-        "atol": args.atol,
-        "atol_rate": args.atol * args.rate_scale,
-        "newton_tol": args.newton_tol if compiled else None,
-        "t_final": float(res.t[-1]),
-        "q_final": named(mech.q_names, res.q[-1]),
-        "outputs_final": {k: v[-1].tolist() for k, v in outs.items()},
-        "tip_final": outs[tip][-1].tolist() if tip else None,
-        "max_tip_deflection": float(defl[tip].max()) if tip else None,
-        "outputs": {k: {"kind": o.kind, "unit": o.unit, "final": series[k][-1].tolist()}
-                    for k, o in specs.items()},
-        "extrema": extrema(res.t, series),
-        "nfev": int(res.nfev),
-        "solver_stats": {k: v for k, v in res.stats.items() if k != "integrator"},
-        "warmup_s": warmup,
-        "wall_time_s": wall,
-        "real_time_factor": float(res.t[-1]) / wall if wall > 0 else None,
-    }
+    wall, start = payload["wall_time_s"], payload["start"]
     if out:
         np.savez(out, t=res.t, q=res.q, q_dot=res.q_dot, q_names=np.array(mech.q_names),
                  **{f"output_{k}": v for k, v in series.items()},
