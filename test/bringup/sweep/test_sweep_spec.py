@@ -6,7 +6,7 @@ from flexarm_bringup.study import model_data
 from flexarm_model.errors import ModelError
 from flexarm_model.overrides import apply_overrides, parse_path
 
-from paths import FLEX2
+from paths import FLEX2, REPO
 
 
 def test_grid_is_the_product_in_spec_order():
@@ -79,6 +79,21 @@ BAD = [
     ({}, "no rows"),
     ({"grids": {}}, "unknown field; valid"),
     ({"model": "no_such_model", "grid": {"controller.beta": [0.8]}}, "neither a built-in"),
+    ({"job": "simulat", "grid": {"controller.beta": [0.8]}},
+     "unknown job 'simulat'; valid: closed_loop, simulate"),
+    ({"grid": {"simulate.t_end": [1.0]}},
+     "setting 'simulate.t_end' belongs to job simulate, not to this spec's job closed_loop"),
+    ({"job": "simulate", "grid": {"controller.beta": [0.8]}},
+     "setting 'controller.beta' belongs to job closed_loop, not to this spec's job simulate"),
+    ({"job": "simulate", "grid": {"task.duration": [1.0]}},
+     "setting 'task.duration' belongs to job closed_loop"),
+    ({"job": "simulate", "grid": {"simulate.t_end": [0.0]}}, "must be > 0, got 0.0"),
+    ({"job": "simulate", "grid": {"simulate.newton_tol": [1.5]}}, "must be < 1, got 1.5"),
+    ({"job": "simulate", "grid": {"simulate.drive": ["free"]}},
+     "expected one of locked, force, got string 'free'"),
+    ({"job": "simulate", "grid": {"simulate.samples": [1]}}, "must be >= 2, got 1"),
+    ({"job": "simulate", "grid": {"simulate.tend": [1.0]}},
+     "unknown setting 'simulate.tend'; valid: simulate.t_end"),
 ]
 
 
@@ -88,3 +103,13 @@ def test_bad_spec_is_one_line_error(extra, message):
         load_spec({"model": FLEX2, **extra}, source="spec.yaml")
     text = str(info.value)
     assert message in text and "\n" not in text and text.startswith("spec.yaml: ")
+
+
+def test_every_example_spec_loads():
+    """The specs in examples/ (the README's and docs/sweep.md's) pass every check."""
+    specs = sorted((REPO / "examples").glob("*.yaml"))
+    assert len(specs) >= 4
+    for p in specs:
+        spec = load_spec(p)
+        assert spec.rows and spec.job in ("closed_loop", "simulate"), p
+    assert load_spec(REPO / "examples" / "sweep_two_link.yaml").job == "simulate"

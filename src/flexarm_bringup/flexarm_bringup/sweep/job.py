@@ -24,7 +24,7 @@ from collections import OrderedDict
 
 import numpy as np
 
-from .spec import SETTINGS, canonical, split_settings
+from .spec import SETTINGS, SIMULATE_SETTINGS, canonical, split_settings
 
 #: Model variants kept per worker process (least recently used dropped first).
 CACHE_SIZE = 8
@@ -185,7 +185,43 @@ def closed_loop_metrics(model_data, settings, source="<model>", steps=None):
     return m
 
 
-JOBS = {"closed_loop": closed_loop_metrics}
+def simulate_metrics(model_data, settings, source="<model>", steps=None):
+    """Simulate one row's model variant (``flexarm simulate``); its metrics (dict).
+
+    The settings ``simulate.*`` (:data:`~flexarm_bringup.sweep.spec.SIMULATE_SETTINGS`)
+    are the command's options; the model file's own ``drives`` (swept by path like any
+    model field) drive the actuators. The metrics are the command's ``--json`` figures:
+    ``max_tip_deflection``, ``extrema.<output>.<component>.{min, t_min, max, t_max,
+    max_abs, t_max_abs}``, ``outputs_final``, ``q_final.<coordinate>``, ``t_final``,
+    ``nfev`` and the solver statistics, ``wall_time_s`` and ``real_time_factor``.
+    ``steps``: a warm-up (a short run that loads the kernels); returns None.
+    """
+    from flexarm_model.response import simulate_model
+    model_ov, _, _ = split_settings(settings)
+    ctx = context(model_data, model_ov, source)
+    s = {path: default for path, (default, _) in SIMULATE_SETTINGS.items()}
+    s.update({k: v for k, v in settings.items() if k in SIMULATE_SETTINGS})
+    t_end = float(s["simulate.t_end"])
+    run = simulate_model(ctx.mech, t_end * 1e-4 if steps is not None else t_end,
+                         from_rigid=bool(s["simulate.from_rigid"]),
+                         drive_mode=s["simulate.drive"], method=s["simulate.method"],
+                         rtol=float(s["simulate.rtol"]), atol=float(s["simulate.atol"]),
+                         rate_scale=float(s["simulate.rate_scale"]),
+                         newton_tol=float(s["simulate.newton_tol"]),
+                         samples=int(s["simulate.samples"]), warm_up=False)
+    if steps is not None:
+        return None
+    m = {k: v for k, v in run.summary.items() if k in SIMULATE_METRICS}
+    m.update(m.pop("solver_stats", {}))
+    return m
+
+
+#: The parts of :func:`flexarm_model.response.simulate_model`'s summary a row records.
+SIMULATE_METRICS = ("integrator", "t_final", "q_final", "outputs_final", "tip_final",
+                    "max_tip_deflection", "extrema", "nfev", "solver_stats", "wall_time_s",
+                    "real_time_factor")
+
+JOBS = {"closed_loop": closed_loop_metrics, "simulate": simulate_metrics}
 
 
 def warm_up(job, model_data, settings, source="<model>"):
@@ -210,7 +246,7 @@ def run_row(job, model_data, row, settings, source="<model>"):
     Parameters
     ----------
     job : str
-        ``closed_loop``.
+        ``closed_loop`` or ``simulate`` (:data:`JOBS`).
     model_data : dict
         The parsed model file.
     row : dict

@@ -36,13 +36,14 @@ from flexarm_model.errors import ModelError, TrajectoryError
 from flexarm_model.modelfile import TOP_KEYS, build, parse_file
 from flexarm_model.models import builtin_names, builtin_path
 from flexarm_model.overrides import apply_overrides, parse_path
+from flexarm_model.response import ATOL, DRIVE_MODES, METHODS, NEWTON_TOL, RATE_SCALE, RTOL
 
 SPEC_KEYS = ("name", "description", "model", "job", "base", "cases", "grid", "random",
              "baseline")
 CASE_KEYS = ("key", "group", "label", "set")
 RANDOM_KEYS = ("seed", "n", "params")
 DISTRIBUTIONS = ("uniform", "loguniform", "integers", "choice")
-JOBS = ("closed_loop",)
+JOBS = ("closed_loop", "simulate")
 #: model-file top-level fields that a sweep may override (``task`` is handled apart)
 MODEL_ROOTS = tuple(k for k in TOP_KEYS if k != "task")
 
@@ -114,6 +115,21 @@ SETTINGS = {
     "metrics.window_s": (0.5, _real(0.0, lo_open=True)),
     "metrics.track_from_s": (0.5, _real(0.0)),
 }
+#: Settings of the ``simulate`` job (``flexarm simulate``'s options): path -> (default, check)
+SIMULATE_SETTINGS = {
+    "simulate.t_end": (1.0, _real(0.0, lo_open=True)),
+    "simulate.from_rigid": (False, _boolean),
+    "simulate.drive": ("locked", _one_of(*DRIVE_MODES)),
+    "simulate.method": ("Radau", _one_of(*METHODS)),
+    "simulate.rtol": (RTOL, _real(0.0, lo_open=True)),
+    "simulate.atol": (ATOL, _real(0.0, lo_open=True)),
+    "simulate.rate_scale": (RATE_SCALE, _real(0.0, lo_open=True)),
+    "simulate.newton_tol": (NEWTON_TOL, lambda v: _real(0.0, lo_open=True)(v) or (
+        None if v < 1 else f"must be < 1, got {v!r}")),
+    "simulate.samples": (201, _integer(2)),
+}
+#: The settings each job takes besides model-file fields (and the closed loop's task fields)
+JOB_SETTINGS = {"closed_loop": SETTINGS, "simulate": SIMULATE_SETTINGS}
 #: Task fields a sweep may set (the planner's task, docs/model-files.md)
 TASK_FIELDS = ("A", "B", "duration", "t_acc", "initial_disturbance")
 
@@ -201,13 +217,18 @@ def split_settings(settings):
     return model, task, other
 
 
-def check_setting(path, value, fail, n_m=None, input_names=()):
-    """Check one non-model setting; ``fail(message)`` raises."""
+def check_setting(path, value, fail, n_m=None, input_names=(), job="closed_loop"):
+    """Check one non-model setting of ``job``; ``fail(message)`` raises."""
     try:
         keys = parse_path(path)
     except ModelError as exc:
         fail(str(exc))
     root = keys[0]
+    settings = JOB_SETTINGS[job]
+    other = next((j for j, t in JOB_SETTINGS.items() if j != job and path in t), None)
+    if other is not None or (root == "task" and job != "closed_loop"):
+        fail(f"setting {path!r} belongs to job {other or 'closed_loop'}, not to this spec's "
+             f"job {job}; valid: {', '.join(settings)}, <model-file path>")
     if root == "task":
         field = keys[1] if len(keys) > 1 else None
         if field not in TASK_FIELDS:
@@ -243,10 +264,11 @@ def check_setting(path, value, fail, n_m=None, input_names=()):
         if msg:
             fail(f"{msg}")
         return
-    if path not in SETTINGS:
-        valid = ", ".join(list(SETTINGS) + ["task.<field>", "<model-file path>"])
+    if path not in settings:
+        extra = ["task.<field>"] if job == "closed_loop" else []
+        valid = ", ".join(list(settings) + extra + ["<model-file path>"])
         fail(f"unknown setting {path!r}; valid: {valid}")
-    msg = SETTINGS[path][1](value)
+    msg = settings[path][1](value)
     if msg is None and path == "loop.force_limit" and value is not None and n_m is not None:
         if isinstance(value, list) and len(value) != n_m:
             msg = f"expected {n_m} limits (actuators {', '.join(input_names)}), got {len(value)}"
@@ -350,6 +372,7 @@ class _Checker:
         job = d.get("job", "closed_loop")
         if job not in JOBS:
             self.fail("job", f"unknown job {job!r}; valid: {', '.join(JOBS)}")
+        self.job = job
         base = self.mapping(d.get("base") or {}, "base")
         for path, v in base.items():
             self.check("base", path, v)
@@ -380,7 +403,7 @@ class _Checker:
             except ModelError as exc:
                 fail(str(exc))
             return
-        check_setting(path, value, fail, self.mech.n_m, self.mech.input_names)
+        check_setting(path, value, fail, self.mech.n_m, self.mech.input_names, self.job)
 
     # -- the row sources --------------------------------------------------------
     def cases(self, cases):
@@ -518,8 +541,8 @@ class _Checker:
                 out[path] = given[path]
             elif path in base:
                 out[path] = base[path]
-            elif path in SETTINGS:
-                out[path] = SETTINGS[path][0]
+            elif path in JOB_SETTINGS[self.job]:
+                out[path] = JOB_SETTINGS[self.job][path][0]
             else:
                 out[path] = model_value(self.model_data, path)
         return out

@@ -8,7 +8,7 @@ of the setting marked by a vertical line.
 import math
 from pathlib import Path
 
-#: The figures of merit of the table and the plots (run_metrics names), with their titles.
+#: The closed loop's figures of merit in the table and the plots (run_metrics names), titled.
 MAIN_METRICS = (
     ("max_tip_error_m", "max tip error (m)"),
     ("max_tracking_error_m", "tracking error (m)"),
@@ -16,6 +16,22 @@ MAIN_METRICS = (
     ("residual_vibration_m", "residual vibration (m)"),
     ("final_actuator_error", "final actuator error"),
 )
+
+#: The simulate job's: the tip deflection, then the peak |.| of every output component.
+SIMULATE_METRICS = (("max_tip_deflection", "max tip deflection (m)"),)
+
+
+def main_metrics(spec, rows):
+    """(column, title) of the figures of merit of ``spec``'s job present in ``rows``."""
+    if spec.job != "simulate":
+        return [(k, t) for k, t in MAIN_METRICS if any(_number(r.get(k)) for r in rows)]
+    peaks = sorted({k for r in rows for k in r
+                    if k.startswith("extrema.") and k.endswith(".max_abs")})
+    named = list(SIMULATE_METRICS)
+    for k in peaks:
+        name, _, comp = k[len("extrema."):-len(".max_abs")].rpartition(".")
+        named.append((k, f"peak abs {name}[{comp}]"))
+    return [(k, t) for k, t in named if any(_number(r.get(k)) for r in rows)]
 
 
 def _fmt(v):
@@ -28,7 +44,7 @@ def _fmt(v):
 
 def markdown(spec, rows):
     swept = spec.swept
-    metrics = [(k, t) for k, t in MAIN_METRICS if any(k in r for r in rows)]
+    metrics = main_metrics(spec, rows)
     n_fail = sum(r["status"] != "ok" for r in rows)
     lines = [f"# flexarm sweep: {spec.name}", ""]
     if spec.description:
@@ -61,7 +77,7 @@ def plot(spec, rows, out):
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     ok = [r for r in rows if r["status"] == "ok"]
-    metrics = [(k, t) for k, t in MAIN_METRICS if any(_number(r.get(k)) for r in ok)]
+    metrics = main_metrics(spec, ok)
     paths = []
     for p in spec.swept:
         pts = [r for r in ok if _number(r.get(p))]
