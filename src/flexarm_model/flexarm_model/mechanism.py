@@ -99,7 +99,8 @@ class Mechanism:
     def add_element(self, element, roles=None):
         """Add an element; ``roles`` maps local deformation names to roles.
 
-        Every deformation is rigid unless given a role. A role value is a
+        Every deformation is rigid unless given a role (or its element's
+        ``default_role``: flexible for a spring-damper). A role value is a
         role string or a tuple (role, global name).
         """
         self._check_open()
@@ -198,7 +199,7 @@ class Mechanism:
                 raise ModelError(str(exc)) from None
             self.def_slices.append(slice(j, j + el.n_def))
             for k, dn in enumerate(el.def_names):
-                role, gname = self._roles.get((el.name, k), (RIGID, None))
+                role, gname = self._roles.get((el.name, k), (el.default_role, None))
                 self.def_role.append(role)
                 self.def_name.append(gname or f"{el.name}.{dn}")
             j += el.n_def

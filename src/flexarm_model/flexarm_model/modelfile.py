@@ -28,7 +28,8 @@ import yaml
 from .errors import ModelError
 from .mechanism import Mechanism, ROLES
 from .elements import (Truss, SliderTruss, PlanarBeam, SpatialBeam, PlanarHinge, SpatialHinge,
-                       PointMass, NodeInertia, DriveInertia)
+                       PointMass, NodeInertia, DriveInertia, FlexiblePlanarHinge,
+                       FlexibleSpatialHinge, SpringDamper)
 from .rotations import axis_angle
 from .limits import MAX_LINEARIZATIONS
 from . import sections
@@ -41,14 +42,19 @@ ELEMENT_TYPES = {
     "spatial_beam": (SpatialBeam, (3,), "beam"),
     "planar_hinge": (PlanarHinge, (2,), "hinge"),
     "spatial_hinge": (SpatialHinge, (3,), "hinge"),
+    "spring_damper": (SpringDamper, (2, 3), "spring"),
 }
+#: A hinge with a ``spring`` (a flexible rotation) is built as its flexible class.
+FLEXIBLE_HINGES = {PlanarHinge: FlexiblePlanarHinge, SpatialHinge: FlexibleSpatialHinge}
 
 TOP_KEYS = ("name", "description", "dim", "units", "gravity", "nodes", "elements", "masses",
             "loads", "outputs", "task", "drives")
 NODE_KEYS = ("type", "position", "orientation", "fixed", "description")
 ELEMENT_KEYS = ("name", "type", "nodes", "orientation", "axis", "section", "material", "tube",
-                "rectangle", "shear_coefficient", "rotary_inertia", "damping", "deformations",
-                "description")
+                "rectangle", "shear_coefficient", "rotary_inertia", "damping", "spring",
+                "deformations", "description")
+#: ``spring:`` of a flexible hinge (stiffness, damping) or of a spring_damper (and free_length).
+SPRING_KEYS = ("stiffness", "damping", "free_length")
 MASS_KEYS = ("name", "node", "mass", "inertia", "description")
 LOAD_KEYS = ("node", "force", "description")
 ROLE_KEYS = ("role", "name", "drive_inertia")
@@ -84,6 +90,9 @@ RANGES = {
     "shear_coefficient": (1e-3, 10.0, ""),
     "section": (1e-12, 1e15, "SI"),            # EA, EI, GJ, kGA (N, N m^2), rhoA, rhoI
     "damping": (0.0, 10.0, "s"),
+    "stiffness": (1e-9, 1e13, "N/m or N m/rad"),         # spring: k of a spring or joint
+    "damping_coefficient": (0.0, 1e12, "N s/m or N m s/rad"),  # spring: c
+    "length": (1e-6, 1e4, "m"),                           # spring: free length
     "mass": (1e-9, 1e9, "kg"),
     "inertia": (0.0, 1e9, "kg m^2"),
     "drive_inertia": (0.0, 1e9, "kg or kg m^2"),
@@ -496,7 +505,7 @@ class _Builder:
             if nodes.index(n) != k:
                 ent.fail(f"nodes[{k}]", f"node {n!r} appears twice; an element connects "
                                         f"distinct nodes")
-        if kind in ("truss", "beam"):
+        if kind in ("truss", "beam", "spring"):
             p, q = self.mech.nodes[nodes[0]], self.mech.nodes[nodes[2 if kind == "beam" else 1]]
             length = float(np.linalg.norm(q.x0 - p.x0))
             if length <= 1e-12:
@@ -528,6 +537,10 @@ class _Builder:
             kwargs["axis"] = a
         elif etype == "spatial_hinge":
             ent.fail("axis", "missing required field (hinge axis, world vector)")
+        spring = self._spring(ent, spec, kind)
+        if spring is not None:
+            kwargs.update(spring)
+            cls = FLEXIBLE_HINGES.get(cls, cls)
         try:
             el = cls(name, tuple(nodes), dim, **kwargs)
         except ValueError as exc:
@@ -539,22 +552,26 @@ class _Builder:
                 el.set_section(**sec)
             except ValueError as exc:
                 ent.fail("section", str(exc))
+        if "damping" in spec and kind in ("hinge", "spring"):
+            ent.fail("damping", f"expected the damping coefficient in 'spring.damping' "
+                                f"({'N m s/rad' if kind == 'hinge' else 'N s/m'}), got it as "
+                                f"the element's stiffness-proportional 'damping' (s)")
         if "damping" in spec:
             alpha = ent.number(spec["damping"], "damping", nonnegative=True, kind="damping")
             el.set_damping(alpha)
         # roles
         roles = self._roles(ent, spec.get("deformations") or {}, el)
+        if kind in ("hinge", "spring"):
+            roles = self._spring_roles(ent, roles, kind, spring is not None)
         for key, (role, gname) in roles.items():
-            if role != "flexible":
+            if role != "flexible" or kind in ("hinge", "spring"):
                 continue
-            if kind == "hinge":
-                ent.fail(f"deformations.{key}", "hinges have no stiffness; use rigid, released "
-                                                "or input")
             if not sec:
                 ent.fail(f"deformations.{key}", "flexible deformation needs a section "
                                                 "('section', or 'material' with 'tube' or "
                                                 "'rectangle')")
-        self._check_flexible_stiffness(ent, el, roles, sec)
+        if kind not in ("hinge", "spring"):
+            self._check_flexible_stiffness(ent, el, roles, sec)
         if "damping" in spec and not any(r == "flexible" for r, _ in roles.values()):
             ent.fail("damping", "damping acts on flexible deformations; this element has none")
         self.mech.add_element(el, roles={k: (r, g) for k, (r, g) in roles.items()})
@@ -567,9 +584,10 @@ class _Builder:
         shapes = [s for s in ("tube", "rectangle") if s in spec]
         if len(shapes) > 1:
             ent.fail("rectangle", "give either 'tube' or 'rectangle', not both")
-        if (has_mat or shapes or "shear_coefficient" in spec) and kind == "hinge":
+        if (has_mat or shapes or "shear_coefficient" in spec) and kind in ("hinge", "spring"):
             f = "material" if has_mat else (shapes[0] if shapes else "shear_coefficient")
-            ent.fail(f, "hinges take no section")
+            ent.fail(f, "hinges take no section" if kind == "hinge" else
+                     "a spring_damper takes no section; give 'spring' (stiffness, damping)")
         if has_mat != bool(shapes):
             ent.fail("material" if not has_mat else shapes[0] if shapes else "tube",
                      "a section from a material needs both 'material' and 'tube' or 'rectangle'")
@@ -620,10 +638,70 @@ class _Builder:
         if "section" in spec:
             if kind == "hinge":
                 ent.fail("section", "hinges take no section")
+            if kind == "spring":
+                ent.fail("section", "a spring_damper takes no section; give 'spring' "
+                                    "(stiffness, damping)")
             s = ent.mapping(spec["section"], "section", valid)
             for k, v in s.items():
                 sec[k] = ent.number(v, f"section.{k}", positive=True, kind="section")
         return sec
+
+    def _spring(self, ent, spec, kind):
+        """The ``spring:`` mapping as keyword arguments of the element class, or None."""
+        if "spring" not in spec:
+            if kind == "spring":
+                ent.fail("spring", "missing required field (stiffness N/m, damping N s/m, "
+                                   "optionally free_length m)")
+            return None
+        if kind not in ("hinge", "spring"):
+            ent.fail("spring", "only hinges and spring_damper elements take a spring; a truss "
+                               "or beam is flexible through 'section' (and 'damping', s)")
+        s = ent.mapping(spec["spring"], "spring",
+                        SPRING_KEYS if kind == "spring" else SPRING_KEYS[:2])
+        rot = kind == "hinge"
+        out = {"stiffness": self._spring_value(ent, ent.require(s, "stiffness", "spring."),
+                                               "stiffness", "N m/rad" if rot else "N/m", True)}
+        out["damping"] = (0.0 if s.get("damping") is None else self._spring_value(
+            ent, s["damping"], "damping", "N m s/rad" if rot else "N s/m", False))
+        if s.get("free_length") is not None:
+            out["free_length"] = self._spring_value(ent, s["free_length"], "free_length", "m",
+                                                    True)
+        return out
+
+    @staticmethod
+    def _spring_value(ent, raw, key, unit, positive):
+        """A spring's stiffness, damping or free length: sign, then range (RANGES)."""
+        field = f"spring.{key}"
+        v = ent.number(raw, field)
+        if (positive and not v > 0) or v < 0:
+            ent.fail(field, f"expected a {'positive' if positive else 'nonnegative'} "
+                            f"{key.replace('_', ' ')} ({unit}), got {v:g}")
+        kind = {"stiffness": "stiffness", "damping": "damping_coefficient",
+                "free_length": "length"}[key]
+        return ent.number(v, field, positive=positive, nonnegative=not positive, kind=kind)
+
+    def _spring_roles(self, ent, roles, kind, has_spring):
+        """Roles of a hinge or spring_damper: only a hinge's rotation may be flexible, and only
+        with a spring; a spring_damper's elongation is flexible (its default)."""
+        if kind == "spring":
+            role, gname = roles.get("elongation", ("flexible", None))
+            if role != "flexible":
+                ent.fail("deformations.elongation", f"expected flexible (a spring_damper is "
+                                                    f"passive), got {role}")
+            return {"elongation": ("flexible", gname)}
+        for key, (role, _) in roles.items():
+            if role == "flexible" and key != "rotation":
+                ent.fail(f"deformations.{key}", "expected rigid, released or input, got flexible "
+                                                "(only a hinge's rotation can be flexible)")
+        rot = roles.get("rotation", ("rigid", None))[0]
+        if rot == "flexible" and not has_spring:
+            ent.fail("spring", "missing required field: a flexible rotation needs its "
+                               "torsional stiffness (spring: {stiffness: N m/rad, damping: "
+                               "N m s/rad})")
+        if has_spring and rot != "flexible":
+            ent.fail("spring", f"a spring acts on a flexible rotation; expected "
+                               f"'deformations.rotation: flexible', got {rot}")
+        return roles
 
     def _check_flexible_stiffness(self, ent, el, roles, sec):
         need = {

@@ -44,6 +44,7 @@ class Element:
     slots = ()
     def_names = ()
     angular = ()  # indices of deformations that are angles kept continuous over turns
+    default_role = "rigid"  # role of a deformation not given one (mechanism.ROLES)
 
     def __init__(self, name, nodes, dim):
         if len(nodes) != len(self.slots):
