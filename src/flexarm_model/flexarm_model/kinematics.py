@@ -91,10 +91,13 @@ class Kinematics:
         self._target = np.zeros(n_sel)
 
     def reset(self, x=None, q=None):
-        """Restart the predictor from x (default: the reference configuration)."""
+        """Restart the predictor from x (default: the nodes' positions x0, at q = mech.q_x0)."""
         m = self.mech
         self.x_last = (m.x0 if x is None else np.asarray(x, float)).copy()
-        self.q_last = np.zeros(m.n_q) if q is None else np.asarray(q, float).copy()
+        if q is not None:
+            self.q_last = np.asarray(q, float).copy()
+        else:   # the nodes' positions are q_x0 (zero but for springs off their free length)
+            self.q_last = (m.q_x0 if x is None else np.zeros(m.n_q)).copy()
         self.DF_last = None
         self.e_last = np.zeros(m.n_e)
         if self.compiled_elements is not None:

@@ -219,6 +219,13 @@ class Mechanism:
         self.flexible_names = [self.def_name[k] for k in self.idx_eps]
         self.released_names = [self.def_name[k] for k in self.idx_released]
         self.q_names = self.input_names + self.flexible_names
+        # q at the nodes' positions x0: zero, but for an element whose deformations are not
+        # zero there (a spring-damper off its free length, ``reference_deformations``)
+        e_x0 = np.zeros(self.n_e)
+        for el, sl in zip(self.elements, self.def_slices):
+            if el.reference_deformations is not None:
+                e_x0[sl] = el.reference_deformations
+        self.q_x0 = e_x0[np.concatenate((self.idx_m, self.idx_eps))]
         if len(set(self.q_names + self.released_names)) != len(self.q_names) + len(self.released_names):
             raise ModelError("input, flexible and released deformation names must be unique")
         # angular deformations to unwrap (global indices)

@@ -45,6 +45,8 @@ class Element:
     def_names = ()
     angular = ()  # indices of deformations that are angles kept continuous over turns
     default_role = "rigid"  # role of a deformation not given one (mechanism.ROLES)
+    #: e = D(x0) at the nodes' positions when not zero (a spring-damper off its free length)
+    reference_deformations = None
 
     def __init__(self, name, nodes, dim):
         if len(nodes) != len(self.slots):

@@ -48,6 +48,7 @@ class SpringDamper(Truss):
     def initialize(self, xe0):
         super().initialize(xe0)   # checks the nodes are apart; l0 = their distance
         if self.free_length is not None:
+            self.reference_deformations = np.array([self.l0 - self.free_length])
             self.l0 = self.free_length
 
     def _build_stiffness(self):
