@@ -283,6 +283,8 @@ def test_spring_on_a_beam_is_refused(tmp_path, capsys):
 
 
 def test_python_api_checks_the_spring():
+    with pytest.raises(ValueError, match="a flexible hinge needs its stiffness"):
+        FlexiblePlanarHinge("j", ("a", "b"), 2)
     with pytest.raises(ValueError, match="stiffness must be > 0 and finite, got -1"):
         FlexiblePlanarHinge("j", ("a", "b"), 2, stiffness=-1.0)
     with pytest.raises(ValueError, match="damping must be >= 0 and finite, got nan"):

@@ -15,6 +15,8 @@ from .hinge import PlanarHinge, SpatialHinge
 
 def _torsion_spring(el, stiffness, damping):
     """Check k > 0 (N m/rad), c >= 0 (N m s/rad) and store them on ``el``."""
+    if stiffness is None:
+        raise ValueError(f"element {el.name!r}: a flexible hinge needs its stiffness (N m/rad)")
     if not (np.isfinite(stiffness) and stiffness > 0):
         raise ValueError(f"element {el.name!r}: stiffness must be > 0 and finite, got {stiffness}")
     if not (np.isfinite(damping) and damping >= 0):
@@ -44,7 +46,7 @@ class FlexiblePlanarHinge(PlanarHinge):
 
     def __init__(self, name, nodes, dim=2, stiffness=None, damping=0.0):
         super().__init__(name, nodes, dim)
-        _torsion_spring(self, stiffness if stiffness is not None else np.nan, damping)
+        _torsion_spring(self, stiffness, damping)
 
 
 class FlexibleSpatialHinge(SpatialHinge):
@@ -62,4 +64,4 @@ class FlexibleSpatialHinge(SpatialHinge):
 
     def __init__(self, name, nodes, dim=3, axis=(0.0, 0.0, 1.0), stiffness=None, damping=0.0):
         super().__init__(name, nodes, dim, axis=axis)
-        _torsion_spring(self, stiffness if stiffness is not None else np.nan, damping)
+        _torsion_spring(self, stiffness, damping)
