@@ -45,7 +45,6 @@ def guide_yaml(dim, free_length=L_FREE, spring=None):
     else:
         o, p, g, beam = ("[0.0, 0.0, 0.0]", f"[0.0, 0.0, {-L_GEOM!r}]",
                          f"[0.0, 0.0, {-G!r}]", "spatial_beam")
-    rigid = ("{elongation: released}" if dim == 2 else "{elongation: released}")
     return f"""
 name: mass_spring_damper
 dim: {dim}
@@ -56,7 +55,7 @@ nodes:
   P:  {{position: {p}}}
   fP: {{type: frame}}
 elements:
-  - {{name: guide, type: {beam}, nodes: [O, fO, P, fP], deformations: {rigid}}}
+  - {{name: guide, type: {beam}, nodes: [O, fO, P, fP], deformations: {{elongation: released}}}}
   - {{name: spring, type: spring_damper, nodes: [O, P], spring: {spring}}}
 masses:
   - {{name: slider, node: P, mass: {M!r}}}
@@ -134,6 +133,7 @@ def test_static_elongation_and_modes(dim):
     f, _ = lm.constrained_modes()
     assert f == pytest.approx([np.sqrt(K / M) / (2 * np.pi)], rel=1e-9)
     fs, zeta = lm.system_modes()
+    assert fs == pytest.approx([np.sqrt(K / M) / (2 * np.pi)], rel=1e-9)   # |lambda| = omega_n
     assert zeta == pytest.approx([C / (2 * np.sqrt(K * M))], rel=1e-9)
     # without a free length the spring is unstressed at the nodes' positions
     mech0 = load_string(guide_yaml(dim, free_length=None), "msd.yaml")
