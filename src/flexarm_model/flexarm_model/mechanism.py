@@ -99,7 +99,8 @@ class Mechanism:
     def add_element(self, element, roles=None):
         """Add an element; ``roles`` maps local deformation names to roles.
 
-        Every deformation is rigid unless given a role. A role value is a
+        Every deformation is rigid unless given a role (or its element's
+        ``default_role``: flexible for a spring-damper). A role value is a
         role string or a tuple (role, global name).
         """
         self._check_open()
@@ -198,7 +199,7 @@ class Mechanism:
                 raise ModelError(str(exc)) from None
             self.def_slices.append(slice(j, j + el.n_def))
             for k, dn in enumerate(el.def_names):
-                role, gname = self._roles.get((el.name, k), (RIGID, None))
+                role, gname = self._roles.get((el.name, k), (el.default_role, None))
                 self.def_role.append(role)
                 self.def_name.append(gname or f"{el.name}.{dn}")
             j += el.n_def
@@ -218,6 +219,13 @@ class Mechanism:
         self.flexible_names = [self.def_name[k] for k in self.idx_eps]
         self.released_names = [self.def_name[k] for k in self.idx_released]
         self.q_names = self.input_names + self.flexible_names
+        # q at the nodes' positions x0: zero, but for an element whose deformations are not
+        # zero there (a spring-damper off its free length, ``reference_deformations``)
+        e_x0 = np.zeros(self.n_e)
+        for el, sl in zip(self.elements, self.def_slices):
+            if el.reference_deformations is not None:
+                e_x0[sl] = el.reference_deformations
+        self.q_x0 = e_x0[np.concatenate((self.idx_m, self.idx_eps))]
         if len(set(self.q_names + self.released_names)) != len(self.q_names) + len(self.released_names):
             raise ModelError("input, flexible and released deformation names must be unique")
         # angular deformations to unwrap (global indices)
