@@ -2,11 +2,14 @@
 
 planner_node, controller_node, sim_node (exit_when_done) and recorder_node are the venv's
 console scripts (what ``ros2 run`` starts), each its own OS process on a fresh domain.
-The sim starts (its ~/start service) once the recorder subscribes to every flexarm topic;
+The sim starts (its ~/start service) once the recorder subscribes to every flexarm topic,
+and takes its first step only when its own writers have matched the recorder's and the
+probe's subscriptions (``wait_for_subscribers``: on a loaded machine the bag once held only
+the last 3 of 77 measurements without it, the sim's writers matching the recorder late);
 the recorder is stopped with SIGTERM after the sim process has exited and the test's own
 listener has every message the nodes published; the bag must then be complete (every
-topic's count equal to what was published), readable by rosbags, and usable by the plots'
-reader and ``flexarm animate``.
+topic's count equal to what was published, and the recorder reporting nothing lost),
+readable by rosbags, and usable by the plots' reader and ``flexarm animate``.
 """
 import signal
 import subprocess
@@ -65,7 +68,10 @@ def test_recorder_node_records_separately_started_nodes(tmp_path):
             "planner": [str(BIN / "planner_node")] + common,
             "controller": [str(BIN / "controller_node")] + common,
             "sim": [str(BIN / "sim_node")] + common + [
-                "-p", f"tail_s:={TAIL}", "-p", "autostart:=false", "-p", "exit_when_done:=true"]}
+                "-p", f"tail_s:={TAIL}", "-p", "autostart:=false", "-p", "exit_when_done:=true",
+                # the sim's writers matched to the recorder and this probe before the first
+                # step: the recorder seeing them matched is not enough (asymmetric discovery)
+                "-p", "wait_for_subscribers:=[recorder, probe]"]}
     rec_log = tmp_path / "recorder.log"
     logs = {k: tmp_path / f"{k}.log" for k in cmds}      # files, not pipes: a full pipe blocks
     logs["recorder"] = rec_log
@@ -142,7 +148,7 @@ def test_recorder_node_records_separately_started_nodes(tmp_path):
         procs["recorder"].wait(timeout=30)
         out = rec_log.read_text()
         assert procs["recorder"].returncode == 0, out
-        assert "recorded " in out and str(bag) in out
+        assert "recorded " in out and str(bag) in out and "INCOMPLETE" not in out
     finally:
         for pr in procs.values():
             if pr.poll() is None:

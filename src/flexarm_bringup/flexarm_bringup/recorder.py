@@ -88,13 +88,31 @@ def _rosbags_qos(q):
 
 
 def reader_qos(qos, depth=READER_DEPTH):
-    """The recorder's subscription QoS for publishers offering ``qos``: the same policies
-    with a history of at least ``depth`` (a latched status has depth 1 on the publisher's
-    side, for late joiners; the recorder keeps every sample that arrives between takes)."""
-    if qos.depth >= depth:
-        return qos
-    return QoSProfile(history=qos.history, depth=depth, reliability=qos.reliability,
-                      durability=qos.durability)
+    """The recorder's subscription QoS for publishers offering ``qos``: the same reliability
+    and durability with a KEEP_ALL history (``depth`` is kept for the profile's depth field).
+
+    A KEEP_LAST reader drops its oldest sample, silently, when the executor falls that far
+    behind the arrivals; a reliable KEEP_ALL reader drops nothing: when its DDS resource
+    limits fill, it stops acknowledging and the writer's own history is what bounds the
+    backlog (a writer that then overwrites an unacknowledged sample makes DDS report it
+    lost, which the recorder counts: ``BagRecorder.lost``). Reliability, durability and
+    history are compatible with any publisher offering ``qos``; a latched status (depth 1
+    on the publisher's side, for late joiners) keeps every sample that arrives.
+    """
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=max(int(qos.depth), depth),
+                      reliability=qos.reliability, durability=qos.durability)
+
+
+def _status_values(data):
+    """{key: value} of the first status of a serialized DiagnosticArray (sim_status)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.serialization import deserialize_message
+    msg = deserialize_message(bytes(data), DiagnosticArray)
+    return {kv.key: kv.value for kv in msg.status[0].values} if msg.status else {}
+
+
+#: States of sim_status after which the sim publishes no more measurements.
+_ENDED = ("done", "stopped", "error")
 
 
 class BagRecorder(FlexarmNode):
@@ -124,6 +142,9 @@ class BagRecorder(FlexarmNode):
         self.last_stamp = {}
         self.out_of_order = {}
         self.subscriptions_by_topic = {}
+        #: topic -> samples DDS reported lost on the way to this recorder (not lean only)
+        self.lost = {}
+        self._last_status = {}
         self.closed = False
         for topic, cls, qos in topics:
             self.add_topic(topic, cls, qos)
@@ -134,9 +155,28 @@ class BagRecorder(FlexarmNode):
                                           offered_qos_profiles=[_rosbags_qos(qos)])
         self.counts[topic] = 0
         self.out_of_order[topic] = 0
-        self.subscriptions_by_topic[topic] = self.create_subscription(
-            cls, topic, self._writer_for(topic, conn, stamp_reader(ros_type_name(cls))),
-            reader_qos(qos), raw=True)
+        self.lost[topic] = 0
+        kwargs = {}
+        if not self._lean:     # a lean node has no QoS-event handlers (FlexarmNode)
+            from rclpy.event_handler import SubscriptionEventCallbacks
+
+            def on_lost(info, topic=topic):
+                self.lost[topic] += info.total_count_change
+            kwargs["event_callbacks"] = SubscriptionEventCallbacks(message_lost=on_lost)
+        write = self._writer_for(topic, conn, stamp_reader(ros_type_name(cls)))
+        if ros_type_name(cls) == "diagnostic_msgs/msg/DiagnosticArray":
+            plain = write
+
+            def write(data, topic=topic):
+                if not self.closed:
+                    self._last_status[topic] = data
+                plain(data)
+        try:
+            sub = self.create_subscription(cls, topic, write, reader_qos(qos), raw=True,
+                                           **kwargs)
+        except Exception:  # noqa: BLE001 - an RMW without the lost-message event
+            sub = self.create_subscription(cls, topic, write, reader_qos(qos), raw=True)
+        self.subscriptions_by_topic[topic] = sub
 
     def fallback_stamp_ns(self, topic):
         """Bag time of a message without a header stamp: the topic's last stamp."""
@@ -162,6 +202,35 @@ class BagRecorder(FlexarmNode):
     def matched(self):
         """True when every recorded topic has at least one publisher."""
         return all(sub.get_publisher_count() >= 1 for sub in self.subscriptions_by_topic.values())
+
+    def losses(self):
+        """What this recorder knows it missed, one line each (empty: nothing known missing).
+
+        Two sources: DDS's lost-message events (``lost``), and the sim's last recorded
+        ``sim_status``: after a run ended (done, stopped, error) at step k the sim has
+        published k + 1 measurements on joint_states, tip and /clock (its namespace), so
+        fewer in the bag means some were lost (at the start, before the sim's writers
+        matched this recorder, or on the way).
+        """
+        out = [f"{t}: {n} message(s) lost on the way (DDS)" for t, n in
+               sorted(self.lost.items()) if n]
+        for topic, data in sorted(self._last_status.items()):
+            if not topic.endswith("/sim_status"):
+                continue
+            try:
+                values = _status_values(data)
+                steps = int(values.get("steps", ""))
+            except Exception:  # noqa: BLE001 - not the sim's status: nothing to compare
+                continue
+            if values.get("state") not in _ENDED:
+                continue
+            ns = topic[:-len("sim_status")]
+            for t in (ns + "joint_states", ns + "tip", "/clock"):
+                if t in self.counts and self.counts[t] < steps + 1:
+                    out.append(f"{t}: {self.counts[t]} of the {steps + 1} measurements "
+                               f"the sim published ({values['state']} after {steps} steps "
+                               f"by {topic})")
+        return out
 
     def close(self):
         """Write the index and metadata.yaml; further messages are ignored."""

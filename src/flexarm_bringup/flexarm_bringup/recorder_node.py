@@ -12,6 +12,12 @@ Bag time: the header stamp (simulation time for the flexarm topics), for a type 
 one the last ``/clock`` received, else the wall clock. On SIGINT or SIGTERM it stops
 taking messages, writes the index and ``metadata.yaml`` (the bag is complete and readable
 by rosbags, ``ros2 bag info``, Foxglove) and prints the count per topic; exit status 0.
+The subscriptions are reliable with a KEEP_ALL history (:func:`~flexarm_bringup.recorder.
+reader_qos`): a recorder that falls behind drops nothing itself. What it knows it missed
+(samples DDS reports lost; fewer measurements than the sim's last ``sim_status`` says it
+published, e.g. a sim that started before its writers matched this recorder: give the sim
+``-p wait_for_subscribers:="[recorder]"``) is printed after the counts under
+``INCOMPLETE bag``, and the exit status is then 2.
 
 Parameters
 ----------
@@ -37,6 +43,8 @@ from flexarm_ros.topics import QOS_LATCHED, QOS_STATUS, QOS_STREAM
 from flexarm_ros.node import declare
 from .recorder import BagRecorder
 
+#: Exit status when the bag was closed but the recorder knows it lost messages.
+EXIT_INCOMPLETE = 2
 #: How often the graph is searched for topics not yet recorded (s).
 DISCOVERY_PERIOD_S = 0.2
 
@@ -180,6 +188,10 @@ class RecorderNode(BagRecorder):
         missing = [t for t in self.wanted if t not in self.counts]
         if missing and self.wanted:
             lines.append(f"  never seen: {', '.join(missing)}")
+        lost = self.losses()
+        if lost:
+            lines.append("INCOMPLETE bag: messages were lost")
+            lines += [f"  {line}" for line in lost]
         return "\n".join(lines)
 
 
@@ -187,7 +199,8 @@ def main(args=None, topics_=None, bag=None):
     """``ros2 run flexarm_bringup recorder_node [--ros-args -p bag:=DIR -p topics:=[...]]``.
 
     Runs until SIGINT or SIGTERM, then closes the bag; exit status 0 (1 if the node
-    could not be made, e.g. the bag exists).
+    could not be made, e.g. the bag exists; 2 if the bag is closed but the recorder knows
+    it lost messages).
     """
     import rclpy
     from rclpy.parameter import Parameter
@@ -219,7 +232,7 @@ def main(args=None, topics_=None, bag=None):
         node.drain()
         node.close()
         print(node.report(), flush=True)
-        return 0
+        return EXIT_INCOMPLETE if node.losses() else 0
     finally:
         if node is not None:
             node.close()

@@ -95,6 +95,10 @@ sensor_noise_std (double[3], read-only): std of seeded Gaussian noise added to e
     position q (m, rad), velocity q_dot (per s) and tip coordinate (m); zeros (default): off.
 noise_seed (int, read-only): seed of that noise (the same seed gives the same run).
 autostart (bool): start once the plan and a controller are there.
+wait_for_subscribers (string[], read-only): names of nodes (a recorder, ``recorder``)
+    that must subscribe to every topic the sim publishes, each subscription matched on the
+    sim's side, before the first step (default: none); nothing they record is then lost at
+    the start, however slow discovery is.
 exit_when_done (bool, read-only): ``main()`` returns when the run ends (0 done, 1 error).
 frame_id (string, read-only): frame of ``tip`` and ``markers``.
 publish_markers (bool, read-only): publish ``markers`` (default true).
@@ -144,6 +148,8 @@ ENDED = (DONE, STOPPED, ERROR)
 _LEVEL = {WAITING: DiagnosticStatus.OK, READY: DiagnosticStatus.OK, RUNNING: DiagnosticStatus.OK,
           HOLDING: DiagnosticStatus.WARN, DONE: DiagnosticStatus.OK,
           STOPPED: DiagnosticStatus.WARN, ERROR: DiagnosticStatus.ERROR}
+#: Longest wait (s) at exit (exit_when_done) for the readers to acknowledge every sample.
+EXIT_ACK_WAIT_S = 10.0
 #: Shortest interval (s) between two sim_status messages sent for changed counters.
 STATUS_MIN_S = 0.2
 #: Longest wait for the readers to acknowledge the last sim_status before the next one.
@@ -216,6 +222,10 @@ class SimNode(FlexarmNode):
         self.sensor_noise_std = core.SensorNoise(noise_std, self.noise_seed).std  # validates
         self.autostart = declare(self, "autostart", True, "start when the plan and a "
                                  "controller are there (false: wait for ~/start)")
+        self.wait_for_subscribers = [n for n in declare(
+            self, "wait_for_subscribers", [""], "node names (a recorder) that must subscribe "
+            "to every topic the sim publishes, matched, before the first step", read_only=True,
+            ptype=ParameterType.PARAMETER_STRING_ARRAY) if n]
         self.exit_when_done = declare(self, "exit_when_done", False,
                                       "main() returns when the run ends", read_only=True)
         self.frame_id = declare(self, "frame_id", "world", "frame of the tip position",
@@ -418,6 +428,35 @@ class SimNode(FlexarmNode):
             throttle_duration_sec=10.0)
         return True
 
+    def published(self):
+        """The publishers of the run's data: joint_states, tip, /clock, sim_status, markers."""
+        pubs = [self.pub_js, self.pub_tip, self.pub_clock, self.pub_status]
+        return pubs + ([self.markers.pub] if self.markers.pub is not None else [])
+
+    def subscribers_present(self):
+        """Every node named in ``wait_for_subscribers`` subscribes (in this node's view of
+        the graph) to every topic the sim publishes, and each of the sim's publishers is
+        matched to every subscription the graph shows on its topic.
+
+        A subscriber seeing the sim's publishers matched is not enough: discovery is not
+        symmetric, and until the sim's writer has matched a reader, what it publishes does
+        not reach that reader (volatile QoS; a recorder got only the last 3 of 77
+        measurements so). True at once when no node is named.
+        """
+        if not self.wait_for_subscribers:
+            return True
+        for pub in self.published():
+            infos = self.get_subscriptions_info_by_topic(pub.topic_name)
+            names = {i.node_name for i in infos}
+            missing = [n for n in self.wait_for_subscribers if n not in names]
+            if missing or pub.get_subscription_count() < len(infos):
+                self.get_logger().info(
+                    f"waiting for {', '.join(missing) or 'the subscriptions'} on "
+                    f"{pub.topic_name} ({pub.get_subscription_count()} of {len(infos)} "
+                    f"matched; wait_for_subscribers)", throttle_duration_sec=5.0)
+                return False
+        return True
+
     def start(self):
         """Start stepping now (the plan must be there); used by the all-in-one runner."""
         if self.core is None:
@@ -578,7 +617,7 @@ class SimNode(FlexarmNode):
     def _supervise(self):
         now = time.monotonic()
         if self.state in (WAITING, READY) and self.core is not None:
-            if self.controller_present():
+            if self.controller_present() and self.subscribers_present():
                 if self.autostart or self.start_requested:
                     self.start()
                 elif self.state != READY:
@@ -699,10 +738,15 @@ def main(args=None):
     """``ros2 run flexarm_sim sim_node [--ros-args -p name:=value ...]``."""
     def finished(node):
         if node.exit_when_done and node.finished:
-            for pub in (node.pub_js, node.pub_tip, node.pub_clock, node.pub_status,
-                        node.markers.pub):
-                if pub is not None:
-                    pub.wait_for_all_acked(_seconds(2.0))
+            # the readers (a recorder) acknowledge every sample before this process ends:
+            # a sample lost on the way is resent only while the writer exists
+            deadline = time.monotonic() + EXIT_ACK_WAIT_S
+            for pub in node.published():
+                left = max(0.0, deadline - time.monotonic())
+                if not pub.wait_for_all_acked(_seconds(left)):
+                    node.get_logger().warn(f"{pub.topic_name}: not every subscription "
+                                           f"acknowledged the last messages within "
+                                           f"{EXIT_ACK_WAIT_S:g} s; they may have lost some")
             return 0 if node.state == DONE else 1
         return None
     return run_node(lambda: SimNode(), args, finished)
