@@ -1,7 +1,8 @@
 """The sim's deformed-arm markers (flexarm_sim.markers): encoding, parameters, the bag.
 
 * the template encoder's bytes deserialize (rclpy and rosbags) to exactly the MarkerArray
-  that rclpy builds from the same content, also when the template is reused;
+  that rclpy builds from the same content, also when the template is reused; the sim's
+  frame encoder (shape arrays straight into the template) gives the same bytes;
 * a marker rate that is not positive or above the control rate and a negative
   deflection scale are refused with the reason, as construction parameters and through
   the node's parameter service (what ``ros2 param set`` calls);
@@ -28,8 +29,8 @@ from flexarm_bringup.run import RunOptions, run_task  # noqa: E402
 from flexarm_model import Kinematics  # noqa: E402
 from flexarm_model.models import load_model  # noqa: E402
 from flexarm_model.shapes import ArmShape  # noqa: E402
-from flexarm_sim.markers import (MarkerEncoder, arm_specs, marker_array_msg,  # noqa: E402
-                                 same_markers)
+from flexarm_sim.markers import (ArmFrameEncoder, MarkerEncoder, arm_specs,  # noqa: E402
+                                 encode_marker_array, marker_array_msg, same_markers)
 from flexarm_sim.node import SimNode  # noqa: E402
 
 from paths import FLEX2, fresh_domain_id  # noqa: E402
@@ -61,6 +62,34 @@ def test_encoder_matches_rclpy_messages(model):
         for m, b in zip(beams, geom.beams):
             assert_allclose([(p.x, p.y, p.z) for p in m.points], b.points, rtol=0, atol=0)
     assert enc.rebuilds == 2     # the DELETEALL frame, then one layout for the others
+
+
+@pytest.mark.parametrize("model", ["paper_manipulator", FLEX2])
+def test_frame_encoder_equals_the_general_path(model):
+    """ArmFrameEncoder (the sim's path: arrays into a template, no MarkerSpecs per frame)
+    gives the bytes of arm_specs + encode_marker_array, frame after frame: the DELETEALL
+    frame, reused templates, a text of another length, a tip path that grows."""
+    mech = load_model(model)
+    shape = ArmShape(mech)
+    fast = ArmFrameEncoder(shape, "world", (0.0, 0.0, 1.2))
+    rng = np.random.default_rng(5)
+    tip = np.zeros((0, 3))
+    for k in range(6):
+        q = np.zeros(mech.n_q)
+        q[:mech.n_m] = 0.05 * rng.standard_normal(mech.n_m)
+        q[mech.n_m:] = 1e-3 * rng.standard_normal(mech.n_eps)
+        x, _ = shape.coordinates(q, 10.0)
+        xn, _ = shape.coordinates(q[:mech.n_m], nominal=True)
+        arm = fast.fill(x, xn)
+        tip = np.vstack((tip, arm.tip))
+        text = f"t = {9.5 + k * 0.25:.3f} s   deflection x10"     # 10.000 s: one more digit
+        t_ns = 1_000_000_007 * k
+        data = fast.encode(tip, text, t_ns, delete_all=k == 0)
+        want = encode_marker_array(arm_specs(shape.shape(q, 10.0),
+                                             shape.nominal(q[:mech.n_m]), tip, text,
+                                             (0.0, 0.0, 1.2), delete_all=k == 0), t_ns)
+        assert data == want, k
+    assert fast.fast and fast.rebuilds == 3     # DELETEALL, 9.x s, 10.x s
 
 
 @pytest.mark.parametrize("name, value, match", [

@@ -24,8 +24,9 @@ import numpy as np
 
 from .elements import (PlanarBeam, PlanarHinge, PointMass, SliderTruss, SpatialBeam,
                        SpatialHinge, Truss)
+from .elements.base import body_basis
 from .kinematics import Kinematics
-from .rotations import frame_from_axis, rotation_matrix
+from .rotations import frame_from_axis
 
 #: Points per beam centre line (both ends included).
 DEFAULT_SAMPLES = 9
@@ -80,6 +81,30 @@ class ArmGeometry:
         return np.concatenate(segs) if segs else np.zeros((0, 2, 3))
 
 
+class ShapeArrays:
+    """Everything drawn of the arm at one configuration, as arrays in one flat buffer.
+
+    Filled in place by :meth:`ArmShape.arrays` (nothing allocated per call); the fields
+    are views of ``flat`` (world axes, m): ``beams`` (n_b, n_s, 3) centre lines,
+    ``hinge_pos`` / ``hinge_axis`` (n_h, 3), ``body`` / ``rod`` (n_c, 2, 3) cylinder
+    segments, ``trusses`` (n_t, 2, 3), ``masses`` (n_m, 3), ``tip`` (3,) (zeros without
+    an output). ``segments`` (k, 2, 3), filled on request (:meth:`ArmShape.segments`), is
+    a separate buffer.
+    """
+
+    def __init__(self, n_b, n_s, n_h, n_c, n_t, n_m, n_seg):
+        sizes = {"beams": (n_b, n_s, 3), "hinge_pos": (n_h, 3), "hinge_axis": (n_h, 3),
+                 "body": (n_c, 2, 3), "rod": (n_c, 2, 3), "trusses": (n_t, 2, 3),
+                 "masses": (n_m, 3), "tip": (3,)}
+        self.flat = np.zeros(sum(int(np.prod(v)) for v in sizes.values()))
+        at = 0
+        for name, shape in sizes.items():
+            n = int(np.prod(shape))
+            setattr(self, name, self.flat[at:at + n].reshape(shape))
+            at += n
+        self.segments = np.zeros((n_seg, 2, 3))
+
+
 class ArmShape:
     """Evaluates :class:`ArmGeometry` of one mechanism (a workspace: keeps KIN predictors).
 
@@ -122,28 +147,68 @@ class ArmShape:
             elif isinstance(el, Truss):
                 self._trusses.append(el)
         self._hinge_points = [self._hinge_point(h, frame_point) for h in self._hinges]
-        self._hinge_axes = []
-        for h in self._hinges:
-            if isinstance(h, SpatialHinge):
-                lam0 = mech.nodes[h.nodes[0]].x0
-                self._hinge_axes.append(rotation_matrix(lam0).T @ frame_from_axis(h.axis)[:, 0])
-            else:
-                self._hinge_axes.append(None)
         self._masses = [(el.name, el.nodes[0], el.m) for el in mech.elements
                         if isinstance(el, PointMass)]
-        # gather tables for the vectorized evaluation (one numpy pass per quantity)
-        idx = lambda name: mech.nodes[name].index  # noqa: E731
-        self._beam_ends = np.array([[idx(el.nodes[0]), idx(el.nodes[2])]
-                                    for el, _ in self._beams]).reshape(len(self._beams), 2, -1)
+        self._tables()
+
+    def _tables(self):
+        """Index tables of the vectorized evaluation (:meth:`arrays`): every drawn point is
+        a gather of 3 entries of x padded with one zero (planar models: z = 0)."""
+        m = self.mech
+        self._n_x = n_x = m.n_x
+        self._xpad = np.zeros(n_x + 1)
+
+        def p3(name):
+            i = m.nodes[name].index
+            return list(i) + [n_x] * (3 - len(i))
+        nb = len(self._beams)
+        self._beam_ends = np.array([[p3(el.nodes[0]), p3(el.nodes[2])]
+                                    for el, _ in self._beams], dtype=np.intp).reshape(nb, 2, 3)
         self._beam_l0 = np.array([el.l0 for el, _ in self._beams])
-        self._beam_frames = np.array([[idx(el.nodes[1]), idx(el.nodes[3])]
-                                      for el, _ in self._beams]).reshape(len(self._beams), 2, -1)
-        if mech.dim == 3:
-            self._beam_basis = np.array([[el._bx_p, el._bx_q] for el, _ in self._beams]
-                                        ).reshape(len(self._beams), 2, 3, 4, 4)
+        self._beam_frames = np.array([[m.nodes[el.nodes[1]].index, m.nodes[el.nodes[3]].index]
+                                      for el, _ in self._beams], dtype=np.intp).reshape(
+            nb, 2, 4 if m.dim == 3 else 1)
+        if m.dim == 3:
+            self._beam_basis = np.array([[el._bx_p, el._bx_q] for el, _ in self._beams],
+                                        dtype=float).reshape(nb, 2, 3, 4, 4)
         else:
-            self._beam_basis = np.array([[el._bx_p, el._bx_q] for el, _ in self._beams]
-                                        ).reshape(len(self._beams), 2)
+            self._beam_basis = np.array([[el._bx_p, el._bx_q] for el, _ in self._beams],
+                                        dtype=float).reshape(nb, 2)
+        # hinges: the point (none: the origin, the padded zero) and, spatial, the axis as
+        # quadratic forms in the first frame's Euler parameters (R(lam) a, a fixed in it)
+        self._hinge_idx = np.array([p3(pt) if pt is not None else [n_x] * 3
+                                    for pt in self._hinge_points], dtype=np.intp).reshape(-1, 3)
+        self._spatial_hinges = [k for k, h in enumerate(self._hinges)
+                                if isinstance(h, SpatialHinge)]
+        self._hinge_lam = np.array([m.nodes[self._hinges[k].nodes[0]].index
+                                    for k in self._spatial_hinges], dtype=np.intp).reshape(-1, 4)
+        self._hinge_basis = np.array([
+            body_basis(3, m.nodes[self._hinges[k].nodes[0]].x0,
+                       frame_from_axis(self._hinges[k].axis)[:, 0])
+            for k in self._spatial_hinges]).reshape(-1, 3, 4, 4)
+        self._slider_idx = np.array([[p3(el.nodes[0]), p3(el.nodes[1])] for el in self._sliders],
+                                    dtype=np.intp).reshape(-1, 2, 3)
+        self._slider_l0 = np.array([el.l0 for el in self._sliders])
+        self._truss_idx = np.array([[p3(el.nodes[0]), p3(el.nodes[1])] for el in self._trusses],
+                                   dtype=np.intp).reshape(-1, 2, 3)
+        self._mass_idx = np.array([p3(node) for _, node, _ in self._masses],
+                                  dtype=np.intp).reshape(-1, 3)
+        self._tip_idx = (np.array(p3(m.outputs[self.output]), dtype=np.intp)
+                         if self.output is not None else np.full(3, n_x, dtype=np.intp))
+        self._shapes = (nb, self.samples, len(self._hinges), len(self._sliders),
+                        len(self._trusses), len(self._masses))
+        # segments (k, 2, 3) of the polylines and chords, as gathers from the flat buffer
+        probe = self.new_arrays(n_seg=0)
+        probe.flat[:] = np.arange(probe.flat.size)
+        segs = [np.stack((b[:-1], b[1:]), axis=1) for b in probe.beams]
+        segs += [np.stack((body[0], rod[0]))[None] for body, rod in zip(probe.body, probe.rod)]
+        segs += [ends[None] for ends in probe.trusses]
+        self._seg_idx = (np.concatenate(segs).astype(np.intp) if segs
+                         else np.zeros((0, 2, 3), dtype=np.intp))
+
+    def new_arrays(self, n_seg=None):
+        """A :class:`ShapeArrays` sized for this mechanism (the buffers :meth:`arrays` fills)."""
+        return ShapeArrays(*self._shapes, len(self._seg_idx) if n_seg is None else n_seg)
 
     def _hinge_point(self, hinge, frame_point):
         """The point node a hinge sits at: the point of a beam end that carries one of its
@@ -166,37 +231,47 @@ class ArmShape:
 
         Raises ConvergenceError / SingularConfigurationError from KIN.
         """
-        q = np.array(q, float)
-        m = self.mech
-        if q.shape != (m.n_q,):
-            raise ValueError(f"q has shape {q.shape}, expected ({m.n_q},) = mechanism.n_q")
-        if scale != 1.0:
-            q[m.n_m:] *= scale
-        return self._geometry(self._kin, q)
+        x, qq = self.coordinates(q, scale)
+        return self.from_coordinates(x, qq)
 
     def nominal(self, e0):
         """The nominal rigid-link arm: eps = 0 at the actuator coordinates e0 (n_m,)."""
-        m = self.mech
-        e0 = np.asarray(e0, float)
-        if e0.shape != (m.n_m,):
-            raise ValueError(f"e0 has shape {e0.shape}, expected ({m.n_m},) = actuators "
-                             f"{', '.join(m.input_names)}")
-        q = np.zeros(m.n_q)
-        q[:m.n_m] = e0
-        return self._geometry(self._kin_nominal, q)
+        x, qq = self.coordinates(e0, nominal=True)
+        return self.from_coordinates(x, qq)
 
-    def _geometry(self, kin, q):
-        x = kin.solve(q, second=False, positions_only=True).x
-        return self.from_coordinates(x, q)
-
-    def from_coordinates(self, x, q=None):
-        """:class:`ArmGeometry` from nodal coordinates x (n_x,) = F(q)."""
+    def coordinates(self, q, scale=1.0, nominal=False):
+        """Nodal coordinates x = F(q) of the drawn arm (KIN, positions only): the deformed arm
+        at q with the flexible deformations times ``scale``, or (``nominal``) the rigid-link
+        arm at the actuator coordinates q (n_m,). Checks shapes like :meth:`shape` and
+        :meth:`nominal`."""
         m = self.mech
-        g = ArmGeometry()
-        g.q = q
-        P = lambda name: self._point(x, name)  # noqa: E731
-        if self._beams:
-            ends = self._pad3(x[self._beam_ends])                  # (n_b, 2, 3)
+        if nominal:
+            e0 = np.asarray(q, float)
+            if e0.shape != (m.n_m,):
+                raise ValueError(f"e0 has shape {e0.shape}, expected ({m.n_m},) = actuators "
+                                 f"{', '.join(m.input_names)}")
+            qq = np.zeros(m.n_q)
+            qq[:m.n_m] = e0
+            return self._kin_nominal.solve(qq, second=False, positions_only=True).x, qq
+        qq = np.array(q, float)
+        if qq.shape != (m.n_q,):
+            raise ValueError(f"q has shape {qq.shape}, expected ({m.n_q},) = mechanism.n_q")
+        if scale != 1.0:
+            qq[m.n_m:] *= scale
+        return self._kin.solve(qq, second=False, positions_only=True).x, qq
+
+    def arrays(self, x, out):
+        """Fill ``out`` (:meth:`new_arrays`) with the drawn arm at nodal coordinates x (n_x,).
+
+        One numpy pass per quantity over all elements: the beams' Hermite centre lines (the
+        module docstring; ends exactly the KIN node positions), the hinges (point, unit axis
+        R(lam) a), the cylinders' body and rod, trusses, masses and the tip. Returns ``out``.
+        """
+        m = self.mech
+        xp = self._xpad
+        xp[:-1] = x
+        if len(self._beams):
+            ends = xp[self._beam_ends]                             # (n_b, 2, 3)
             lam = x[self._beam_frames]                             # (n_b, 2, 4) or (n_b, 2, 1)
             if m.dim == 3:
                 ex = np.einsum("bkijl,bkj,bkl->bki", self._beam_basis, lam, lam)
@@ -205,52 +280,59 @@ class ArmShape:
                 ex = np.stack((np.cos(phi), np.sin(phi), np.zeros_like(phi)), axis=-1)
             tang = ex * self._beam_l0[:, None, None]
             nodal = np.stack((ends[:, 0], tang[:, 0], ends[:, 1], tang[:, 1]), axis=1)
-            pts = np.einsum("sk,bkd->bsd", self.W, nodal)          # (n_b, n_s, 3)
-            pts[:, 0], pts[:, -1] = ends[:, 0], ends[:, 1]        # exact ends
-            for (el, is_flex), p in zip(self._beams, pts):
-                g.beams.append(BeamLine(el.name, p, is_flex))
-        for h, point, a in zip(self._hinges, self._hinge_points, self._hinge_axes):
-            pos = P(point) if point is not None else np.zeros(3)
-            if a is None:
-                axis = np.array([0.0, 0.0, 1.0])
-            else:
-                axis = rotation_matrix(x[m.nodes[h.nodes[0]].index]) @ a
-                axis /= np.linalg.norm(axis)
+            np.matmul(self.W, nodal, out=out.beams)                # (n_b, n_s, 3)
+            out.beams[:, 0], out.beams[:, -1] = ends[:, 0], ends[:, 1]   # exact ends
+        if len(self._hinges):
+            np.take(xp, self._hinge_idx, out=out.hinge_pos)
+            out.hinge_axis[:] = (0.0, 0.0, 1.0)
+            if self._spatial_hinges:
+                lam = x[self._hinge_lam]
+                a = np.einsum("hijl,hj,hl->hi", self._hinge_basis, lam, lam)
+                a /= np.sqrt(np.einsum("hi,hi->h", a, a))[:, None]
+                out.hinge_axis[self._spatial_hinges] = a
+        if len(self._sliders):
+            ab = xp[self._slider_idx]                              # (n_c, 2, 3)
+            d = ab[:, 1] - ab[:, 0]
+            length = np.sqrt(np.einsum("ci,ci->c", d, d))
+            u = np.divide(d, length[:, None], out=np.zeros_like(d), where=length[:, None] > 0)
+            body_len = np.minimum(BODY_FRACTION * self._slider_l0, length)
+            rod_len = np.minimum(length, np.maximum(BODY_FRACTION * self._slider_l0,
+                                                    length - body_len + 0.05 * self._slider_l0))
+            out.body[:, 0] = ab[:, 0]
+            out.body[:, 1] = ab[:, 0] + body_len[:, None] * u
+            out.rod[:, 0] = ab[:, 1]
+            out.rod[:, 1] = ab[:, 1] - rod_len[:, None] * u
+        if len(self._trusses):
+            np.take(xp, self._truss_idx, out=out.trusses)
+        if len(self._masses):
+            np.take(xp, self._mass_idx, out=out.masses)
+        np.take(xp, self._tip_idx, out=out.tip)
+        return out
+
+    def segments(self, arrays):
+        """Fill and return ``arrays.segments``: every beam polyline segment and truss /
+        cylinder chord (k, 2, 3), as :meth:`ArmGeometry.segments`."""
+        np.take(arrays.flat, self._seg_idx, out=arrays.segments)
+        return arrays.segments
+
+    def from_coordinates(self, x, q=None):
+        """:class:`ArmGeometry` from nodal coordinates x (n_x,) = F(q) (its own arrays)."""
+        return self.geometry(self.arrays(x, self.new_arrays()), q)
+
+    def geometry(self, a, q=None):
+        """:class:`ArmGeometry` whose arrays are views of the :class:`ShapeArrays` ``a``."""
+        g = ArmGeometry()
+        g.q = q
+        for (el, is_flex), p in zip(self._beams, a.beams):
+            g.beams.append(BeamLine(el.name, p, is_flex))
+        for h, pos, axis in zip(self._hinges, a.hinge_pos, a.hinge_axis):
             g.hinges.append((h.name, pos, axis))
-        for el in self._sliders:
-            a, b = P(el.nodes[0]), P(el.nodes[1])
-            d = b - a
-            length = float(np.linalg.norm(d))
-            u = d / length if length > 0 else np.zeros(3)
-            body_len = min(BODY_FRACTION * el.l0, length)
-            rod_len = min(length, max(BODY_FRACTION * el.l0, length - body_len + 0.05 * el.l0))
-            g.cylinders.append((el.name, np.stack((a, a + body_len * u)),
-                                np.stack((b, b - rod_len * u))))
-        for el in self._trusses:
-            g.trusses.append((el.name, np.stack((P(el.nodes[0]), P(el.nodes[1])))))
-        for name, node, mass in self._masses:
-            g.masses.append((name, P(node), mass))
+        for el, body, rod in zip(self._sliders, a.body, a.rod):
+            g.cylinders.append((el.name, body, rod))
+        for el, ends in zip(self._trusses, a.trusses):
+            g.trusses.append((el.name, ends))
+        for (name, _, mass), pos in zip(self._masses, a.masses):
+            g.masses.append((name, pos, mass))
         if self.output is not None:
-            g.tip = P(m.outputs[self.output])
+            g.tip = a.tip
         return g
-
-    @staticmethod
-    def _pad3(p):
-        if p.shape[-1] == 3:
-            return p
-        return np.concatenate((p, np.zeros(p.shape[:-1] + (1,))), axis=-1)
-
-    def _point(self, x, name):
-        p = x[self.mech.nodes[name].index]
-        if p.size == 3:
-            return p.copy()
-        return np.array([p[0], p[1], 0.0])
-
-    def _direction(self, el, x, slot):
-        """World unit vector e_x of the beam's end frame in ``slot`` (1: p, 3: q)."""
-        lam = x[self.mech.nodes[el.nodes[slot]].index]
-        basis = el._bx_p if slot == 1 else el._bx_q
-        if self.mech.dim == 3:
-            return (basis @ lam) @ lam
-        phi = lam[0] + basis
-        return np.array([np.cos(phi), np.sin(phi), 0.0])

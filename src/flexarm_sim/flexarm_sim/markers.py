@@ -82,15 +82,21 @@ class MarkerSpec:
         self.text = text
 
 
-def _quat_z_to(a):
-    """Quaternion (x, y, z, w) turning the z axis onto the unit vector a."""
-    z = np.array([0.0, 0.0, 1.0])
-    w = 1.0 + float(z @ a)
-    if w < 1e-9:
-        return (1.0, 0.0, 0.0, 0.0)
-    v = np.cross(z, a)
-    n = math.sqrt(w * w + float(v @ v))
-    return (v[0] / n, v[1] / n, v[2] / n, w / n)
+def quats_z_to(axes, out=None):
+    """Quaternions (x, y, z, w) (n, 4) turning the z axis onto the unit vectors axes (n, 3)
+    (the shortest arc; an axis along -z gets the half turn about x)."""
+    a = np.asarray(axes, float).reshape(-1, 3)
+    q = np.empty((len(a), 4)) if out is None else out
+    w = 1.0 + a[:, 2]
+    n = np.sqrt(w * w + a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1])
+    flip = w < 1e-9
+    n[flip] = 1.0
+    q[:, 0] = -a[:, 1] / n            # v = z x a = (-a_y, a_x, 0)
+    q[:, 1] = a[:, 0] / n
+    q[:, 2] = 0.0
+    q[:, 3] = w / n
+    q[flip] = (1.0, 0.0, 0.0, 0.0)
+    return q
 
 
 def arm_specs(geom, nominal=None, tip_path=None, text="", text_position=(0.0, 0.0, 1.0),
@@ -124,9 +130,10 @@ def arm_specs(geom, nominal=None, tip_path=None, text="", text_position=(0.0, 0.
         out.append(MarkerSpec("trusses", 0, LINE_LIST, scale=(0.015, 0, 0),
                               color=COLORS["truss"],
                               points=np.concatenate([ends for _, ends in geom.trusses])))
-    for k, (_, pos, axis) in enumerate(geom.hinges):
+    quats = quats_z_to([axis for _, _, axis in geom.hinges]) if geom.hinges else ()
+    for k, ((_, pos, _), quat) in enumerate(zip(geom.hinges, quats)):
         out.append(MarkerSpec("hinges", k, CYLINDER, position=tuple(pos),
-                              orientation=_quat_z_to(axis), scale=(0.08, 0.08, 0.12),
+                              orientation=tuple(quat), scale=(0.08, 0.08, 0.12),
                               color=COLORS["hinge"]))
     m_max = max((m for _, _, m in geom.masses), default=1.0) or 1.0
     for k, (_, pos, m) in enumerate(geom.masses):
@@ -277,6 +284,150 @@ class MarkerEncoder:
         return bytes(w.buf)
 
 
+class ArmFrameEncoder:
+    """The marker bytes of the arm straight from :meth:`ArmShape.arrays
+    <flexarm_model.shapes.ArmShape.arrays>`: no ArmGeometry, MarkerSpec or per-marker
+    encoding per frame.
+
+    :meth:`fill` evaluates the deformed and the nominal arm into preallocated buffers;
+    :meth:`encode` writes the frame into a template of the whole message (every marker
+    but the last, the growing tip path) with one gather-scatter of all points and poses,
+    the stamps and the text, then encodes the last marker. The template, and the map
+    from the buffers to its float64 slots, is made from the general path
+    (:func:`arm_specs` and :class:`MarkerEncoder`) whenever the layout changes (the
+    first frame with its DELETEALL, a text of another length), and checked there: the
+    fast bytes must equal the general ones, else :attr:`fast` is False and every frame
+    takes the general path.
+    """
+
+    def __init__(self, shape, frame_id="world", text_position=(0.0, 0.0, 1.0)):
+        self.shape, self.frame_id = shape, frame_id
+        self.text_position = tuple(text_position)
+        self.encoder = MarkerEncoder(frame_id)
+        self.deformed, self.nominal = shape.new_arrays(), shape.new_arrays()
+        self.has_nominal = False
+        self._quat = np.zeros((len(self.deformed.hinge_pos), 4))
+        tag = shape.new_arrays()
+        tag.flat[:] = np.arange(tag.flat.size)
+        self._tag = tag                 # index of every field entry in ``flat``
+        self._key = None
+        self.fast = True
+        self.rebuilds = 0
+
+    def fill(self, x, x_nominal=None):
+        """Evaluate the deformed arm at nodal coordinates x (and the nominal arm at
+        x_nominal); returns the deformed arm's :class:`ShapeArrays` (its ``tip``)."""
+        self.shape.arrays(x, self.deformed)
+        self.has_nominal = x_nominal is not None
+        if self.has_nominal:
+            self.shape.arrays(x_nominal, self.nominal)
+            self.shape.segments(self.nominal)
+        quats_z_to(self.deformed.hinge_axis, out=self._quat)
+        return self.deformed
+
+    def specs(self, tip_path, text, delete_all=False):
+        """The frame's MarkerSpecs by the general path (:func:`arm_specs`)."""
+        sh = self.shape
+        return arm_specs(sh.geometry(self.deformed),
+                         sh.geometry(self.nominal) if self.has_nominal else None,
+                         tip_path, text, self.text_position, delete_all=delete_all)
+
+    def encode(self, tip_path, text, t_ns, delete_all=False):
+        """Serialized MarkerArray of the filled frame (equal to ``encode_marker_array(
+        self.specs(...), t_ns)``)."""
+        key = (delete_all, self.has_nominal, len(text.encode("utf-8")),
+               tip_path is not None and len(tip_path) > 0)
+        if key != self._key or not self.fast:
+            specs = self.specs(tip_path, text, delete_all)
+            data = self.encoder.encode(specs, t_ns)
+            if self.fast and key != self._key:
+                self._key = key
+                self.rebuilds += 1
+                self.fast = self._make_map(specs) and self._fast(specs[-1:], text,
+                                                                 t_ns) == data
+            return data
+        last = self.specs(tip_path, text)[-1:] if self._last_from_specs else [
+            MarkerSpec("tip_path", 0, LINE_STRIP, scale=(0.01, 0, 0), color=COLORS["tip_path"],
+                       points=tip_path if len(tip_path) >= 2 else np.repeat(tip_path, 2, 0))]
+        return self._fast(last, text, t_ns)
+
+    def _sources(self):
+        """The frame's values, one vector: deformed flat, nominal segments, hinge
+        quaternions, an identity quaternion."""
+        return np.concatenate((self.deformed.flat, self.nominal.segments.ravel(),
+                               self._quat.ravel(), (0.0, 0.0, 0.0, 1.0)))
+
+    def _make_map(self, specs):
+        """Map the template's float64 slots to :meth:`_sources`; False if a marker is not
+        one this encoder knows how to fill."""
+        tag, n_flat = self._tag, self.deformed.flat.size
+        n_seg = self.nominal.segments.size
+        at_quat = n_flat + n_seg
+        ident = at_quat + self._quat.size
+        dst, src, stamps = [], [], []
+        head = specs[:-1]
+        for m, (at_s, at_p, at_pts, at_t) in zip(head, self.encoder._slots):
+            stamps.append(at_s)
+            if at_pts is not None:
+                if (at_pts - 4) % 8:
+                    return False
+                if m.ns == "beams":
+                    idx = tag.beams[m.id].ravel()
+                elif m.ns == "cylinders":
+                    idx = (tag.body if m.id == 0 else tag.rod).ravel()
+                elif m.ns == "trusses":
+                    idx = tag.trusses.ravel()
+                elif m.ns == "nominal":
+                    idx = n_flat + np.arange(n_seg)
+                else:
+                    return False
+                if len(idx) != 3 * len(m.points):
+                    return False
+                dst.append((at_pts - 4) // 8 + np.arange(len(idx)))
+                src.append(idx)
+            if m.ns in ("hinges", "masses"):
+                if (at_p - 4) % 8:
+                    return False
+                if m.ns == "hinges":
+                    idx = np.concatenate((tag.hinge_pos[m.id],
+                                          at_quat + 4 * m.id + np.arange(4)))
+                else:
+                    idx = np.concatenate((tag.masses[m.id], ident + np.arange(4)))
+                dst.append((at_p - 4) // 8 + np.arange(7))
+                src.append(idx)
+            elif m.ns not in ("beams", "cylinders", "trusses", "nominal", "text", ""):
+                return False
+        self._template = self.encoder._template
+        self._dst = np.concatenate(dst).astype(np.intp) if dst else np.zeros(0, np.intp)
+        self._src = np.concatenate(src).astype(np.intp) if src else np.zeros(0, np.intp)
+        self._stamp_at = (np.repeat(np.array(stamps, np.intp), 8)
+                          + np.tile(np.arange(8), len(stamps)))
+        self._stamp_rep = np.tile(np.arange(8), len(stamps))
+        texts = [at_t for m, (_, _, _, at_t) in zip(head, self.encoder._slots) if m.text]
+        self._text_at = texts
+        self._last_from_specs = specs[-1].ns != "tip_path"
+        return True
+
+    def _fast(self, last, text, t_ns):
+        sec, nsec = divmod(int(t_ns), 1_000_000_000)
+        buf = bytearray(self._template)
+        f8 = np.frombuffer(buf, "<f8", count=(len(buf) - 4) // 8, offset=4)
+        f8[self._dst] = self._sources()[self._src]
+        u8 = np.frombuffer(buf, np.uint8)
+        u8[self._stamp_at] = np.frombuffer(struct.pack("<iI", sec, nsec), np.uint8)[
+            self._stamp_rep]
+        if self._text_at:
+            t = text.encode("utf-8")
+            for at in self._text_at:
+                buf[at:at + len(t)] = t
+        del f8, u8                      # no exported views: the buffer may grow
+        w = _Writer()
+        w.buf = buf
+        for m in last:
+            _encode_marker(w, m, sec, nsec, self.frame_id)
+        return bytes(w.buf)
+
+
 def encode_marker_array(specs, t_ns, frame_id="world"):
     """Serialized visualization_msgs/MarkerArray (CDR bytes for ``Publisher.publish``).
 
@@ -407,7 +558,7 @@ class MarkerStream:
         ref = self.shape.nominal(np.zeros(mech.n_m))
         top = max(float(b.points[:, 2].max()) for b in ref.beams) if ref.beams else 0.0
         self._text_at = (0.0, 0.0, top + 0.3)
-        self.encoder = MarkerEncoder(frame_id)
+        self.encoder = ArmFrameEncoder(self.shape, frame_id, self._text_at)
         self.raw = self._self_check(ref)
 
     def _self_check(self, geom):
@@ -461,25 +612,26 @@ class MarkerStream:
         """Draw and publish the arm at q (and the nominal arm at e0); never raises."""
         self._next_ns = (int(t_ns) // self.period_ns + 1) * self.period_ns
         try:
-            geom = self.shape.shape(q, self.scale)
-            nominal = None if e0 is None else self.shape.nominal(e0)
+            x, _ = self.shape.coordinates(q, self.scale)
+            x_nom = None if e0 is None else self.shape.coordinates(e0, nominal=True)[0]
         except Exception as exc:  # noqa: BLE001 - a drawing failure must not stop the sim
             self.failures += 1
             self.node.get_logger().warn(f"markers at t = {t_ns / 1e9:.6g} s skipped: {exc}",
                                         throttle_duration_sec=5.0)
             return False
-        if geom.tip is not None:
+        arm = self.encoder.fill(x, x_nom)
+        if self.shape.output is not None:
             if self._n_tip == TIP_PATH_MAX:
                 self._tip[:-1] = self._tip[1:]
                 self._n_tip -= 1
-            self._tip[self._n_tip] = geom.tip
+            self._tip[self._n_tip] = arm.tip
             self._n_tip += 1
         text = f"t = {t_ns / 1e9:.3f} s   deflection x{self.scale:g}"
-        specs = arm_specs(geom, nominal, self._tip[:self._n_tip], text, self._text_at,
-                          delete_all=self.count == 0)
+        tip = self._tip[:self._n_tip]
         if self.raw:
-            self.pub.publish(self.encoder.encode(specs, t_ns))
+            self.pub.publish(self.encoder.encode(tip, text, t_ns, delete_all=self.count == 0))
         else:
+            specs = self.encoder.specs(tip, text, delete_all=self.count == 0)
             self.pub.publish(marker_array_msg(specs, t_ns, self.frame_id))
         self.count += 1
         return True
