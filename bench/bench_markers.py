@@ -8,13 +8,17 @@
    both alike. Real-time factor = simulated time / wall time of the stepping (the sim's
    own figure) and ``cpu_rtf`` = simulated time / CPU time of this process over the
    stepping (everything runs in it; robust to other load on a shared machine); the drop
-   is ``1 - median(on) / median(off)`` (target: <= 10 %). The animation and the other
+   is ``1 - median(on) / median(off)`` (target: <= 10 %). ``marker_cpu_share``: the sim
+   thread's CPU time (time.thread_time) in the marker stream (KIN, shapes, encoding,
+   publishing) over the process's CPU time of the stepping, the drop the markers cause
+   in the sim itself, measured in the run and robust to other load. The animation and the other
    outputs come after the loop and do not change these factors.
 2. ``per_marker_us``: CPU time (time.process_time) of one marker message in the sim:
-   KIN and Hermite sampling of the deformed and the nominal arm
-   (:class:`flexarm_model.shapes.ArmShape`), the marker content
-   (:func:`flexarm_sim.markers.arm_specs`) and the CDR encoding
-   (:class:`flexarm_sim.markers.MarkerEncoder`); medians of ``--samples`` batches.
+   KIN of the deformed and the nominal arm, their shape arrays
+   (:meth:`flexarm_model.shapes.ArmShape.arrays`, ``fill``) and the bytes
+   (:class:`flexarm_sim.markers.ArmFrameEncoder`, ``encode``); and the general path
+   (ArmGeometry, :func:`~flexarm_sim.markers.arm_specs`, ``MarkerEncoder``) for
+   comparison; medians of ``--samples`` batches.
 
 The machine is shared: the load average is recorded. Usage:
 ``.venv/bin/python bench/bench_markers.py [--pairs 4] [--duration 1.0]`` from the repo root
@@ -35,32 +39,51 @@ OUT = ROOT / "bench" / "out"
 
 
 def per_marker_us(samples=7, batch=200):
+    """CPU time (us) of one marker message: the sim's path (KIN of the deformed and the
+    nominal arm, ``ArmFrameEncoder.fill`` and ``.encode``) and, for comparison, the general
+    path (``ArmShape.shape``/``nominal``, ``arm_specs``, ``MarkerEncoder.encode``)."""
     from flexarm_model.models import load_model
     from flexarm_model.shapes import ArmShape
-    from flexarm_sim.markers import MarkerEncoder, arm_specs
+    from flexarm_sim.markers import ArmFrameEncoder, MarkerEncoder, arm_specs
     mech = load_model("paper_manipulator")
     shape, enc = ArmShape(mech), MarkerEncoder()
+    fast = ArmFrameEncoder(shape, "world", (0.0, 0.0, 1.3))
     rng = np.random.default_rng(0)
     q = np.zeros(mech.n_q)
     q[mech.n_m:] = 1e-3 * rng.standard_normal(mech.n_eps)
     tip = np.zeros((60, 3))
-    parts = {"shapes": [], "specs": [], "encode": []}
+    text = "t = 1.000 s   deflection x1"
+    parts = {"kin": [], "fill": [], "encode": [], "general_shapes": [], "general_specs": [],
+             "general_encode": []}
+    fast.fill(*(shape.coordinates(q)[0], shape.coordinates(q[:mech.n_m], nominal=True)[0]))
+    fast.encode(tip, text, 1)                 # the template (not counted)
     for _ in range(samples):
         t0 = time.process_time()
         for _ in range(batch):
-            g, nom = shape.shape(q, 1.0), shape.nominal(q[:mech.n_m])
+            x, xn = shape.coordinates(q)[0], shape.coordinates(q[:mech.n_m], nominal=True)[0]
         t1 = time.process_time()
         for _ in range(batch):
-            specs = arm_specs(g, nom, tip, "t = 1.000 s   deflection x1")
+            fast.fill(x, xn)
         t2 = time.process_time()
         for _ in range(batch):
-            enc.encode(specs, 1)
+            data = fast.encode(tip, text, 1)
         t3 = time.process_time()
-        for k, v in zip(parts, (t1 - t0, t2 - t1, t3 - t2)):
+        for _ in range(batch):
+            g, nom = shape.shape(q, 1.0), shape.nominal(q[:mech.n_m])
+        t4 = time.process_time()
+        for _ in range(batch):
+            specs = arm_specs(g, nom, tip, text, (0.0, 0.0, 1.3))
+        t5 = time.process_time()
+        for _ in range(batch):
+            enc.encode(specs, 1)
+        t6 = time.process_time()
+        for k, v in zip(parts, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5)):
             parts[k].append(v / batch * 1e6)
     out = {k: float(np.median(v)) for k, v in parts.items()}
-    out["total"] = sum(out.values())
-    out["bytes"] = len(enc.encode(specs, 1))
+    out["total"] = out["kin"] + out["fill"] + out["encode"]
+    out["general_total"] = out["general_shapes"] + out["general_specs"] + out["general_encode"]
+    out["bytes"] = len(data)
+    out["same_bytes"] = data == enc.encode(specs, 1)
     return out
 
 
@@ -109,6 +132,8 @@ def one_run(markers, args, domain):
             return {"markers": markers, "rtf": s["rtf"], "cpu_rtf": s["t_s"] / cpu,
                     "wall_s": wall, "cpu_s": cpu, "steps": s["steps"],
                     "marker_messages": sim.counts.get("markers"),
+                    "marker_cpu_s": sim.markers.cpu_s if markers else 0.0,
+                    "marker_cpu_share": sim.markers.cpu_s / cpu if markers else 0.0,
                     "recorded_markers": rec.counts.get("/flexarm/markers"),
                     "load_avg": os.getloadavg()[0]}
         finally:
@@ -149,6 +174,11 @@ def main(argv=None):
                         "cpu_rtf_median_markers_on": float(np.median(con)),
                         "cpu_rtf_median_markers_off": float(np.median(coff)),
                         "cpu_rtf_drop": float(1 - np.median(con) / np.median(coff)),
+                        "marker_cpu_share_median": float(np.median(
+                            [r["marker_cpu_share"] for r in runs if r["markers"]])),
+                        "marker_cpu_us_per_message_median": float(np.median(
+                            [1e6 * r["marker_cpu_s"] / r["marker_messages"]
+                             for r in runs if r["markers"]])),
                         "target_max_drop": 0.10, "runs": runs},
            "per_marker_us": per_marker_us()}
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)

@@ -156,7 +156,6 @@ class ArmShape:
         a gather of 3 entries of x padded with one zero (planar models: z = 0)."""
         m = self.mech
         self._n_x = n_x = m.n_x
-        self._xpad = np.zeros(n_x + 1)
 
         def p3(name):
             i = m.nodes[name].index
@@ -205,6 +204,7 @@ class ArmShape:
         segs += [ends[None] for ends in probe.trusses]
         self._seg_idx = (np.concatenate(segs).astype(np.intp) if segs
                          else np.zeros((0, 2, 3), dtype=np.intp))
+        self._linear_map()
 
     def new_arrays(self, n_seg=None):
         """A :class:`ShapeArrays` sized for this mechanism (the buffers :meth:`arrays` fills)."""
@@ -239,11 +239,13 @@ class ArmShape:
         x, qq = self.coordinates(e0, nominal=True)
         return self.from_coordinates(x, qq)
 
-    def coordinates(self, q, scale=1.0, nominal=False):
-        """Nodal coordinates x = F(q) of the drawn arm (KIN, positions only): the deformed arm
-        at q with the flexible deformations times ``scale``, or (``nominal``) the rigid-link
-        arm at the actuator coordinates q (n_m,). Checks shapes like :meth:`shape` and
-        :meth:`nominal`."""
+    def coordinates(self, q, scale=1.0, nominal=False, seed=None):
+        """Nodal coordinates x = F(q) of the drawn arm (KIN, positions only) and the q
+        solved at: the deformed arm at q with the flexible deformations times ``scale``, or
+        (``nominal``) the rigid-link arm at the actuator coordinates q (n_m,). Checks shapes
+        like :meth:`shape` and :meth:`nominal`. ``seed``: a Kinematics workspace of the same
+        mechanism whose last solution (near q: the simulator's) predicts this one (deformed
+        arm, ``scale`` 1 only; the result is the same, with fewer Newton iterations)."""
         m = self.mech
         if nominal:
             e0 = np.asarray(q, float)
@@ -258,56 +260,148 @@ class ArmShape:
             raise ValueError(f"q has shape {qq.shape}, expected ({m.n_q},) = mechanism.n_q")
         if scale != 1.0:
             qq[m.n_m:] *= scale
+        elif seed is not None:
+            self._kin.seed_from(seed)
         return self._kin.solve(qq, second=False, positions_only=True).x, qq
 
     def arrays(self, x, out):
         """Fill ``out`` (:meth:`new_arrays`) with the drawn arm at nodal coordinates x (n_x,).
 
-        One numpy pass per quantity over all elements: the beams' Hermite centre lines (the
-        module docstring; ends exactly the KIN node positions), the hinges (point, unit axis
-        R(lam) a), the cylinders' body and rod, trusses, masses and the tip. Returns ``out``.
+        Everything but two normalizations is linear in z = (x, 0, 1, features), the
+        features being the products lam_j lam_l of the Euler parameters of every frame
+        node used (spatial; the end tangents l0 e_x and hinge axes R(lam) a are quadratic
+        forms in lam) or cos and sin of the beam end angles (planar): the beams' Hermite
+        centre lines (the module docstring; ends exactly the KIN node positions), hinge
+        points and axes, the cylinders' pivots, trusses, masses and the tip are one sparse
+        product (:meth:`_linear_map`, three numpy calls); then the hinge axes are made unit
+        and the cylinders' body and rod ends placed along their chords. Returns ``out``.
         """
-        m = self.mech
-        xp = self._xpad
-        xp[:-1] = x
-        if len(self._beams):
-            ends = xp[self._beam_ends]                             # (n_b, 2, 3)
-            lam = x[self._beam_frames]                             # (n_b, 2, 4) or (n_b, 2, 1)
-            if m.dim == 3:
-                ex = np.einsum("bkijl,bkj,bkl->bki", self._beam_basis, lam, lam)
-            else:
-                phi = lam[..., 0] + self._beam_basis
-                ex = np.stack((np.cos(phi), np.sin(phi), np.zeros_like(phi)), axis=-1)
-            tang = ex * self._beam_l0[:, None, None]
-            nodal = np.stack((ends[:, 0], tang[:, 0], ends[:, 1], tang[:, 1]), axis=1)
-            np.matmul(self.W, nodal, out=out.beams)                # (n_b, n_s, 3)
-            out.beams[:, 0], out.beams[:, -1] = ends[:, 0], ends[:, 1]   # exact ends
+        z = self._z
+        z[:self._n_x] = x
+        if self.mech.dim == 3:
+            L = np.take(x, self._feat_idx, out=self._feat_lam)    # (n_f, 4)
+            np.multiply(L[:, :, None], L[:, None, :], out=self._z_feat)
+        else:
+            ph = np.take(x, self._feat_idx, out=self._feat_phi)
+            ph += self._feat_off
+            np.cos(ph, out=self._z_cos)
+            np.sin(ph, out=self._z_sin)
+        terms = np.take(z, self._lin_cols, out=self._lin_buf)
+        terms *= self._lin_vals
+        np.add.reduceat(terms, self._lin_starts, out=out.flat)
         if len(self._hinges):
-            np.take(xp, self._hinge_idx, out=out.hinge_pos)
-            out.hinge_axis[:] = (0.0, 0.0, 1.0)
-            if self._spatial_hinges:
-                lam = x[self._hinge_lam]
-                a = np.einsum("hijl,hj,hl->hi", self._hinge_basis, lam, lam)
-                a /= np.sqrt(np.einsum("hi,hi->h", a, a))[:, None]
-                out.hinge_axis[self._spatial_hinges] = a
+            ax = out.hinge_axis
+            ax /= np.sqrt(np.einsum("hi,hi->h", ax, ax))[:, None]
         if len(self._sliders):
-            ab = xp[self._slider_idx]                              # (n_c, 2, 3)
-            d = ab[:, 1] - ab[:, 0]
+            a, b = out.body[:, 0], out.rod[:, 0]               # the pivots
+            d = b - a
             length = np.sqrt(np.einsum("ci,ci->c", d, d))
-            u = np.divide(d, length[:, None], out=np.zeros_like(d), where=length[:, None] > 0)
-            body_len = np.minimum(BODY_FRACTION * self._slider_l0, length)
-            rod_len = np.minimum(length, np.maximum(BODY_FRACTION * self._slider_l0,
-                                                    length - body_len + 0.05 * self._slider_l0))
-            out.body[:, 0] = ab[:, 0]
-            out.body[:, 1] = ab[:, 0] + body_len[:, None] * u
-            out.rod[:, 0] = ab[:, 1]
-            out.rod[:, 1] = ab[:, 1] - rod_len[:, None] * u
-        if len(self._trusses):
-            np.take(xp, self._truss_idx, out=out.trusses)
-        if len(self._masses):
-            np.take(xp, self._mass_idx, out=out.masses)
-        np.take(xp, self._tip_idx, out=out.tip)
+            d /= np.maximum(length, 1e-300)[:, None]           # unit (zero if length 0)
+            l0 = self._slider_l0
+            body_len = np.minimum(BODY_FRACTION * l0, length)
+            rod_len = np.minimum(length, np.maximum(BODY_FRACTION * l0,
+                                                    length - body_len + 0.05 * l0))
+            out.body[:, 1] += body_len[:, None] * d             # from a (the map put a there)
+            out.rod[:, 1] -= rod_len[:, None] * d               # from b
         return out
+
+    def _linear_map(self):
+        """The sparse map z -> ShapeArrays.flat of :meth:`arrays` (rows in ``flat``'s order:
+        each row a run of (column, value) terms, at least one)."""
+        m = self.mech
+        n_x = self._n_x
+        PAD, ONE, F0 = n_x, n_x + 1, n_x + 2
+        tag = self.new_arrays(n_seg=0)
+        tag.flat[:] = np.arange(tag.flat.size)
+        rows = [dict() for _ in range(tag.flat.size)]
+
+        def add(r, col, val):
+            r = int(r)
+            rows[r][col] = rows[r].get(col, 0.0) + val
+
+        def point(r3, idx3):
+            for d in range(3):
+                add(r3[d], int(idx3[d]), 1.0)
+        spatial = m.dim == 3
+        if spatial:
+            frames = []
+            for el, _ in self._beams:
+                frames += [el.nodes[1], el.nodes[3]]
+            frames += [self._hinges[k].nodes[0] for k in self._spatial_hinges]
+            frames = list(dict.fromkeys(frames))
+            fcol = {f: F0 + 16 * i for i, f in enumerate(frames)}
+            self._feat_idx = np.array([m.nodes[f].index for f in frames],
+                                      dtype=np.intp).reshape(-1, 4)
+            n_z = F0 + 16 * len(frames)
+        else:
+            self._feat_idx = self._beam_frames.reshape(-1).copy()            # (n_b * 2,)
+            self._feat_off = self._beam_basis.reshape(-1).astype(float)
+            n_z = F0 + 2 * len(self._feat_idx)
+        W, last = self.W, self.samples - 1
+        for b, (el, _) in enumerate(self._beams):
+            ends = self._beam_ends[b]
+            for s in range(self.samples):
+                r3 = tag.beams[b, s]
+                if s == 0 or s == last:                    # exact: the KIN node positions
+                    point(r3, ends[0 if s == 0 else 1])
+                    continue
+                for d in range(3):
+                    add(r3[d], int(ends[0, d]), W[s, 0])
+                    add(r3[d], int(ends[1, d]), W[s, 2])
+                for k, w in ((0, W[s, 1]), (1, W[s, 3])):   # tangents l0 e_x of both ends
+                    c = w * self._beam_l0[b]
+                    if spatial:
+                        col = fcol[el.nodes[1 + 2 * k]]
+                        for d in range(3):
+                            for jl, v in enumerate(self._beam_basis[b, k, d].ravel()):
+                                if v != 0.0:
+                                    add(r3[d], col + jl, c * v)
+                    else:
+                        col = F0 + 2 * (2 * b + k)
+                        add(r3[0], col, c)                    # cos
+                        add(r3[1], col + 1, c)                # sin
+        for h in range(len(self._hinges)):
+            point(tag.hinge_pos[h], self._hinge_idx[h])
+            if h in self._spatial_hinges:
+                i = self._spatial_hinges.index(h)
+                col = fcol[self._hinges[h].nodes[0]]
+                for d in range(3):
+                    for jl, v in enumerate(self._hinge_basis[i, d].ravel()):
+                        if v != 0.0:
+                            add(tag.hinge_axis[h, d], col + jl, v)
+            else:
+                add(tag.hinge_axis[h, 2], ONE, 1.0)
+        for c in range(len(self._sliders)):
+            for e in range(2):
+                point(tag.body[c, e], self._slider_idx[c, 0])
+                point(tag.rod[c, e], self._slider_idx[c, 1])
+        for t in range(len(self._trusses)):
+            for e in range(2):
+                point(tag.trusses[t, e], self._truss_idx[t, e])
+        for k in range(len(self._masses)):
+            point(tag.masses[k], self._mass_idx[k])
+        point(tag.tip, self._tip_idx)
+        cols, vals, starts = [], [], []
+        for r in rows:
+            starts.append(len(cols))
+            items = list(r.items()) or [(PAD, 0.0)]        # an empty row: one zero term
+            cols += [c for c, _ in items]
+            vals += [v for _, v in items]
+        self._lin_cols = np.array(cols, dtype=np.intp)
+        self._lin_vals = np.array(vals)
+        self._lin_starts = np.array(starts, dtype=np.intp)
+        self._lin_buf = np.zeros(len(cols))
+        self._z = np.zeros(n_z)
+        self._z[ONE] = 1.0
+        if spatial:
+            n_f = len(self._feat_idx)
+            self._feat_lam = np.zeros((n_f, 4))
+            self._z_feat = self._z[F0:].reshape(n_f, 4, 4)
+        else:
+            n_e = len(self._feat_idx)
+            self._feat_phi = np.zeros(n_e)
+            self._z_cos = self._z[F0::2][:n_e]
+            self._z_sin = self._z[F0 + 1::2][:n_e]
 
     def segments(self, arrays):
         """Fill and return ``arrays.segments``: every beam polyline segment and truss /

@@ -37,6 +37,7 @@ per message.
 """
 import math
 import struct
+import time
 
 import numpy as np
 
@@ -343,13 +344,10 @@ class ArmFrameEncoder:
             if self.fast and key != self._key:
                 self._key = key
                 self.rebuilds += 1
-                self.fast = self._make_map(specs) and self._fast(specs[-1:], text,
-                                                                 t_ns) == data
+                self.fast = (self._make_map(specs, t_ns)
+                             and self._fast(tip_path, text, t_ns) == data)
             return data
-        last = self.specs(tip_path, text)[-1:] if self._last_from_specs else [
-            MarkerSpec("tip_path", 0, LINE_STRIP, scale=(0.01, 0, 0), color=COLORS["tip_path"],
-                       points=tip_path if len(tip_path) >= 2 else np.repeat(tip_path, 2, 0))]
-        return self._fast(last, text, t_ns)
+        return self._fast(tip_path, text, t_ns)
 
     def _sources(self):
         """The frame's values, one vector: deformed flat, nominal segments, hinge
@@ -357,7 +355,7 @@ class ArmFrameEncoder:
         return np.concatenate((self.deformed.flat, self.nominal.segments.ravel(),
                                self._quat.ravel(), (0.0, 0.0, 0.0, 1.0)))
 
-    def _make_map(self, specs):
+    def _make_map(self, specs, t_ns):
         """Map the template's float64 slots to :meth:`_sources`; False if a marker is not
         one this encoder knows how to fill."""
         tag, n_flat = self._tag, self.deformed.flat.size
@@ -406,26 +404,52 @@ class ArmFrameEncoder:
         texts = [at_t for m, (_, _, _, at_t) in zip(head, self.encoder._slots) if m.text]
         self._text_at = texts
         self._last_from_specs = specs[-1].ns != "tip_path"
+        if not self._last_from_specs:
+            # the tip path's bytes around its points: the same in every frame of this layout
+            # but for the stamp and the count (the points start 8-aligned after the count)
+            w = _Writer()
+            w.buf = bytearray(self._template)
+            n0, slots = len(w.buf), []
+            two = MarkerSpec("tip_path", 0, LINE_STRIP, scale=(0.01, 0, 0),
+                             color=COLORS["tip_path"], points=np.zeros((2, 3)))
+            _encode_marker(w, two, 0, 0, self.frame_id, slots)
+            at_s, _, at_pts, _ = slots[0]
+            at_n = at_pts - 4 if struct.unpack_from("<I", w.buf, at_pts - 4)[0] == 2 else (
+                at_pts - 8)
+            self._tip_prefix = bytearray(w.buf[n0:at_n])
+            self._tip_stamp = at_s - n0
+            self._tip_pad = bytes(at_pts - at_n - 4)
+            self._tip_suffix = bytes(w.buf[at_pts + 48:])
         return True
 
-    def _fast(self, last, text, t_ns):
+    def _fast(self, tip_path, text, t_ns):
         sec, nsec = divmod(int(t_ns), 1_000_000_000)
+        stamp = struct.pack("<iI", sec, nsec)
         buf = bytearray(self._template)
         f8 = np.frombuffer(buf, "<f8", count=(len(buf) - 4) // 8, offset=4)
         f8[self._dst] = self._sources()[self._src]
         u8 = np.frombuffer(buf, np.uint8)
-        u8[self._stamp_at] = np.frombuffer(struct.pack("<iI", sec, nsec), np.uint8)[
-            self._stamp_rep]
+        u8[self._stamp_at] = np.frombuffer(stamp, np.uint8)[self._stamp_rep]
         if self._text_at:
             t = text.encode("utf-8")
             for at in self._text_at:
                 buf[at:at + len(t)] = t
         del f8, u8                      # no exported views: the buffer may grow
-        w = _Writer()
-        w.buf = buf
-        for m in last:
-            _encode_marker(w, m, sec, nsec, self.frame_id)
-        return bytes(w.buf)
+        if self._last_from_specs:
+            w = _Writer()
+            w.buf = buf
+            for m in self.specs(tip_path, text)[-1:]:
+                _encode_marker(w, m, sec, nsec, self.frame_id)
+            return bytes(w.buf)
+        pts = tip_path if len(tip_path) >= 2 else np.repeat(tip_path, 2, axis=0)
+        pre = self._tip_prefix
+        pre[self._tip_stamp:self._tip_stamp + 8] = stamp
+        buf += pre
+        buf += struct.pack("<I", len(pts))
+        buf += self._tip_pad
+        buf += np.ascontiguousarray(pts, np.float64).tobytes()
+        buf += self._tip_suffix
+        return bytes(buf)
 
 
 def encode_marker_array(specs, t_ns, frame_id="world"):
@@ -547,6 +571,8 @@ class MarkerStream:
         node.add_on_set_parameters_callback(self._on_set_parameters)
         self.count = 0
         self.failures = 0
+        #: CPU time (s, this thread) spent drawing, encoding and publishing the markers
+        self.cpu_s = 0.0
         self.pub = None
         if not self.enabled:
             return
@@ -608,11 +634,19 @@ class MarkerStream:
         """A marker is due at simulation time t_ns (ns)."""
         return self.pub is not None and t_ns >= self._next_ns
 
-    def publish(self, t_ns, q, e0=None):
-        """Draw and publish the arm at q (and the nominal arm at e0); never raises."""
+    def publish(self, t_ns, q, e0=None, seed=None):
+        """Draw and publish the arm at q (and the nominal arm at e0); never raises.
+        ``seed``: the simulator's Kinematics workspace, KIN's predictor (ArmShape.coordinates)."""
+        c0 = time.thread_time()
+        try:
+            return self._publish(t_ns, q, e0, seed)
+        finally:
+            self.cpu_s += time.thread_time() - c0
+
+    def _publish(self, t_ns, q, e0, seed):
         self._next_ns = (int(t_ns) // self.period_ns + 1) * self.period_ns
         try:
-            x, _ = self.shape.coordinates(q, self.scale)
+            x, _ = self.shape.coordinates(q, self.scale, seed=seed)
             x_nom = None if e0 is None else self.shape.coordinates(e0, nominal=True)[0]
         except Exception as exc:  # noqa: BLE001 - a drawing failure must not stop the sim
             self.failures += 1

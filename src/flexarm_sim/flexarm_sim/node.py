@@ -610,7 +610,8 @@ class SimNode(FlexarmNode):
                 self.pub_tip.publish(point_msg(meas.p_WT, t_ns, self.frame_id))
             self.counts["tip"] += 1
         if self.markers.due(t_ns) and self.markers.publish(t_ns, meas.q,
-                                                           self.table.sample(t_ns).e):
+                                                           self.table.sample(t_ns).e,
+                                                           seed=self.core.dyn.kin):
             self.counts["markers"] += 1
 
     # ------------------------------------------------------------------ supervision
