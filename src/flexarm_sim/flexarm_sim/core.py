@@ -242,6 +242,9 @@ class SimCore:
         self.max_split = 1
         self._servo = None           # ServoLaw of the servo drives (advance_servo)
         self.noise = sensor_noise if sensor_noise is not None and sensor_noise.on else None
+        #: Nodal coordinates x = F(q) at the last measurement's q (None: sensor noise on,
+        #: no output, or nothing measured yet).
+        self.measured_x = None
 
     def _limits(self, force_limit):
         if force_limit is None:
@@ -281,6 +284,9 @@ class SimCore:
             # own workspace is not changed by measuring)
             self._kin_out.seed_from(self.dyn.kin)
             x = self._kin_out.solve(q, second=False, positions_only=True).x
+            # F(q) of the measured q (no sensor noise: the measured q is the state's): the
+            # markers draw it without a KIN solve of their own
+            self.measured_x = x if self.noise is None else None
             p = np.zeros(3)
             pos = np.asarray(m.output_position(x, self.output), float)
             n_p = pos.size

@@ -85,18 +85,17 @@ class MarkerSpec:
 
 def quats_z_to(axes, out=None):
     """Quaternions (x, y, z, w) (n, 4) turning the z axis onto the unit vectors axes (n, 3)
-    (the shortest arc; an axis along -z gets the half turn about x)."""
+    (the shortest arc; an axis along -z gets the half turn about x). Plain floats: a
+    handful of hinges, where numpy's per-call cost would dominate."""
     a = np.asarray(axes, float).reshape(-1, 3)
     q = np.empty((len(a), 4)) if out is None else out
-    w = 1.0 + a[:, 2]
-    n = np.sqrt(w * w + a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1])
-    flip = w < 1e-9
-    n[flip] = 1.0
-    q[:, 0] = -a[:, 1] / n            # v = z x a = (-a_y, a_x, 0)
-    q[:, 1] = a[:, 0] / n
-    q[:, 2] = 0.0
-    q[:, 3] = w / n
-    q[flip] = (1.0, 0.0, 0.0, 0.0)
+    for k, (ax, ay, az) in enumerate(a.tolist()):
+        w = 1.0 + az
+        if w < 1e-9:
+            q[k] = (1.0, 0.0, 0.0, 0.0)
+            continue
+        n = math.sqrt(w * w + ax * ax + ay * ay)
+        q[k] = (-ay / n, ax / n, 0.0, w / n)     # v = z x a = (-a_y, a_x, 0)
     return q
 
 
@@ -634,19 +633,23 @@ class MarkerStream:
         """A marker is due at simulation time t_ns (ns)."""
         return self.pub is not None and t_ns >= self._next_ns
 
-    def publish(self, t_ns, q, e0=None, seed=None):
+    def publish(self, t_ns, q, e0=None, seed=None, x=None):
         """Draw and publish the arm at q (and the nominal arm at e0); never raises.
-        ``seed``: the simulator's Kinematics workspace, KIN's predictor (ArmShape.coordinates)."""
+        ``seed``: the simulator's Kinematics workspace, KIN's predictor (ArmShape.coordinates);
+        ``x``: F(q) if the caller has it (used at ``deflection_scale`` 1: no KIN solve)."""
         c0 = time.thread_time()
         try:
-            return self._publish(t_ns, q, e0, seed)
+            return self._publish(t_ns, q, e0, seed, x)
         finally:
             self.cpu_s += time.thread_time() - c0
 
-    def _publish(self, t_ns, q, e0, seed):
+    def _publish(self, t_ns, q, e0, seed, x_q):
         self._next_ns = (int(t_ns) // self.period_ns + 1) * self.period_ns
         try:
-            x, _ = self.shape.coordinates(q, self.scale, seed=seed)
+            if x_q is not None and self.scale == 1.0:
+                x = x_q
+            else:
+                x, _ = self.shape.coordinates(q, self.scale, seed=seed)
             x_nom = None if e0 is None else self.shape.coordinates(e0, nominal=True)[0]
         except Exception as exc:  # noqa: BLE001 - a drawing failure must not stop the sim
             self.failures += 1

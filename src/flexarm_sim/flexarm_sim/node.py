@@ -611,7 +611,8 @@ class SimNode(FlexarmNode):
             self.counts["tip"] += 1
         if self.markers.due(t_ns) and self.markers.publish(t_ns, meas.q,
                                                            self.table.sample(t_ns).e,
-                                                           seed=self.core.dyn.kin):
+                                                           seed=self.core.dyn.kin,
+                                                           x=self.core.measured_x):
             self.counts["markers"] += 1
 
     # ------------------------------------------------------------------ supervision
