@@ -222,10 +222,11 @@ class SimNode(FlexarmNode):
         self.sensor_noise_std = core.SensorNoise(noise_std, self.noise_seed).std  # validates
         self.autostart = declare(self, "autostart", True, "start when the plan and a "
                                  "controller are there (false: wait for ~/start)")
-        self.wait_for_subscribers = [n for n in declare(
-            self, "wait_for_subscribers", [""], "node names (a recorder) that must subscribe "
-            "to every topic the sim publishes, matched, before the first step", read_only=True,
-            ptype=ParameterType.PARAMETER_STRING_ARRAY) if n]
+        wait_for = declare(self, "wait_for_subscribers", [""], "node names (a recorder) that "
+                           "must subscribe to every topic the sim publishes, matched, before "
+                           "the first step", read_only=True,
+                           ptype=ParameterType.PARAMETER_STRING_ARRAY)
+        self.wait_for_subscribers = [n for n in wait_for if n]
         self.exit_when_done = declare(self, "exit_when_done", False,
                                       "main() returns when the run ends", read_only=True)
         self.frame_id = declare(self, "frame_id", "world", "frame of the tip position",
