@@ -25,7 +25,9 @@ measurement's simulation time. Namespaces and ids (the same in every message):
 
 The first message starts with a DELETEALL marker (clears a previous run's markers in
 RViz). Why in the sim and not a node of its own: the sim has q and the plan at every
-step, so a marker costs two KIN solves and an encoding every 1/30 s of simulated time,
+step, so a marker costs a KIN solve of the nominal arm (and of the deformed one when it
+is exaggerated; else the measurement's F(q)), the shape arrays and an encoding
+(:class:`ArmFrameEncoder`) every 1/30 s of simulated time,
 and nothing at the other steps; a separate node would take every joint_states message
 (500 Hz) only to drop most of them, a cost per control step that the lock-step loop
 would pay (bench/bench_markers.py measures the sim's cost).
