@@ -144,6 +144,9 @@ class BagRecorder(FlexarmNode):
         self.subscriptions_by_topic = {}
         #: topic -> samples DDS reported lost on the way to this recorder (not lean only)
         self.lost = {}
+        #: topics whose writers keep only their newest sample (status: a latest value by
+        #: design, QOS_STATUS); DDS losses there are counted in ``lost`` but are no gap
+        self.latest_value = set()
         self._last_status = {}
         self.closed = False
         for topic, cls, qos in topics:
@@ -156,6 +159,9 @@ class BagRecorder(FlexarmNode):
         self.counts[topic] = 0
         self.out_of_order[topic] = 0
         self.lost[topic] = 0
+        from rclpy.qos import HistoryPolicy
+        if qos.history == HistoryPolicy.KEEP_LAST and qos.depth == 1:
+            self.latest_value.add(topic)
         kwargs = {}
         if not self._lean:     # a lean node has no QoS-event handlers (FlexarmNode)
             from rclpy.event_handler import SubscriptionEventCallbacks
@@ -206,14 +212,16 @@ class BagRecorder(FlexarmNode):
     def losses(self):
         """What this recorder knows it missed, one line each (empty: nothing known missing).
 
-        Two sources: DDS's lost-message events (``lost``), and the sim's last recorded
+        Two sources: DDS's lost-message events (``lost``; not on a latest-value topic such as
+        ``sim_status``, whose writer keeps only its newest sample, so a sample superseded
+        before it reached this recorder is by design), and the sim's last recorded
         ``sim_status``: after a run ended (done, stopped, error) at step k the sim has
         published k + 1 measurements on joint_states, tip and /clock (its namespace), so
         fewer in the bag means some were lost (at the start, before the sim's writers
         matched this recorder, or on the way).
         """
         out = [f"{t}: {n} message(s) lost on the way (DDS)" for t, n in
-               sorted(self.lost.items()) if n]
+               sorted(self.lost.items()) if n and t not in self.latest_value]
         for topic, data in sorted(self._last_status.items()):
             if not topic.endswith("/sim_status"):
                 continue
