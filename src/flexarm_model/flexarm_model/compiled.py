@@ -58,9 +58,9 @@ class CompiledElements:
 
     @property
     def table(self):
-        """The tuple the compiled KIN solver takes."""
-        return (self.types, self.cols, self.ncols, self.rows, self.nrows, self.par, self.bases,
-                self.n_out)
+        """The :class:`~flexarm_model.kernels.ElementTable` the compiled kernels take."""
+        return kernels.ElementTable(self.types, self.cols, self.ncols, self.rows, self.nrows,
+                                    self.par, self.bases, self.n_out)
 
     def __call__(self, x, a):
         """Values (n_out,), Jacobian (n_out, n_x) and ((D^2 .) a) a (n_out,) at x."""

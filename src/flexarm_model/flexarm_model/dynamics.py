@@ -107,14 +107,19 @@ class Dynamics:
         self._u_zero = np.zeros(self.n_m)
 
     # ------------------------------------------------------------------ eq. 13
+    def mass_model(self):
+        """The mechanism as the compiled eq. 13 takes it (:class:`~flexarm_model.kernels.MassModel`)."""
+        m = self.mech
+        return kernels.MassModel(m.n_m, m.dim, self.compiled_mass.table, m.M_w, m.f_w, m.f_x,
+                                 m.K_eps, m.C_eps)
+
     def terms(self, q, q_dot):
         """Mbar and h of eq. 13 at (q, q_dot)."""
         m = self.mech
         kin = self.kin.solve(q, q_dot, second=True)
         if self.compiled_mass is not None:
             Mbar, h, DW, b_w = kernels.eom_terms(
-                kin.x, kin.x_dot, kin.DF, kin.D2F_qdqd, q, q_dot, m.n_m, m.dim,
-                self.compiled_mass.table, m.M_w, m.f_w, m.f_x, m.K_eps, m.C_eps)
+                kin.x, kin.x_dot, kin.DF, kin.D2F_qdqd, q, q_dot, self.mass_model())
         else:
             w, Dw, wjets = m.mass_coordinates(kin.x, second=True)
             s_w = m.mass_curvature(wjets, kin.x_dot)
@@ -203,10 +208,8 @@ class Dynamics:
         have = kin.lu_valid
         kin.lu_valid = False
         status, it, res, worst, e, DF, qdd = kernels.rhs_accelerations(
-            x, q, qd, uu, qdd_p, self.idx_d, self.idx_p, m.n_m, m.dim,
-            kin.compiled_elements.table, m.idx_sel, m.idx_c, m.n_o, kin.angular_mask, kin.tol,
-            kin.max_iter, kin.lu_factors, have, self.compiled_mass.table, m.M_w, m.f_w, m.f_x, m.K_eps,
-            m.C_eps)
+            x, q, qd, uu, qdd_p, self.idx_d, self.idx_p, kin.kin_model(), kin.lu_factors, have,
+            self.mass_model())
         if status == 3:
             T = self.terms(q, qd)
             d = self.idx_d
@@ -320,8 +323,8 @@ class Dynamics:
         forces = [self.forces[i] for i in fidx]
         kinds, par, knots = profile_table(motion + forces)
         k = len(motion)
-        return (kinds[:k].copy(), par[:k].copy(), kinds[k:].copy(), par[k:].copy(),
-                np.array(fidx, dtype=np.int64), knots)
+        return kernels.ProfileTable(kinds[:k].copy(), par[:k].copy(), kinds[k:].copy(),
+                                    par[k:].copy(), np.array(fidx, dtype=np.int64), knots)
 
     def _compiled_plant(self, method):
         """The compiled TR-BDF2 stages, where they apply (compiled backend, no prescribed inputs)."""
@@ -362,10 +365,9 @@ class CompiledPlant:
         m, kin = dyn.mech, dyn.kin
         self.dyn, self.kin = dyn, kin
         self.u = np.zeros(m.n_m)
-        self.constants = (kin.max_jump, dyn.idx_d, dyn.idx_p, m.n_m, m.dim,
-                        kin.compiled_elements.table, m.idx_sel, m.idx_c, m.n_o,
-                        kin.angular_mask, kin.tol, kin.max_iter, dyn.compiled_mass.table,
-                        m.M_w, m.f_w, m.f_x, m.K_eps, m.C_eps, dyn.profile_table())
+        #: the plant's constant data (:class:`~flexarm_model.kernels.Plant`)
+        self.constants = kernels.Plant(kin.max_jump, dyn.idx_d, dyn.idx_p, kin.kin_model(),
+                                       dyn.mass_model(), dyn.profile_table())
 
     def set_input(self, u):
         self.u = self.u * 0.0 if u is None else np.asarray(u, float)
@@ -379,7 +381,7 @@ class CompiledPlant:
     def f(self, t, y):
         """(status, [q_dot, q_dd]) at (t, y) with the held input (zero at prescribed entries)."""
         ws = self.workspace()
-        st, f = kernels.plant_rhs(float(t), y, self.u, *ws, *self.constants)
+        st, f = kernels.plant_rhs(float(t), y, self.u, ws, self.constants)
         self.commit(ws)
         return st, f
 
@@ -393,8 +395,10 @@ class CompiledPlant:
         have_f0 = f0 is not None
         use_prev = f_prev is not None
         out = kernels.plant_trbdf2(
-            float(t), y, f0 if have_f0 else y, have_f0, h, *consts, Minv, eta_io,
-            f_prev if use_prev else y, use_prev, atol, rtol, max_iter, self.u, *ws, *self.constants)
+            float(t), y, f0 if have_f0 else y, have_f0, h, kernels.TRBDF2Coefficients(*consts),
+            Minv, eta_io, f_prev if use_prev else y, use_prev,
+            kernels.NewtonControl(float(atol), float(rtol), int(max_iter)), self.u, ws,
+            self.constants)
         self.commit(ws)
         return out
 

@@ -40,6 +40,16 @@ def jacobian_fd(fun, t, y, f0, scale=1.0):
 class TRBDF2:
     """TR-BDF2 with a frozen finite-difference Jacobian and simplified Newton.
 
+    Where the compiled plant applies (compiled backend, inputs held or drive profiles:
+    :attr:`flexarm_model.dynamics.Dynamics.compiled_plant_ok`), both stages of a step run
+    in one compiled call (:func:`flexarm_model.kernels.plant_trbdf2`) and this class only
+    keeps the Jacobian and its factor. The Python stages (:meth:`_newton`) remain for what
+    compiled code cannot call: an arbitrary Python right-hand side ``fun(t, y)`` (an input
+    ``u(t, y)`` computed in Python, such as a controller in the loop, callable prescribed
+    motions, the reference backend), and the redo of a step whose compiled plant failed,
+    which raises the diagnosed error. Both follow the same predictors, iterations and
+    stopping rules; test_integrators checks that they give the same steps.
+
     Parameters
     ----------
     rtol, atol : float

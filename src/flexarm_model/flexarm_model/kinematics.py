@@ -191,15 +191,22 @@ class Kinematics:
 
         Returns
         -------
-        tuple
+        KinWorkspace
             ``(x_last, q_last, DF_last, e_last, lu_factors, [lu_valid])``: the last
             solution that predicts the next one, the sparse LU factors of A and whether
             they belong to that solution (a one-element bool array the kernel updates).
         """
         if self.DF_last is None:
             self.solve(self.q_last.copy(), second=False)
-        return (self.x_last.copy(), self.q_last.copy(), self.DF_last.copy(), self.e_last.copy(),
-                self.lu_factors, np.array([self.lu_valid]))
+        return kernels.KinWorkspace(self.x_last.copy(), self.q_last.copy(), self.DF_last.copy(),
+                                    self.e_last.copy(), self.lu_factors,
+                                    np.array([self.lu_valid]))
+
+    def kin_model(self):
+        """The mechanism as the compiled KIN takes it (:class:`~flexarm_model.kernels.KinModel`)."""
+        m = self.mech
+        return kernels.KinModel(m.dim, self.compiled_elements.table, m.idx_sel, m.idx_c, m.n_o,
+                                self.angular_mask, self.tol, self.max_iter)
 
     def restore(self, state):
         """Take a :meth:`predictor_state` tuple that a kernel advanced as the last solution."""
@@ -260,8 +267,7 @@ class Kinematics:
         have = self.lu_valid
         self.lu_valid = False  # the factors are overwritten; valid again only on success
         status, it, res, worst, e, De, DF, xd, z = kernels.kinematics_solve(
-            x, q, qd, m.dim, self.compiled_elements.table, m.idx_sel, m.idx_c, m.n_o,
-            self.angular_mask, self.tol, self.max_iter, self.lu_factors, have, positions_only)
+            x, q, qd, self.kin_model(), self.lu_factors, have, positions_only)
         if status != kernels.KIN_OK:
             self.raise_failure(status, it, res, worst, q, x, De)
         if positions_only:

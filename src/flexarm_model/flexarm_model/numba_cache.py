@@ -3,12 +3,21 @@
 numba keys its cache on the source file's directory (``__pycache__`` beside it, or a
 sub-directory of NUMBA_CACHE_DIR named after the path), so every venv and colcon install
 space compiled :mod:`flexarm_model.kernels` again (70-115 s). :func:`register` adds a numba
-cache locator that serves only ``kernels.py``: its cache directory is
-``$XDG_CACHE_HOME/flexarm/numba/kernels-<sha256 of kernels.py, numba and Python version>``
-(default ``~/.cache``), the same for every copy of the same source, and numba's own
-source stamp (a content hash) keeps it valid across copies. It steps aside when the user
-has chosen a cache (NUMBA_CACHE_DIR or NUMBA_CACHE_LOCATOR_CLASSES set) or the directory
-cannot be written; nothing in the process environment is changed.
+cache locator that serves every module of the ``kernels`` subpackage (every ``*.py`` file
+in its directory): their cache directory is
+``$XDG_CACHE_HOME/flexarm/numba/kernels-<sha256 of all the subpackage's sources, numba and
+Python version>`` (default ``~/.cache``), the same for every copy of the same sources.
+
+numba alone checks a cached function against its *own* source file only, so an edit in a
+callee's module would leave its callers in other modules with a stale compiled copy of
+it. Keying the directory (and the source stamp numba checks) on all the sources together
+means that any edit in the subpackage starts from an empty directory: every caller is
+recompiled. A new module needs nothing here: every ``*.py`` file of the subpackage's
+directory is hashed and served.
+
+The locator steps aside when the user has chosen a cache (NUMBA_CACHE_DIR or
+NUMBA_CACHE_LOCATOR_CLASSES set) or the directory cannot be written; nothing in the
+process environment is changed.
 
 :func:`compile_lock` serializes the first compile between processes (two nodes starting
 together compile once: the second waits and loads the first's cache) and tells the user on
@@ -20,18 +29,35 @@ import hashlib
 import os
 import sys
 
-_KERNELS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "kernels.py")
-#: a kernel whose cache file shows that the integrators were compiled
-_MARKER = "kernels.radau5_plant-"
+#: the directory of the compiled subpackage (every ``*.py`` file in it is a kernel module)
+KERNELS_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "kernels")
+#: a kernel whose cache file shows that the integrators were compiled (module.function-)
+_MARKER = "radau5.radau5_plant-"
+
+
+def sources(directory=KERNELS_DIR):
+    """The kernel modules: every ``*.py`` file of ``directory``, sorted by name."""
+    return sorted(os.path.join(directory, f) for f in os.listdir(directory)
+                  if f.endswith(".py"))
+
+
+def source_hash(directory=KERNELS_DIR):
+    """sha256 over the names and contents of all kernel modules (bytes)."""
+    h = hashlib.sha256()
+    for path in sources(directory):
+        with open(path, "rb") as fh:
+            data = fh.read()
+        h.update(os.path.basename(path).encode() + b"\0" + str(len(data)).encode() + b"\0")
+        h.update(data)
+    return h.digest()
 
 
 def cache_dir():
-    """The shared cache directory of this kernels.py (None if the user chose a cache)."""
+    """The shared cache directory of these kernel sources (None if the user chose a cache)."""
     import numba
     if os.environ.get("NUMBA_CACHE_DIR") or os.environ.get("NUMBA_CACHE_LOCATOR_CLASSES"):
         return None
-    with open(_KERNELS, "rb") as fh:
-        h = hashlib.sha256(fh.read())
+    h = hashlib.sha256(source_hash())
     h.update(f"numba {numba.__version__} python {sys.version_info[:2]}".encode())
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return os.path.join(base, "flexarm", "numba", f"kernels-{h.hexdigest()[:16]}")
@@ -46,9 +72,11 @@ def register():
     path = cache_dir()
     if path is None:
         return
+    stamp = source_hash()
 
     class FlexarmKernelsLocator(caching._SourceFileBackedLocatorMixin, caching._CacheLocator):
-        """numba locator: flexarm's kernels.py -> the shared per-source cache directory."""
+        """numba locator: a module of flexarm's kernels subpackage -> the shared cache
+        directory of all the subpackage's sources."""
 
         _flexarm = True
 
@@ -59,9 +87,13 @@ def register():
         def get_cache_path(self):
             return path
 
+        def get_source_stamp(self):
+            # all the sources, not only this function's file: a callee's edit shows
+            return stamp
+
         @classmethod
         def from_function(cls, py_func, py_file):
-            if os.path.abspath(py_file) != _KERNELS:
+            if os.path.dirname(os.path.abspath(py_file)) != KERNELS_DIR:
                 return None
             return super().from_function(py_func, py_file)
 

@@ -1,0 +1,74 @@
+"""Compiled (numba) evaluation of all elements and the integrators: the DYN/KIN hot path.
+
+One module per job:
+
+=====================  ==================================================================
+:mod:`.codes`          element type codes, the numba options of every kernel
+:mod:`.structs`        the named tables, workspaces and plant data the kernels take
+:mod:`.jet_rows`       in-place directional second-order jets (rows of one scratch array)
+:mod:`.jet_elements`   every element type's deformations and mass coordinates in jets
+:mod:`.element_formulas`  scalar formulas of the spatial elements and trusses (no jets)
+:mod:`.assembly`       all elements of a table: values, Jacobian, second rates, scatter
+:mod:`.sparse_lu`      sparse LU of KIN's Newton matrix (factor, refactor, solve)
+:mod:`.kin`            KIN: positions, DF, velocities, convective term (eq. 3-8)
+:mod:`.eom`            eq. 13: reduced mass matrix, forces, accelerations
+:mod:`.drive_profiles` the actuators' prescribed motions and forces as functions of t
+:mod:`.plant`          the plant's state derivative, KIN warm-started (TR-BDF2 and RADAU5)
+:mod:`.trbdf2`         one TR-BDF2 step of the plant (both stages)
+:mod:`.dense_lu`       dense LU, real and complex (RADAU5's Newton systems)
+:mod:`.radau5`         RADAU5 over a whole run of the plant
+=====================  ==================================================================
+
+The deformation functions are those of :mod:`flexarm_model.elements`, written with
+*directional* second-order jets: every scalar carries its value v, gradient g (over the
+element coordinates) and the first and second derivatives d, s along one direction a (the
+velocity x_dot). That gives e, De and ((D^2 e) a) a -- all that KIN and DYN need (eq. 6-8,
+13) -- at a fraction of the cost of full Hessians. Full Hessians (for LINEAR and the tests)
+stay with the readable :class:`flexarm_model.jets.Jet` implementation; tests check that
+both agree.
+
+Every name is re-exported here (``kernels.plant_rhs``, ``kernels.TRUSS``, ...). The on-disk
+cache of every module is one directory keyed on all of this subpackage's sources
+(:mod:`flexarm_model.numba_cache`): an edit in one module recompiles its callers in the
+others. A new module only has to be a ``.py`` file in this directory.
+"""
+from ..numba_cache import register as _register_cache
+
+_register_cache()   # before any kernel is defined: the shared per-source cache directory
+
+from .codes import (  # noqa: E402,F401
+    BEAM_MASS, DRIVE_BASE, EULER_NORM, NODE_INERTIA, PLANAR_BEAM, PLANAR_HINGE, POINT_MASS,
+    SPATIAL_BEAM, SPATIAL_HINGE, TRUSS, _opts)
+from .structs import (  # noqa: E402,F401
+    ElementTable, KinModel, KinWorkspace, LUFactors, MassModel, NewtonControl, Plant,
+    ProfileTable, TRBDF2Coefficients)
+from .jet_rows import (  # noqa: E402,F401
+    W, _r_apply, _r_dir2, _r_dir3, _r_dot, _r_lin, _r_mul, _r_point, _r_second_order, _r_sub,
+    _r_unit_chord)
+from .jet_elements import (  # noqa: E402,F401
+    _e_element, _e_mass, _e_planar_beam, _e_spatial_beam, _e_spatial_hinge, _e_truss)
+from .element_formulas import (  # noqa: E402,F401
+    _c_chord, _c_dir3, _c_dot, _c_element, _hdot, _inl, _j_dir3, _j_dot_dir, _j_element,
+    _m_dir3, _m_element, _m_point, _v_dir3, _v_element, _vdot)
+from .assembly import (  # noqa: E402,F401
+    evaluate_all, evaluate_curvature, evaluate_jacobian, evaluate_values)
+from .sparse_lu import (  # noqa: E402,F401
+    REFACTOR_THRESHOLD, _full_factor, _refactor, new_factors, sparse_lu_factor,
+    sparse_lu_solve)
+from .kin import (  # noqa: E402,F401
+    KIN_NOT_CONVERGED, KIN_OK, KIN_SINGULAR, kinematics_solve)
+from .eom import (  # noqa: E402,F401
+    eom_terms, rhs_accelerations, spd_solve)
+from .drive_profiles import (  # noqa: E402,F401
+    PROFILE_CONST, PROFILE_CYCLOIDAL, PROFILE_NPAR, PROFILE_RAMP, PROFILE_SPIN_UP,
+    PROFILE_TABLE, PROFILE_TRAPEZOIDAL, _hermite5_scalar, profile_eval, profile_values)
+from .plant import (  # noqa: E402,F401
+    PLANT_JUMP, PLANT_SLOW, plant_rhs)
+from .trbdf2 import (  # noqa: E402,F401
+    plant_newton, plant_trbdf2)
+from .dense_lu import (  # noqa: E402,F401
+    _radau_lu_factor, _radau_lu_solve)
+from .radau5 import (  # noqa: E402,F401
+    NEWTON_MAX_ITER, RADAU_MAX_STEPS, RADAU_OK, RADAU_PLANT_FAILED, RADAU_STEP_TOO_SMALL,
+    _radau_dense, _radau_f, _radau_factor, _radau_initial_step, _radau_jacobian, _radau_rms,
+    _radau_solve, radau5_plant)

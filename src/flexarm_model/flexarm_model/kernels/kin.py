@@ -1,0 +1,122 @@
+"""KIN: Newton on D^(sel)(x) = (0, q), DF, x_dot and the convective term (paper eq. 3-8)."""
+import numpy as np
+from numba import njit
+
+from .assembly import evaluate_curvature, evaluate_jacobian, evaluate_values
+from .codes import _opts
+from .sparse_lu import sparse_lu_factor, sparse_lu_solve
+
+
+# ---------------------------------------------------------------- KIN + DYN in one call
+KIN_OK, KIN_NOT_CONVERGED, KIN_SINGULAR = 0, 1, 2
+
+
+@njit(**_opts)
+def kinematics_solve(x, q, q_dot, km, fac, have_lu, positions_only=False):
+    """Newton on D^(sel)(x) = (0, q); DF; x_dot; (D^2F q_dot) q_dot (paper eq. 3-8).
+
+    ``km`` is the mechanism as KIN sees it (:class:`.structs.KinModel`: the deformation
+    table, the selected deformations, the calculable coordinates, tolerances). ``x`` is the
+    predictor on entry and the solution on exit. ``fac`` (see
+    :func:`new_factors`) holds the sparse LU of A at the previous solution (used for
+    chord iterations when ``have_lu``) and is overwritten with the factorization at the
+    new solution: one factorization per configuration serves DF and the convective term.
+    Chord iterations need only the deformation values, so the first residual (at the
+    predictor) is evaluated without the Jacobian; later iterates, usually the solution,
+    get the full evaluation. With ``positions_only`` only x is computed (DF and the rates
+    are returned as zeros, De is current only if a full Newton step needed it, and the
+    factors are left as they were after a chord solve).
+
+    Returns
+    -------
+    status, iterations, residual, worst (index into sel), e, De, DF (n_x, n_q), x_dot, D2F_qdqd
+    """
+    dim, sel, c, n_o, ang, tol, max_iter = km.dim, km.sel, km.c, km.n_o, km.ang, km.tol, km.max_iter
+    types, cols, ncols, rows, nrows, par, bases, n_e = km.tab
+    n_x = x.shape[0]
+    n_sel = sel.shape[0]
+    n_q = q.shape[0]
+    n_c = c.shape[0]
+    e = np.empty(n_e)
+    De = np.zeros((n_e, n_x))
+    s = np.empty(n_e)
+    target = np.zeros(n_sel)
+    target[n_o:] = q
+    r = np.empty((n_sel, 1))
+    dx = np.empty((n_c, 1))
+    it = 0
+    res = 0.0
+    res_prev = np.inf
+    worst = 0
+    status = KIN_OK
+    two_pi = 2.0 * np.pi
+    chord = have_lu
+    de_ok = False
+    while True:
+        if chord and (it == 0 or positions_only):
+            evaluate_values(x, dim, types, cols, ncols, rows, nrows, par, bases, e)
+            de_ok = False
+        else:
+            evaluate_jacobian(x, dim, types, cols, ncols, rows, nrows, par, bases, e, De)
+            de_ok = True
+        res = 0.0
+        for i in range(n_sel):
+            k = sel[i]
+            v = e[k] - target[i]
+            if ang[k]:
+                v -= two_pi * np.round(v / two_pi)
+            r[i, 0] = v
+            if abs(v) > res or not np.isfinite(v):
+                res = abs(v)
+                worst = i
+        if res <= tol:
+            break
+        if it >= max_iter or not np.isfinite(res):
+            status = KIN_NOT_CONVERGED
+            break
+        if chord and res > 0.1 * res_prev:
+            chord = False  # slow chord convergence: switch to full Newton
+        if not chord:
+            if not de_ok:
+                evaluate_jacobian(x, dim, types, cols, ncols, rows, nrows, par, bases, e, De)
+                de_ok = True
+            if not sparse_lu_factor(De, sel, c, fac):
+                status = KIN_SINGULAR
+                break
+        sparse_lu_solve(fac, r, dx)
+        for j in range(n_c):
+            x[c[j]] -= dx[j, 0]
+        res_prev = res
+        it += 1
+    DF = np.zeros((n_x, n_q))
+    xd = np.zeros(n_x)
+    z = np.zeros(n_x)
+    if status == KIN_OK and not de_ok and not positions_only:
+        # De at the solution, for DF
+        evaluate_jacobian(x, dim, types, cols, ncols, rows, nrows, par, bases, e, De)
+    if status != KIN_OK or positions_only:
+        return status, it, res, worst, e, De, DF, xd, z
+    # one factorization at the solution serves DF and the convective term
+    if not sparse_lu_factor(De, sel, c, fac):
+        return KIN_SINGULAR, it, res, worst, e, De, DF, xd, z
+    R = np.zeros((n_sel, n_q))
+    for k in range(n_q):
+        R[n_o + k, k] = 1.0
+    Xc = np.empty((n_c, n_q))
+    sparse_lu_solve(fac, R, Xc)
+    for j in range(n_c):
+        for k in range(n_q):
+            DF[c[j], k] = Xc[j, k]
+    for j in range(n_c):
+        i = c[j]
+        acc = 0.0
+        for k in range(n_q):
+            acc += DF[i, k] * q_dot[k]
+        xd[i] = acc
+    evaluate_curvature(x, xd, dim, types, cols, ncols, rows, nrows, par, bases, s)
+    for i in range(n_sel):
+        r[i, 0] = -s[sel[i]]
+    sparse_lu_solve(fac, r, dx)
+    for j in range(n_c):
+        z[c[j]] = dx[j, 0]
+    return status, it, res, worst, e, De, DF, xd, z

@@ -1,0 +1,70 @@
+"""The compiled plant: the state derivative [q_dot, q_dd] of eq. 13 with KIN warm-started
+from the last solution, the inputs held and the drive profiles evaluated at t.
+"""
+import numpy as np
+from numba import njit
+
+from .codes import _opts
+from .drive_profiles import profile_eval
+from .eom import rhs_accelerations
+from .kin import KIN_OK
+
+
+# ---------------------------------------------------------------- compiled plant for TR-BDF2
+PLANT_JUMP, PLANT_SLOW = 10, 11
+
+
+@njit(**_opts)
+def plant_rhs(t, y, u, ws, plant):
+    """State derivative [q_dot, q_dd] at time t (s) with the KIN workspace ``ws``
+    (:class:`.structs.KinWorkspace`) updated in place; ``plant`` is the constant data
+    (:class:`.structs.Plant`), u the held input.
+
+    Entries idx_p are prescribed actuators: their coordinates, rates and accelerations are
+    the motion profiles at t (``plant.prof``, :class:`.structs.ProfileTable`, row k of the
+    motion table for actuator idx_p[k], :func:`profile_eval`), whatever y
+    holds there; f is zero at those entries (they are placeholders that the caller
+    overwrites with the profile). The force profiles (row j for actuator idx_f[j]) are
+    added to u.
+
+    Returns status (0, a KIN/mass status of :func:`rhs_accelerations`, or PLANT_JUMP when q
+    is more than ``max_jump`` from the last solution) and f.
+    """
+    x_last, q_last, DF_last, e_last, fac, have = ws
+    max_jump, idx_d, idx_p = plant.max_jump, plant.idx_d, plant.idx_p
+    n = q_last.shape[0]
+    f = np.empty(2 * n)
+    q = y[:n].copy()
+    qd = y[n:].copy()
+    kinds_m, par_m, kinds_f, par_f, idx_f, knots = plant.prof
+    qdd_p = np.empty(idx_p.shape[0])
+    for k in range(idx_p.shape[0]):
+        i = idx_p[k]
+        q[i], qd[i], qdd_p[k] = profile_eval(kinds_m[k], par_m[k], knots, t)
+    uu = u.copy()
+    for j in range(idx_f.shape[0]):
+        uu[idx_f[j]] += profile_eval(kinds_f[j], par_f[j], knots, t)[0]
+    dq = q - q_last
+    jump = 0.0
+    for i in range(n):
+        if not abs(dq[i]) <= jump:
+            jump = abs(dq[i])
+    if not jump <= max_jump:
+        return PLANT_JUMP, f
+    x = x_last + DF_last @ dq
+    status, it, res, worst, e, DF, qdd = rhs_accelerations(
+        x, q, qd, uu, qdd_p, idx_d, idx_p, plant.kin, fac, have[0], plant.mass)
+    have[0] = False
+    if status != KIN_OK:
+        return status, f
+    have[0] = True
+    x_last[:] = x
+    q_last[:] = q
+    DF_last[:, :] = DF
+    e_last[:] = e
+    f[:n] = qd
+    f[n:] = qdd
+    for k in range(idx_p.shape[0]):
+        f[idx_p[k]] = 0.0
+        f[n + idx_p[k]] = 0.0
+    return 0, f

@@ -1,0 +1,220 @@
+"""Sparse LU of KIN's Newton matrix A = D^(sel)_x^c (factor, refactor, solve)."""
+import numpy as np
+from numba import njit
+
+from .codes import _opts
+from .structs import LUFactors
+
+
+# ---------------------------------------------------------------- sparse LU of A = D^(sel)_x^c
+# A has a few entries per row (an element touches at most 14 coordinates). A full
+# factorization is a left-looking LU with a dense work column and partial pivoting
+# (Gilbert and Peierls 1988; Davis, Direct Methods for Sparse Linear Systems, 2006,
+# ch. 6) that also records the *structural* patterns of L and U for its pivot
+# sequence (every entry an element's coordinates could make nonzero). Later
+# factorizations reuse that pivot sequence and only do the arithmetic on those
+# patterns (a refactorization, as in KLU; Davis and Palamadai Natarajan 2010),
+# with a threshold test: if a pivot falls below REFACTOR_THRESHOLD times the largest
+# entry of its column, the full factorization re-pivots. The column order (COLAMD,
+# :func:`flexarm_model.kinematics.column_order`) limits fill.
+REFACTOR_THRESHOLD = 0.1
+
+
+def new_factors(n, qcol, acol_ptr, acol_row):
+    """Workspace of :func:`sparse_lu_factor` for an n x n A.
+
+    Parameters
+    ----------
+    n : int
+    qcol : (n,) column order
+    acol_ptr, acol_row : structural pattern of A by columns (CSC without values):
+        rows acol_row[acol_ptr[j]:acol_ptr[j + 1]] of column j may be nonzero.
+
+    Returns
+    -------
+    LUFactors ``(ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, acol_ptr,
+    acol_row, stats)``: U's diagonal ud[j] (pivot step j); per step j the structural
+    list of U's column (steps uidx[j, :ucnt[j]] < j, values uval[j, :]) and of L's
+    column (original rows lidx[j, :lcnt[j]], values lval[j, :]); a work column and its
+    structural marks; the pivot row of each step and its inverse; and the counters
+    stats = [pattern valid, full factorizations, refactorizations] (always last).
+    """
+    qcol = np.asarray(qcol, dtype=np.int64)
+    if sorted(qcol.tolist()) != list(range(n)):
+        raise ValueError(f"column order must be a permutation of 0..{n - 1}")
+    acol_ptr = np.asarray(acol_ptr, dtype=np.int64)
+    acol_row = np.asarray(acol_row, dtype=np.int64)
+    if acol_ptr.shape != (n + 1,) or acol_ptr[-1] != acol_row.shape[0]:
+        raise ValueError("acol_ptr must have n + 1 entries ending at len(acol_row)")
+    return LUFactors(np.zeros(n), np.zeros((n, n)), np.zeros((n, n)), np.zeros(n),
+            np.zeros(n, dtype=np.bool_),
+            np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64),
+            np.zeros(n, dtype=np.int64), np.zeros((n, n), dtype=np.int64),
+            np.zeros(n, dtype=np.int64), np.zeros((n, n), dtype=np.int64), qcol.copy(),
+            acol_ptr.copy(), acol_row.copy(), np.zeros(3, dtype=np.int64))
+
+
+@njit(**_opts)
+def sparse_lu_factor(De, sel, c, fac):
+    """LU of A = De[sel][:, c] (``fac`` from :func:`new_factors`, overwritten).
+
+    A refactorization on the last pivot sequence when that is valid and passes the
+    threshold test, else a full factorization with partial pivoting. Returns False if a
+    pivot is (relatively) zero, with the test of dense partial pivoting:
+    max |column entry| <= 1e-13 max |A|: a singular configuration.
+    """
+    ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, stats = fac
+    n = c.shape[0]
+    amax = 0.0
+    for j in range(n):
+        cj = c[j]
+        for t in range(aptr[j], aptr[j + 1]):
+            v = abs(De[sel[arow[t]], cj])
+            if v > amax:
+                amax = v
+    tiny = 1e-13 * max(amax, 1e-300)
+    if stats[0] and _refactor(De, sel, c, fac, tiny):
+        stats[2] += 1
+        return True
+    stats[0] = 0
+    ok = _full_factor(De, sel, c, fac, tiny)
+    if ok:
+        stats[0] = 1
+        stats[1] += 1
+    return ok
+
+
+@njit(**_opts)
+def _refactor(De, sel, c, fac, tiny):
+    """Numeric LU on the recorded pivot sequence and patterns; False if a pivot fails
+    the threshold (w is left zero either way)."""
+    ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, stats = fac
+    n = c.shape[0]
+    for j in range(n):
+        cj = qcol[j]
+        col = c[cj]
+        for t in range(aptr[cj], aptr[cj + 1]):
+            i = arow[t]
+            w[i] = De[sel[i], col]
+        for t in range(ucnt[j]):
+            k = uidx[j, t]
+            pk = perm[k]
+            v = w[pk]
+            w[pk] = 0.0
+            uval[j, t] = v
+            if v != 0.0:
+                for t2 in range(lcnt[k]):
+                    w[lidx[k, t2]] -= lval[k, t2] * v
+        p = perm[j]
+        d = w[p]
+        w[p] = 0.0
+        cmax = 0.0
+        for t in range(lcnt[j]):
+            v = abs(w[lidx[j, t]])
+            if v > cmax:
+                cmax = v
+        if not (abs(d) > tiny and abs(d) >= REFACTOR_THRESHOLD * cmax):
+            for i in range(n):
+                w[i] = 0.0
+            return False
+        ud[j] = d
+        inv = 1.0 / d
+        for t in range(lcnt[j]):
+            i = lidx[j, t]
+            lval[j, t] = w[i] * inv
+            w[i] = 0.0
+    return True
+
+
+@njit(**_opts)
+def _full_factor(De, sel, c, fac, tiny):
+    """Left-looking LU with partial pivoting; records the structural patterns."""
+    ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, stats = fac
+    n = c.shape[0]
+    for i in range(n):
+        pinv[i] = -1
+        w[i] = 0.0
+        mark[i] = False
+    for j in range(n):
+        cj = qcol[j]
+        col = c[cj]
+        for t in range(aptr[cj], aptr[cj + 1]):
+            i = arow[t]
+            w[i] = De[sel[i], col]
+            mark[i] = True
+        uc = 0
+        for k in range(j):
+            pk = perm[k]
+            if mark[pk]:
+                v = w[pk]
+                uidx[j, uc] = k
+                uval[j, uc] = v
+                uc += 1
+                for t in range(lcnt[k]):
+                    i = lidx[k, t]
+                    mark[i] = True
+                    if v != 0.0:
+                        w[i] -= lval[k, t] * v
+        ucnt[j] = uc
+        p = -1
+        vmax = 0.0
+        for i in range(n):
+            if mark[i] and pinv[i] < 0 and abs(w[i]) > vmax:
+                vmax = abs(w[i])
+                p = i
+        if not vmax > tiny:
+            for i in range(n):
+                w[i] = 0.0
+                mark[i] = False
+            return False
+        perm[j] = p
+        pinv[p] = j
+        d = w[p]
+        ud[j] = d
+        inv = 1.0 / d
+        lc = 0
+        for i in range(n):
+            if mark[i] and pinv[i] < 0:
+                lval[j, lc] = w[i] * inv
+                lidx[j, lc] = i
+                lc += 1
+        lcnt[j] = lc
+        for i in range(n):
+            w[i] = 0.0
+            mark[i] = False
+    return True
+
+
+@njit(**_opts)
+def sparse_lu_solve(fac, B, X):
+    """Solve A X = B with the factors of :func:`sparse_lu_factor`.
+
+    B (n, m) in the row order of A is overwritten (work); X (n, m) receives the
+    solution in the column order of A.
+    """
+    ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, stats = fac
+    n = perm.shape[0]
+    m = B.shape[1]
+    for k in range(n):
+        pk = perm[k]
+        for t in range(lcnt[k]):
+            i = lidx[k, t]
+            f = lval[k, t]
+            for col in range(m):
+                B[i, col] -= f * B[pk, col]
+    for j in range(n - 1, -1, -1):
+        pj = perm[j]
+        inv = 1.0 / ud[j]
+        for col in range(m):
+            B[pj, col] *= inv
+        for t in range(ucnt[j]):
+            k = uidx[j, t]
+            f = uval[j, t]
+            pk = perm[k]
+            for col in range(m):
+                B[pk, col] -= f * B[pj, col]
+    for j in range(n):
+        pj = perm[j]
+        cj = qcol[j]
+        for col in range(m):
+            X[cj, col] = B[pj, col]

@@ -1,0 +1,120 @@
+"""The named structures the compiled kernels take: tables, workspaces and the plant's data.
+
+Each is a :class:`typing.NamedTuple` of arrays and scalars: numba types it as a named
+tuple (fields read by name in compiled code, at no cost: the same layout as a plain tuple),
+Python builds it once, and it still unpacks like the tuples it replaces. The hot entry
+points take a handful of these instead of long positional lists (the plant's TR-BDF2 step
+took 42 parameters, the plant itself travelled as an 18-entry tuple).
+"""
+from typing import NamedTuple
+
+import numpy as np
+
+
+class ElementTable(NamedTuple):
+    """Flat element table (:class:`flexarm_model.compiled.CompiledElements`)."""
+
+    types: np.ndarray   #: (n_el,) element type codes (:mod:`.codes`)
+    cols: np.ndarray    #: (n_el, 14) the element's coordinates in x
+    ncols: np.ndarray   #: (n_el,) how many of cols are used
+    rows: np.ndarray    #: (n_el,) first output row (deformation or mass coordinate)
+    nrows: np.ndarray   #: (n_el,) output rows
+    par: np.ndarray     #: (n_el, 4) scalar parameters (reference length, ...)
+    bases: np.ndarray   #: (n_el, 6, 3, 4, 4) quadratic forms of the rotated unit vectors
+    n_out: int          #: outputs of the whole table (n_e or n_w)
+
+
+class LUFactors(NamedTuple):
+    """Workspace of the sparse LU of KIN's Newton matrix (:func:`.sparse_lu.new_factors`)."""
+
+    ud: np.ndarray      #: (n,) U's diagonal by pivot step
+    uval: np.ndarray    #: (n, n) U's column values by step
+    lval: np.ndarray    #: (n, n) L's column values by step
+    w: np.ndarray       #: (n,) dense work column
+    mark: np.ndarray    #: (n,) structural marks of the work column
+    perm: np.ndarray    #: (n,) pivot row of each step
+    pinv: np.ndarray    #: (n,) its inverse
+    ucnt: np.ndarray    #: (n,) entries of U's structural column
+    uidx: np.ndarray    #: (n, n) their steps
+    lcnt: np.ndarray    #: (n,) entries of L's structural column
+    lidx: np.ndarray    #: (n, n) their original rows
+    qcol: np.ndarray    #: (n,) column order
+    acol_ptr: np.ndarray  #: (n + 1,) structural pattern of A by columns
+    acol_row: np.ndarray  #: its rows
+    stats: np.ndarray   #: [pattern valid, full factorizations, refactorizations]
+
+
+class KinModel(NamedTuple):
+    """What KIN needs of a mechanism (:func:`.kin.kinematics_solve`)."""
+
+    dim: int            #: 2 (planar) or 3 (spatial)
+    tab: ElementTable   #: the deformation elements
+    sel: np.ndarray     #: deformations that are fixed (rigid: first n_o) or inputs (q)
+    c: np.ndarray       #: the calculable coordinates (the unknowns of KIN)
+    n_o: int            #: rigid deformations (their target is zero)
+    ang: np.ndarray     #: (n_sel,) True where the deformation is an angle (wrapped to 2 pi)
+    tol: float          #: Newton tolerance on the residual
+    max_iter: int       #: Newton iterations
+
+
+class MassModel(NamedTuple):
+    """What eq. 13 needs of a mechanism (:func:`.eom.eom_terms`)."""
+
+    n_m: int            #: actuator (input) coordinates, the first entries of q
+    dim: int            #: 2 or 3
+    mtab: ElementTable  #: the mass elements (mass coordinates w)
+    M_w: np.ndarray     #: (n_w, n_w) mass matrix of the mass coordinates
+    f_w: np.ndarray     #: (n_w,) forces on w (gravity)
+    f_x: np.ndarray     #: (n_x,) forces on x
+    K_eps: np.ndarray   #: stiffness of the flexible deformations
+    C_eps: np.ndarray   #: damping of the flexible deformations
+
+
+class ProfileTable(NamedTuple):
+    """The compiled drive profiles (:meth:`flexarm_model.dynamics.Dynamics.profile_table`)."""
+
+    kinds_m: np.ndarray  #: (n_p,) motion profile kind of each prescribed actuator (idx_p order)
+    par_m: np.ndarray    #: (n_p, PROFILE_NPAR) its parameters
+    kinds_f: np.ndarray  #: (n_f,) force profile kinds
+    par_f: np.ndarray    #: (n_f, PROFILE_NPAR) their parameters
+    idx_f: np.ndarray    #: (n_f,) actuator of each force profile
+    knots: np.ndarray    #: (n_knots, 4) shared table knots (t, value, rate, acceleration)
+
+
+class KinWorkspace(NamedTuple):
+    """The last KIN solution that predicts the next (advanced in place by the plant)."""
+
+    x: np.ndarray       #: (n_x,) nodal coordinates
+    q: np.ndarray       #: (n_q,) generalized coordinates
+    DF: np.ndarray      #: (n_x, n_q) first-order transfer function
+    e: np.ndarray       #: (n_e,) deformations
+    fac: LUFactors      #: sparse LU of A at that solution
+    have: np.ndarray    #: (1,) bool: fac belongs to that solution
+
+
+class Plant(NamedTuple):
+    """The compiled plant's constant data (:class:`flexarm_model.dynamics.CompiledPlant`)."""
+
+    max_jump: float     #: largest step in q from the last KIN solution
+    idx_d: np.ndarray   #: free (dynamic) entries of q
+    idx_p: np.ndarray   #: prescribed actuators
+    kin: KinModel
+    mass: MassModel
+    prof: ProfileTable
+
+
+class NewtonControl(NamedTuple):
+    """Stopping rules of the TR-BDF2 stages' simplified Newton."""
+
+    atol: float
+    rtol: float
+    max_iter: int
+
+
+class TRBDF2Coefficients(NamedTuple):
+    """gamma = 2 - sqrt 2, d = gamma / 2 and the BDF2 stage's c1, c0."""
+
+    gamma: float
+    d: float
+    c1: float
+    c0: float
