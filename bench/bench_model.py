@@ -10,14 +10,21 @@
    integrator it used and its step counts), and its tip error against a tight-tolerance reference
    (Radau, rtol 1e-10, atol 1e-12) at the same 201 samples. Target (issue 2):
    at least 10x faster than real time, tip error below 1e-6 m.
+3. Cold compile of the numba kernels: a fresh process on an empty shared cache
+   (``XDG_CACHE_HOME`` pointed at a new temporary directory) runs
+   flexarm_model.warmup.load_kernels (what every node and ``flexarm simulate`` do first)
+   and one eq. 13 evaluation of ``paper_manipulator``; CPU time of the child (user +
+   system, resource.getrusage) and wall time. ``--compile-reps N`` repeats it (median).
 
-Usage: ``.venv/bin/python bench/bench_model.py [--quick]`` (from the repo root,
+Usage: ``.venv/bin/python bench/bench_model.py [--quick] [--compile-reps N] [--only
+eom|compile]`` (from the repo root,
 ``scripts/env.sh`` sourced for single-threaded BLAS).
 """
 import argparse
 import json
 import os
 import platform
+import resource
 import subprocess
 import sys
 import tempfile
@@ -39,6 +46,33 @@ def median_batch_us(f, n=200, repeats=7):
             f()
         ts.append((time.process_time() - t0) / n * 1e6)
     return float(np.median(ts)), [float(t) for t in ts]
+
+
+COLD = ("from flexarm_model.warmup import load_kernels; load_kernels(); "
+        "import numpy as np; from flexarm_model import Dynamics; "
+        "from flexarm_model.models import load_model; M = load_model('paper_manipulator'); "
+        "Dynamics(M).rhs(0.0, np.zeros(2 * M.n_q))")
+
+
+def bench_compile(reps):
+    """Cold compile of the kernels: CPU and wall time of a fresh process on an empty cache."""
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("NUMBA_CACHE_DIR", "NUMBA_CACHE_LOCATOR_CLASSES")}
+    runs = []
+    for _ in range(reps):
+        with tempfile.TemporaryDirectory(prefix="flexarm-cold-") as cache:
+            r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            w0 = time.perf_counter()
+            p = subprocess.run([sys.executable, "-c", COLD], env=dict(env, XDG_CACHE_HOME=cache),
+                               capture_output=True, text=True)
+            wall = time.perf_counter() - w0
+            r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            if p.returncode != 0:
+                raise SystemExit(f"bench_model: the cold compile failed: {p.stderr.strip()[-500:]}")
+            runs.append({"cpu_s": (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime),
+                         "wall_s": wall})
+    return {"runs": runs, "cpu_s_median": float(np.median([r["cpu_s"] for r in runs])),
+            "wall_s_median": float(np.median([r["wall_s"] for r in runs]))}
 
 
 def bench_eom():
@@ -117,17 +151,31 @@ def bench_simulate(quick):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="one repetition of the CLI runs")
+    ap.add_argument("--compile-reps", type=int, default=1,
+                    help="cold compiles to make (each 1-3 min; 0 skips them)")
+    ap.add_argument("--only", choices=("eom", "compile"),
+                    help="run only the eq. 13 evaluation or only the cold compile")
     args = ap.parse_args()
     OUT.mkdir(parents=True, exist_ok=True)
     result = {"machine": {"python": sys.version.split()[0], "platform": platform.platform(),
-                          "cpus": os.cpu_count(), "load_avg": os.getloadavg()},
-              "eom": bench_eom(), "simulate": bench_simulate(args.quick)}
-    path = OUT / "model.json"
+                          "cpus": os.cpu_count(), "load_avg": os.getloadavg()}}
+    if args.compile_reps > 0 and args.only in (None, "compile"):
+        result["compile"] = bench_compile(args.compile_reps)
+    if args.only in (None, "eom"):
+        result["eom"] = bench_eom()
+    if args.only is None:
+        result["simulate"] = bench_simulate(args.quick)
+    path = OUT / ("model.json" if args.only is None else f"model_{args.only}.json")
     path.write_text(json.dumps(result, indent=2))
-    e = result["eom"]
-    print(f"eq. 13 evaluation (rhs), paper_manipulator: compiled {e['rhs_us_compiled']:.0f} us, "
-          f"reference {e['rhs_us_python']:.0f} us (x{e['speedup_compiled_vs_python']:.1f})")
-    for r in result["simulate"]["runs"]:
+    if "compile" in result:
+        c = result["compile"]
+        print(f"cold compile of the kernels (empty cache): CPU {c['cpu_s_median']:.1f} s, "
+              f"wall {c['wall_s_median']:.1f} s (median of {len(c['runs'])})")
+    if "eom" in result:
+        e = result["eom"]
+        print(f"eq. 13 evaluation (rhs), paper_manipulator: compiled {e['rhs_us_compiled']:.0f} us, "
+              f"reference {e['rhs_us_python']:.0f} us (x{e['speedup_compiled_vs_python']:.1f})")
+    for r in result.get("simulate", {}).get("runs", []):
         print(f"{r['command']}: real-time factor {r['real_time_factor_median']:.2f} "
               f"(target 10), {r['integrator']}, nfev {r['nfev']}, "
               f"max tip error {r['max_tip_error_m']:.2e} m (target 1e-6)")
