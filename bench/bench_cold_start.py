@@ -7,7 +7,7 @@
    do first): the cold compile.
 2. ``second_start``: another fresh process on the same cache, as a second venv or colcon
    install space of the same version starts (the cache directory is keyed by the source of
-   kernels.py, numba and Python, not by the install): loads the cached kernels and runs
+   the kernels subpackage, numba and Python, not by the install): loads the cached kernels and runs
    ``flexarm simulate spin_up_beam --t-end 1`` end to end.
 
 Wall and CPU time (the child's user + system time, resource.getrusage) of each; repeated

@@ -1,5 +1,5 @@
-"""The shared kernel cache (flexarm_model.numba_cache): one directory per kernels.py source,
-not per install; no change to the environment; the compile lock and its message."""
+"""The shared kernel cache (flexarm_model.numba_cache): one directory per source of the
+kernels subpackage, not per install; no change to the environment; the compile lock and its message."""
 import io
 import os
 import subprocess

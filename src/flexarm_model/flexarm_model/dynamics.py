@@ -107,11 +107,18 @@ class Dynamics:
         self._u_zero = np.zeros(self.n_m)
 
     # ------------------------------------------------------------------ eq. 13
-    def mass_model(self):
-        """The mechanism as the compiled eq. 13 takes it (:class:`~flexarm_model.kernels.MassModel`)."""
+    def mass_model(self, plain=False):
+        """The mechanism as the compiled eq. 13 takes it (:class:`~flexarm_model.kernels.MassModel`;
+        built again only when one of its parts was replaced); ``plain``: its plain-tuple twin
+        (:func:`flexarm_model.kernels.plain`), what the kernels are passed."""
         m = self.mech
-        return kernels.MassModel(m.n_m, m.dim, self.compiled_mass.table, m.M_w, m.f_w, m.f_x,
-                                 m.K_eps, m.C_eps)
+        key = (self.compiled_mass, m.M_w, m.f_w, m.f_x, m.K_eps, m.C_eps)
+        cached = getattr(self, "_mass_model", None)
+        if cached is None or any(a is not b for a, b in zip(cached[0], key)):
+            mm = kernels.MassModel(m.n_m, m.dim, self.compiled_mass.table, m.M_w, m.f_w, m.f_x,
+                                   m.K_eps, m.C_eps)
+            self._mass_model = cached = (key, mm, kernels.plain(mm))
+        return cached[2] if plain else cached[1]
 
     def terms(self, q, q_dot):
         """Mbar and h of eq. 13 at (q, q_dot)."""
@@ -119,7 +126,7 @@ class Dynamics:
         kin = self.kin.solve(q, q_dot, second=True)
         if self.compiled_mass is not None:
             Mbar, h, DW, b_w = kernels.eom_terms(
-                kin.x, kin.x_dot, kin.DF, kin.D2F_qdqd, q, q_dot, self.mass_model())
+                kin.x, kin.x_dot, kin.DF, kin.D2F_qdqd, q, q_dot, self.mass_model(plain=True))
         else:
             w, Dw, wjets = m.mass_coordinates(kin.x, second=True)
             s_w = m.mass_curvature(wjets, kin.x_dot)
@@ -208,8 +215,8 @@ class Dynamics:
         have = kin.lu_valid
         kin.lu_valid = False
         status, it, res, worst, e, DF, qdd = kernels.rhs_accelerations(
-            x, q, qd, uu, qdd_p, self.idx_d, self.idx_p, kin.kin_model(), kin.lu_factors, have,
-            self.mass_model())
+            x, q, qd, uu, qdd_p, self.idx_d, self.idx_p, kin.kin_model(plain=True), kin.lu_factors,
+            have, self.mass_model(plain=True))
         if status == 3:
             T = self.terms(q, qd)
             d = self.idx_d
@@ -366,14 +373,17 @@ class CompiledPlant:
         self.dyn, self.kin = dyn, kin
         self.u = np.zeros(m.n_m)
         #: the plant's constant data (:class:`~flexarm_model.kernels.Plant`)
-        self.constants = kernels.Plant(kin.max_jump, dyn.idx_d, dyn.idx_p, kin.kin_model(),
-                                       dyn.mass_model(), dyn.profile_table())
+        self.plant = kernels.Plant(kin.max_jump, dyn.idx_d, dyn.idx_p, kin.kin_model(),
+                                   dyn.mass_model(), dyn.profile_table())
+        #: its plain twin, what the kernels are passed
+        self.constants = kernels.plain(self.plant)
 
     def set_input(self, u):
         self.u = self.u * 0.0 if u is None else np.asarray(u, float)
 
     def workspace(self):
-        return self.kin.predictor_state()
+        """The plain twin of :meth:`Kinematics.predictor_state` (a ``KinWorkspace``)."""
+        return tuple(self.kin.predictor_state())
 
     def commit(self, ws):
         self.kin.restore(ws)
@@ -395,10 +405,10 @@ class CompiledPlant:
         have_f0 = f0 is not None
         use_prev = f_prev is not None
         out = kernels.plant_trbdf2(
-            float(t), y, f0 if have_f0 else y, have_f0, h, kernels.TRBDF2Coefficients(*consts),
-            Minv, eta_io, f_prev if use_prev else y, use_prev,
-            kernels.NewtonControl(float(atol), float(rtol), int(max_iter)), self.u, ws,
-            self.constants)
+            float(t), y, f0 if have_f0 else y, have_f0, h, tuple(map(float, consts)), Minv,
+            eta_io, f_prev if use_prev else y, use_prev,
+            (float(atol), float(rtol), int(max_iter)),   # kernels.NewtonControl
+            self.u, ws, self.constants)
         self.commit(ws)
         return out
 

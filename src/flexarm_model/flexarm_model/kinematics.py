@@ -100,7 +100,8 @@ class Kinematics:
         if self.compiled_elements is not None:
             if getattr(self, "_pattern", None) is None:
                 self._pattern = constraint_pattern(m)
-            self.lu_factors = kernels.new_factors(len(m.idx_c), *self._pattern)
+            # the plain twin of kernels.LUFactors (what the kernels are passed)
+            self.lu_factors = kernels.plain(kernels.new_factors(len(m.idx_c), *self._pattern))
         self.lu_valid = False
 
     def solve(self, q, q_dot=None, second=True, positions_only=False):
@@ -202,11 +203,20 @@ class Kinematics:
                                     self.e_last.copy(), self.lu_factors,
                                     np.array([self.lu_valid]))
 
-    def kin_model(self):
-        """The mechanism as the compiled KIN takes it (:class:`~flexarm_model.kernels.KinModel`)."""
+    def kin_model(self, plain=False):
+        """The mechanism as the compiled KIN takes it (:class:`~flexarm_model.kernels.KinModel`;
+        built again only when one of its parts was replaced, e.g. ``tol``); ``plain``: its
+        plain-tuple twin (:func:`flexarm_model.kernels.plain`), what the kernels are passed."""
         m = self.mech
-        return kernels.KinModel(m.dim, self.compiled_elements.table, m.idx_sel, m.idx_c, m.n_o,
-                                self.angular_mask, self.tol, self.max_iter)
+        key = (self.compiled_elements, m.idx_sel, m.idx_c, m.n_o, self.angular_mask, self.tol,
+               self.max_iter)
+        cached = getattr(self, "_kin_model", None)
+        if cached is None or len(cached[0]) != len(key) or any(
+                a is not b for a, b in zip(cached[0], key)):
+            km = kernels.KinModel(m.dim, self.compiled_elements.table, m.idx_sel, m.idx_c,
+                                  m.n_o, self.angular_mask, self.tol, self.max_iter)
+            self._kin_model = cached = (key, km, kernels.plain(km))
+        return cached[2] if plain else cached[1]
 
     def restore(self, state):
         """Take a :meth:`predictor_state` tuple that a kernel advanced as the last solution."""
@@ -267,7 +277,7 @@ class Kinematics:
         have = self.lu_valid
         self.lu_valid = False  # the factors are overwritten; valid again only on success
         status, it, res, worst, e, De, DF, xd, z = kernels.kinematics_solve(
-            x, q, qd, self.kin_model(), self.lu_factors, have, positions_only)
+            x, q, qd, self.kin_model(plain=True), self.lu_factors, have, positions_only)
         if status != kernels.KIN_OK:
             self.raise_failure(status, it, res, worst, q, x, De)
         if positions_only:

@@ -38,10 +38,10 @@ _register_cache()   # before any kernel is defined: the shared per-source cache 
 
 from .codes import (  # noqa: E402,F401
     BEAM_MASS, DRIVE_BASE, EULER_NORM, NODE_INERTIA, PLANAR_BEAM, PLANAR_HINGE, POINT_MASS,
-    SPATIAL_BEAM, SPATIAL_HINGE, TRUSS, _opts)
+    SPATIAL_BEAM, SPATIAL_HINGE, TRUSS, _opts, kernel)
 from .structs import (  # noqa: E402,F401
     ElementTable, KinModel, KinWorkspace, LUFactors, MassModel, NewtonControl, Plant,
-    ProfileTable, TRBDF2Coefficients)
+    ProfileTable, TRBDF2Coefficients, plain)
 from .jet_rows import (  # noqa: E402,F401
     W, _r_apply, _r_dir2, _r_dir3, _r_dot, _r_lin, _r_mul, _r_point, _r_second_order, _r_sub,
     _r_unit_chord)

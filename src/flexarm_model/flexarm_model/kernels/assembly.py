@@ -5,15 +5,14 @@ The entry points of :class:`flexarm_model.compiled.CompiledElements` and KIN:
 ((D^2 e) a) a) and :func:`evaluate_all` (all three, deformations or mass coordinates).
 """
 import numpy as np
-from numba import njit
 
-from .codes import _opts
+from .codes import kernel
 from .element_formulas import _c_element, _j_element, _m_element, _v_element
 from .jet_elements import _e_element, _e_mass
 from .jet_rows import W
 
 
-@njit(**_opts)
+@kernel
 def evaluate_jacobian(x, dim, types, cols, ncols, rows, nrows, par, bases, out_v, out_D):
     """e = D(x) and D_x of every deformation element (KIN's Newton matrix and DF).
 
@@ -46,7 +45,7 @@ def evaluate_jacobian(x, dim, types, cols, ncols, rows, nrows, par, bases, out_v
                     out_D[r0 + i, cols[k, j]] = S[o + i, 3 + j]
 
 
-@njit(**_opts)
+@kernel
 def evaluate_curvature(x, a, dim, types, cols, ncols, rows, nrows, par, bases, out_s):
     """((D^2 D) a) a of every deformation element at x (KIN's convective term, eq. 8)."""
     S = np.empty((40, W))
@@ -67,7 +66,7 @@ def evaluate_curvature(x, a, dim, types, cols, ncols, rows, nrows, par, bases, o
                 out_s[r0 + i] = S[o + i, 2]
 
 
-@njit(**_opts)
+@kernel
 def evaluate_values(x, dim, types, cols, ncols, rows, nrows, par, bases, out_v):
     """e = D(x) of every deformation element (no derivatives)."""
     S = np.empty((40, W))
@@ -85,7 +84,7 @@ def evaluate_values(x, dim, types, cols, ncols, rows, nrows, par, bases, out_v):
                 out_v[r0 + i] = S[o + i, 0]
 
 
-@njit(**_opts)
+@kernel
 def evaluate_all(x, a, dim, types, cols, ncols, rows, nrows, par, bases, mass, out_v, out_D, out_s):
     """Evaluate every element at x along direction a; scatter into global arrays.
 

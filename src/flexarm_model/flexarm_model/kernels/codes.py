@@ -1,8 +1,17 @@
-"""Element type codes of the compiled element tables and the numba options of every kernel.
+"""Element type codes of the compiled element tables, and the decorator of every kernel.
 
 The codes are what :meth:`flexarm_model.elements.Element.kernel_data` (and
 ``mass_kernel_data``) put in :class:`flexarm_model.compiled.CompiledElements`'s ``types``.
+
+:func:`kernel` is ``numba.njit(**_opts)`` with one difference: a call from compiled code
+is compiled for the plain types of its arguments, never for their literal values. numba
+otherwise compiles a separate specialization for every combination of constant integers
+or booleans a caller passes (the jet helpers were compiled 65 times for 10 functions, the
+element evaluations twice for ``full`` True and False); LLVM inlines the small helpers and
+folds the constants all the same, so only the compile time changes.
 """
+from numba import njit
+from numba.core import types
 
 
 TRUSS, PLANAR_BEAM, SPATIAL_BEAM, PLANAR_HINGE, SPATIAL_HINGE, EULER_NORM = 0, 1, 2, 3, 4, 5
@@ -11,3 +20,17 @@ POINT_MASS, NODE_INERTIA, BEAM_MASS = 10, 11, 12
 DRIVE_BASE = 20
 
 _opts = dict(cache=True, nogil=True, fastmath=False)
+
+
+def kernel(fn):
+    """``njit(**_opts)(fn)``, typed for plain (not literal) argument types when called from
+    compiled code; omitted defaults stay as they are."""
+    disp = njit(**_opts)(fn)
+    resolve = disp.get_call_template
+
+    def get_call_template(args, kws):
+        return resolve(tuple(types.unliteral(a) for a in args),
+                       {k: types.unliteral(v) for k, v in kws.items()})
+
+    disp.get_call_template = get_call_template
+    return disp

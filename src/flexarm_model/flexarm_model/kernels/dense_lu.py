@@ -1,11 +1,10 @@
 """Dense LU with partial pivoting (real and complex), for RADAU5's condensed Newton systems."""
-from numba import njit
 
-from .codes import _opts
+from .codes import kernel
 
 
 # ---------------------------------------------------------------- dense LU (real and complex)
-@njit(**_opts)
+@kernel
 def _radau_lu_factor(A, piv):
     """In-place LU with partial pivoting of a real or complex square matrix; False if singular."""
     n = A.shape[0]
@@ -42,7 +41,7 @@ def _radau_lu_factor(A, piv):
     return True
 
 
-@njit(**_opts)
+@kernel
 def _radau_lu_solve(LU, piv, b):
     """Solve with the factors of :func:`_radau_lu_factor`; b (n,) overwritten with the solution."""
     n = LU.shape[0]

@@ -2,9 +2,8 @@
 (:mod:`flexarm_model.profiles`), compiled so the plant evaluates them at every stage time.
 """
 import numpy as np
-from numba import njit
 
-from .codes import _opts
+from .codes import kernel
 
 
 # ---------------------------------------------------------------- drive profiles
@@ -19,7 +18,7 @@ PROFILE_TRAPEZOIDAL, PROFILE_TABLE = 4, 5
 PROFILE_NPAR = 6
 
 
-@njit(**_opts)
+@kernel
 def _hermite5_scalar(t0, t1, e0, v0, a0, e1, v1, a1, t):
     """Quintic Hermite through (value, rate, acceleration) at t0 and t1, at t (s)."""
     h = t1 - t0
@@ -53,7 +52,7 @@ def _hermite5_scalar(t0, t1, e0, v0, a0, e1, v1, a1, t):
     return e, ed, edd
 
 
-@njit(**_opts)
+@kernel
 def profile_eval(kind, par, knots, t):
     """Value, rate and acceleration of one drive profile at time t (s).
 
@@ -133,7 +132,7 @@ def profile_eval(kind, par, knots, t):
                             knots[lo, 3], knots[hi, 1], knots[hi, 2], knots[hi, 3], t)
 
 
-@njit(**_opts)
+@kernel
 def profile_values(kinds, par, knots, t, out):
     """Every profile of a table at time t: out (n, 3) rows (value, rate, acceleration)."""
     for i in range(kinds.shape[0]):

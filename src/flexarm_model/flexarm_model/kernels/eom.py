@@ -2,14 +2,14 @@
 (force or prescribed) actuator inputs.
 """
 import numpy as np
-from numba import njit
 
 from .assembly import evaluate_all
-from .codes import _opts
+from .codes import kernel
 from .kin import KIN_OK, kinematics_solve
+from .structs import MassModel
 
 
-@njit(**_opts)
+@kernel
 def eom_terms(x, xd, DF, z, q, q_dot, mm):
     """Mbar and h of eq. 13 from the KIN result (x, x_dot, DF, (D^2F q_dot) q_dot) and the
     mass data ``mm`` (:class:`.structs.MassModel`).
@@ -19,6 +19,7 @@ def eom_terms(x, xd, DF, z, q, q_dot, mm):
     The products use the structure: W_x has nonzeros only in each mass element's
     columns, and M_w is block diagonal with one block per mass element (its rows).
     """
+    mm = MassModel(*mm)
     n_m, dim, M_w, f_w, f_x, K_eps, C_eps = mm.n_m, mm.dim, mm.M_w, mm.f_w, mm.f_x, mm.K_eps, mm.C_eps
     types, cols, ncols, rows, nrows, par, bases, n_w = mm.mtab
     n_x = x.shape[0]
@@ -78,7 +79,7 @@ def eom_terms(x, xd, DF, z, q, q_dot, mm):
     return Mbar, h, DW, b
 
 
-@njit(**_opts)
+@kernel
 def spd_solve(M, f):
     """Solve M y = f for symmetric positive definite M by Cholesky; (ok, y)."""
     n = M.shape[0]
@@ -107,7 +108,7 @@ def spd_solve(M, f):
     return True, y
 
 
-@njit(**_opts)
+@kernel
 def rhs_accelerations(x, q, q_dot, u, qdd_p, idx_d, idx_p, km, fac, have_lu, mm):
     """KIN (``km``, :class:`.structs.KinModel`; LU workspace ``fac``), eq. 13 (``mm``,
     :class:`.structs.MassModel`) and the accelerations in one compiled call (the DYN hot path).
@@ -120,13 +121,13 @@ def rhs_accelerations(x, q, q_dot, u, qdd_p, idx_d, idx_p, km, fac, have_lu, mm)
     status (KIN status, or 3 when Mbar_dd is not positive definite), iterations, residual,
     worst, e, DF, q_dd
     """
-    status, it, res, worst, e, De, DF, xd, z = kinematics_solve(x, q, q_dot, km, fac, have_lu)
+    status, it, res, worst, e, De, DF, xd, z = kinematics_solve(x, q, q_dot, km, fac, have_lu, False)
     n_q = q.shape[0]
     qdd = np.zeros(n_q)
     if status != KIN_OK:
         return status, it, res, worst, e, DF, qdd
     Mbar, h, DW, b = eom_terms(x, xd, DF, z, q, q_dot, mm)
-    for i in range(mm.n_m):
+    for i in range(MassModel(*mm).n_m):
         h[i] += u[i]
     nd = idx_d.shape[0]
     np_ = idx_p.shape[0]

@@ -5,14 +5,13 @@ The general path: every element type is here; the scalar formulas of
 :mod:`.element_formulas` take over where they exist (spatial elements, trusses).
 """
 import numpy as np
-from numba import njit
 
 from .codes import (DRIVE_BASE, NODE_INERTIA, PLANAR_BEAM, PLANAR_HINGE, POINT_MASS, SPATIAL_BEAM,
-                    SPATIAL_HINGE, TRUSS, _opts)
+                    SPATIAL_HINGE, TRUSS, kernel)
 from .jet_rows import _r_dir2, _r_dir3, _r_dot, _r_lin, _r_point, _r_second_order, _r_sub, _r_unit_chord
 
 
-@njit(**_opts)
+@kernel
 def _e_truss(S, xe, ad, dim, l0, full):
     m = 3 + 2 * dim if full else 3
     _r_point(S, 0, xe, ad, 0, dim, m)
@@ -23,7 +22,7 @@ def _e_truss(S, xe, ad, dim, l0, full):
     return 9
 
 
-@njit(**_opts)
+@kernel
 def _e_planar_beam(S, xe, ad, par, full):
     m = 9 if full else 3
     l0 = par[0]
@@ -39,7 +38,7 @@ def _e_planar_beam(S, xe, ad, par, full):
     return 14
 
 
-@njit(**_opts)
+@kernel
 def _e_spatial_beam(S, xe, ad, par, B, full):
     m = 17 if full else 3
     l0 = par[0]
@@ -63,7 +62,7 @@ def _e_spatial_beam(S, xe, ad, par, B, full):
     return o
 
 
-@njit(**_opts)
+@kernel
 def _e_spatial_hinge(S, xe, ad, B, full):
     m = 11 if full else 3
     for k in range(3):
@@ -93,7 +92,7 @@ def _e_spatial_hinge(S, xe, ad, B, full):
     return o
 
 
-@njit(**_opts)
+@kernel
 def _e_mass(S, t, xe, ad, dim, par, B):
     if t >= DRIVE_BASE:
         return _e_element(S, t - DRIVE_BASE, xe, ad, dim, par, B, True)
@@ -132,7 +131,7 @@ def _e_mass(S, t, xe, ad, dim, par, B):
     return 0
 
 
-@njit(**_opts)
+@kernel
 def _e_element(S, t, xe, ad, dim, par, B, full):
     """Evaluate one deformation element into S; returns the first output row.
 

@@ -6,9 +6,8 @@ the n element coordinates (``S[r, 3:]``); a vector jet is a block of rows. The r
 statement of the same algebra, with full Hessians, is :mod:`flexarm_model.jets`.
 """
 import numpy as np
-from numba import njit
 
-from .codes import _opts
+from .codes import kernel
 
 
 # ---------------------------------------------------------------- in-place jets
@@ -19,7 +18,7 @@ from .codes import _opts
 W = 17  # 3 + the largest element coordinate count (spatial beam: 14)
 
 
-@njit(**_opts)
+@kernel
 def _r_point(S, r, xe, ad, o, dim, m):
     for i in range(dim):
         for j in range(m):
@@ -29,7 +28,7 @@ def _r_point(S, r, xe, ad, o, dim, m):
         S[r + i, 3 + o + i] = 1.0
 
 
-@njit(**_opts)
+@kernel
 def _r_dir3(S, r, xe, ad, o, Hq, m, scale):
     for i in range(3):
         for j in range(m):
@@ -52,7 +51,7 @@ def _r_dir3(S, r, xe, ad, o, Hq, m, scale):
         S[r + i, 2] = ss * scale
 
 
-@njit(**_opts)
+@kernel
 def _r_dir2(S, r, xe, ad, o, offset, m, scale):
     phi = xe[o] + offset
     c, sn = np.cos(phi) * scale, np.sin(phi) * scale
@@ -66,14 +65,14 @@ def _r_dir2(S, r, xe, ad, o, offset, m, scale):
     S[r, 3 + o], S[r + 1, 3 + o] = -sn, c
 
 
-@njit(**_opts)
+@kernel
 def _r_sub(S, r, a, b, k, m):
     for i in range(k):
         for j in range(m):
             S[r + i, j] = S[a + i, j] - S[b + i, j]
 
 
-@njit(**_opts)
+@kernel
 def _r_mul(S, r, a, b, m):
     a0, b0, a1, b1 = S[a, 0], S[b, 0], S[a, 1], S[b, 1]
     s2 = S[a, 2] * b0 + a0 * S[b, 2] + 2.0 * a1 * b1
@@ -84,7 +83,7 @@ def _r_mul(S, r, a, b, m):
     S[r, 2] = s2
 
 
-@njit(**_opts)
+@kernel
 def _r_dot(S, r, a, b, k, m, scale):
     """S[r] = scale * sum_i S[a+i] * S[b+i] (r must differ from the operands)."""
     for j in range(m):
@@ -101,13 +100,13 @@ def _r_dot(S, r, a, b, k, m, scale):
             S[r, j] *= scale
 
 
-@njit(**_opts)
+@kernel
 def _r_lin(S, r, ca, a, cb, b, m):
     for j in range(m):
         S[r, j] = ca * S[a, j] + cb * S[b, j]
 
 
-@njit(**_opts)
+@kernel
 def _r_apply(S, r, a, f0, f1, f2, m):
     d = S[a, 1]
     S[r, 2] = f1 * S[a, 2] + f2 * d * d
@@ -117,7 +116,7 @@ def _r_apply(S, r, a, f0, f1, f2, m):
     S[r, 0] = f0
 
 
-@njit(**_opts)
+@kernel
 def _r_unit_chord(S, rd, rl, rel, k, m):
     """From the chord rows rd..rd+k: length at rl, unit vector at rel..rel+k (uses rl+1)."""
     _r_dot(S, rl, rd, rd, k, m, 1.0)
@@ -130,7 +129,7 @@ def _r_unit_chord(S, rd, rl, rel, k, m):
         _r_mul(S, rel + i, rd + i, rl + 1, m)
 
 
-@njit(**_opts)
+@kernel
 def _r_second_order(S, r, rl, l0, e, k, t, m):
     """Elongation with the second-order term: l - l0 + sum over bending pairs (2a^2 + ab + 2b^2)/(30 l0)."""
     for j in range(m):

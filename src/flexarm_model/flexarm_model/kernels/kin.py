@@ -1,17 +1,17 @@
 """KIN: Newton on D^(sel)(x) = (0, q), DF, x_dot and the convective term (paper eq. 3-8)."""
 import numpy as np
-from numba import njit
 
 from .assembly import evaluate_curvature, evaluate_jacobian, evaluate_values
-from .codes import _opts
+from .codes import kernel
 from .sparse_lu import sparse_lu_factor, sparse_lu_solve
+from .structs import KinModel
 
 
 # ---------------------------------------------------------------- KIN + DYN in one call
 KIN_OK, KIN_NOT_CONVERGED, KIN_SINGULAR = 0, 1, 2
 
 
-@njit(**_opts)
+@kernel
 def kinematics_solve(x, q, q_dot, km, fac, have_lu, positions_only=False):
     """Newton on D^(sel)(x) = (0, q); DF; x_dot; (D^2F q_dot) q_dot (paper eq. 3-8).
 
@@ -31,6 +31,7 @@ def kinematics_solve(x, q, q_dot, km, fac, have_lu, positions_only=False):
     -------
     status, iterations, residual, worst (index into sel), e, De, DF (n_x, n_q), x_dot, D2F_qdqd
     """
+    km = KinModel(*km)
     dim, sel, c, n_o, ang, tol, max_iter = km.dim, km.sel, km.c, km.n_o, km.ang, km.tol, km.max_iter
     types, cols, ncols, rows, nrows, par, bases, n_e = km.tab
     n_x = x.shape[0]

@@ -2,19 +2,19 @@
 from the last solution, the inputs held and the drive profiles evaluated at t.
 """
 import numpy as np
-from numba import njit
 
-from .codes import _opts
+from .codes import kernel
 from .drive_profiles import profile_eval
 from .eom import rhs_accelerations
 from .kin import KIN_OK
+from .structs import KinWorkspace, Plant
 
 
 # ---------------------------------------------------------------- compiled plant for TR-BDF2
 PLANT_JUMP, PLANT_SLOW = 10, 11
 
 
-@njit(**_opts)
+@kernel
 def plant_rhs(t, y, u, ws, plant):
     """State derivative [q_dot, q_dd] at time t (s) with the KIN workspace ``ws``
     (:class:`.structs.KinWorkspace`) updated in place; ``plant`` is the constant data
@@ -30,13 +30,14 @@ def plant_rhs(t, y, u, ws, plant):
     Returns status (0, a KIN/mass status of :func:`rhs_accelerations`, or PLANT_JUMP when q
     is more than ``max_jump`` from the last solution) and f.
     """
-    x_last, q_last, DF_last, e_last, fac, have = ws
-    max_jump, idx_d, idx_p = plant.max_jump, plant.idx_d, plant.idx_p
+    x_last, q_last, DF_last, e_last, fac, have = KinWorkspace(*ws)
+    p = Plant(*plant)
+    max_jump, idx_d, idx_p = p.max_jump, p.idx_d, p.idx_p
     n = q_last.shape[0]
     f = np.empty(2 * n)
     q = y[:n].copy()
     qd = y[n:].copy()
-    kinds_m, par_m, kinds_f, par_f, idx_f, knots = plant.prof
+    kinds_m, par_m, kinds_f, par_f, idx_f, knots = p.prof
     qdd_p = np.empty(idx_p.shape[0])
     for k in range(idx_p.shape[0]):
         i = idx_p[k]
@@ -53,7 +54,7 @@ def plant_rhs(t, y, u, ws, plant):
         return PLANT_JUMP, f
     x = x_last + DF_last @ dq
     status, it, res, worst, e, DF, qdd = rhs_accelerations(
-        x, q, qd, uu, qdd_p, idx_d, idx_p, plant.kin, fac, have[0], plant.mass)
+        x, q, qd, uu, qdd_p, idx_d, idx_p, p.kin, fac, have[0], p.mass)
     have[0] = False
     if status != KIN_OK:
         return status, f

@@ -1,8 +1,7 @@
 """Compiled Radau IIA (RADAU5) integration of the plant, the whole run in one call."""
 import numpy as np
-from numba import njit
 
-from .codes import _opts
+from .codes import kernel
 from .dense_lu import _radau_lu_factor, _radau_lu_solve
 from .plant import PLANT_JUMP, plant_rhs
 
@@ -52,7 +51,7 @@ NEWTON_MAX_ITER = 7
 
 
 # ---------------------------------------------------------------- pieces of a step
-@njit(**_opts)
+@kernel
 def _radau_rms(v, scale):
     n = v.shape[0]
     acc = 0.0
@@ -62,7 +61,7 @@ def _radau_rms(v, scale):
     return np.sqrt(acc / n)
 
 
-@njit(**_opts)
+@kernel
 def _radau_f(t, y, t_ok, y_ok, u, ws, plant):
     """plant_rhs at (t, y), with continuation from (t_ok[0], y_ok), the last successful call.
 
@@ -102,7 +101,7 @@ def _radau_f(t, y, t_ok, y_ok, u, ws, plant):
     return st, f, nfev
 
 
-@njit(**_opts)
+@kernel
 def _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, plant):
     """Forward-difference Jacobian of plant_rhs at (t, y) into J; frozen rows and columns zero.
 
@@ -146,7 +145,7 @@ def _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, plant):
     return 0, nfev
 
 
-@njit(**_opts)
+@kernel
 def _radau_factor(J, mu, free_q, S, piv):
     """LU factors of the condensed iteration matrix S = mu I - J_v - J_q P / mu.
 
@@ -168,7 +167,7 @@ def _radau_factor(J, mu, free_q, S, piv):
     return _radau_lu_factor(S, piv)
 
 
-@njit(**_opts)
+@kernel
 def _radau_solve(S, piv, J, mu, free_q, r):
     """Solve (mu I - J) x = r with the factors of :func:`_radau_factor`; r (2 n_q,) overwritten."""
     nq = S.shape[0]
@@ -187,7 +186,7 @@ def _radau_solve(S, piv, J, mu, free_q, r):
             r[i] = r[i] / mu
 
 
-@njit(**_opts)
+@kernel
 def _radau_dense(Q, y_old, s, out):
     """Collocation polynomial y_old + Q[0] s + Q[1] s^2 + Q[2] s^3 into out."""
     n = y_old.shape[0]
@@ -195,7 +194,7 @@ def _radau_dense(Q, y_old, s, out):
         out[j] = y_old[j] + s * (Q[0, j] + s * (Q[1, j] + s * Q[2, j]))
 
 
-@njit(**_opts)
+@kernel
 def _radau_initial_step(y, f0, t_ok, y_ok, t0, t_end, rtol, atol, max_step, u, ws, plant):
     """Starting step of HW I (Solving ODEs I, sec. II.4), for an error of order 3 + 1.
 
@@ -226,7 +225,7 @@ def _radau_initial_step(y, f0, t_ok, y_ok, t0, t_end, rtol, atol, max_step, u, w
 
 
 # ---------------------------------------------------------------- the integrator
-@njit(**_opts)
+@kernel
 def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, max_steps, frozen,
                  thet, newton_tol, u, tableau, ws, plant):
     """Integrate d/dt y = plant_rhs(y) from (t0, y0) to t_end with RADAU5 (HW IV.8).

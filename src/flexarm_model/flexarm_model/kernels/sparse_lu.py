@@ -1,8 +1,7 @@
 """Sparse LU of KIN's Newton matrix A = D^(sel)_x^c (factor, refactor, solve)."""
 import numpy as np
-from numba import njit
 
-from .codes import _opts
+from .codes import kernel
 from .structs import LUFactors
 
 
@@ -54,7 +53,7 @@ def new_factors(n, qcol, acol_ptr, acol_row):
             acol_ptr.copy(), acol_row.copy(), np.zeros(3, dtype=np.int64))
 
 
-@njit(**_opts)
+@kernel
 def sparse_lu_factor(De, sel, c, fac):
     """LU of A = De[sel][:, c] (``fac`` from :func:`new_factors`, overwritten).
 
@@ -84,7 +83,7 @@ def sparse_lu_factor(De, sel, c, fac):
     return ok
 
 
-@njit(**_opts)
+@kernel
 def _refactor(De, sel, c, fac, tiny):
     """Numeric LU on the recorded pivot sequence and patterns; False if a pivot fails
     the threshold (w is left zero either way)."""
@@ -126,7 +125,7 @@ def _refactor(De, sel, c, fac, tiny):
     return True
 
 
-@njit(**_opts)
+@kernel
 def _full_factor(De, sel, c, fac, tiny):
     """Left-looking LU with partial pivoting; records the structural patterns."""
     ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, stats = fac
@@ -185,7 +184,7 @@ def _full_factor(De, sel, c, fac, tiny):
     return True
 
 
-@njit(**_opts)
+@kernel
 def sparse_lu_solve(fac, B, X):
     """Solve A X = B with the factors of :func:`sparse_lu_factor`.
 

@@ -1,14 +1,25 @@
 """The named structures the compiled kernels take: tables, workspaces and the plant's data.
 
-Each is a :class:`typing.NamedTuple` of arrays and scalars: numba types it as a named
-tuple (fields read by name in compiled code, at no cost: the same layout as a plain tuple),
-Python builds it once, and it still unpacks like the tuples it replaces. The hot entry
-points take a handful of these instead of long positional lists (the plant's TR-BDF2 step
-took 42 parameters, the plant itself travelled as an 18-entry tuple).
+Each is a :class:`typing.NamedTuple` of arrays and scalars, built once in Python. The hot
+entry points take a handful of these instead of long positional lists (the plant's TR-BDF2
+step took 42 parameters, the plant itself travelled as an 18-entry tuple).
+
+They cross from Python into compiled code as their :func:`plain` twins (the same arrays in
+plain tuples): numba's dispatcher types plain tuples in C but a named tuple in Python,
+which cost 4 us per call, 6 % of an eq. 13 evaluation. Each kernel names its argument on
+entry (``km = KinModel(*km)``, free in compiled code) and reads the fields by name; it
+passes the plain tuple on, so every kernel is compiled for one type.
 """
 from typing import NamedTuple
 
 import numpy as np
+
+
+def plain(value):
+    """The plain-tuple twin of a structure (nested structures too; the arrays are shared)."""
+    if isinstance(value, tuple):
+        return tuple(plain(v) for v in value)
+    return value
 
 
 class ElementTable(NamedTuple):

@@ -2,13 +2,13 @@
 :class:`flexarm_model.integrators.TRBDF2`.
 """
 import numpy as np
-from numba import njit
 
-from .codes import _opts
+from .codes import kernel
 from .plant import PLANT_SLOW, plant_rhs
+from .structs import NewtonControl, TRBDF2Coefficients
 
 
-@njit(**_opts)
+@kernel
 def plant_newton(t, y, b, dh, Minv, eta0, newton, u, ws, plant):
     """Simplified Newton on y - dh f(t, y) = b (one TR-BDF2 stage at time t) in one call.
 
@@ -19,7 +19,8 @@ def plant_newton(t, y, b, dh, Minv, eta0, newton, u, ws, plant):
     Returns status (0, PLANT_SLOW, or a :func:`plant_rhs` status), y, f at the last iterate
     before the final update, eta, iterations.
     """
-    atol, rtol, newton_iter = newton.atol, newton.rtol, newton.max_iter
+    nc = NewtonControl(*newton)
+    atol, rtol, newton_iter = nc.atol, nc.rtol, nc.max_iter
     prev = np.inf
     eta = max(eta0, 1e-16) ** 0.8
     f = np.zeros(y.shape[0])
@@ -48,7 +49,7 @@ def plant_newton(t, y, b, dh, Minv, eta0, newton, u, ws, plant):
     return PLANT_SLOW, y, f, eta, newton_iter
 
 
-@njit(**_opts)
+@kernel
 def plant_trbdf2(t, y, f0, have_f0, h, coef, Minv, eta_io, f_prev, use_prev, newton, u, ws,
                  plant):
     """One TR-BDF2 step from time t of ``integrators.TRBDF2`` (both stages) in one call.
@@ -66,7 +67,8 @@ def plant_trbdf2(t, y, f0, have_f0, h, coef, Minv, eta_io, f_prev, use_prev, new
     status (0, PLANT_SLOW, or a :func:`plant_rhs` status), y1, f0, right-hand sides
     evaluated, Newton iterations of stage 1 and of stage 2 (0 if not reached)
     """
-    gamma, d, c1, c0 = coef.gamma, coef.d, coef.c1, coef.c0
+    co = TRBDF2Coefficients(*coef)
+    gamma, d, c1, c0 = co.gamma, co.d, co.c1, co.c0
     n_rhs = 0
     if not have_f0:
         st, f0 = plant_rhs(t, y, u, ws, plant)
