@@ -107,6 +107,9 @@ def bench_simulate(quick):
             "warmup_s": [r[0].get("warmup_s") for r in reps],
             "wall_s": [r[0]["wall_time_s"] for r in reps],
             "real_time_factor_median": float(np.median(rtf)),
+            "cpu_s": [r[0]["cpu_time_s"] for r in reps],
+            "real_time_factor_cpu_median": float(np.median([t_end / r[0]["cpu_time_s"]
+                                                            for r in reps])),
             "max_tip_error_m": max(errs),
             "max_tip_deflection_m": reps[0][0]["max_tip_deflection"],
             "target_real_time_factor": 10.0, "target_tip_error_m": 1e-6,
@@ -129,6 +132,7 @@ def main():
           f"reference {e['rhs_us_python']:.0f} us (x{e['speedup_compiled_vs_python']:.1f})")
     for r in result["simulate"]["runs"]:
         print(f"{r['command']}: real-time factor {r['real_time_factor_median']:.2f} "
+              f"(over CPU time {r['real_time_factor_cpu_median']:.2f}) "
               f"(target 10), {r['integrator']}, nfev {r['nfev']}, "
               f"max tip error {r['max_tip_error_m']:.2e} m (target 1e-6)")
     print(f"wrote {path}")

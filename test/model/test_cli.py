@@ -123,6 +123,7 @@ def test_simulate_from_equilibrium_stays_at_rest(capsys, flex1):
                                                       rel=1e-6)
     assert res["nfev"] > 0 and res["wall_time_s"] > 0
     assert res["real_time_factor"] == pytest.approx(0.3 / res["wall_time_s"], rel=1e-12)
+    assert res["cpu_time_s"] > 0
 
 
 def test_simulate_from_rigid_overshoots_static(capsys, flex1):

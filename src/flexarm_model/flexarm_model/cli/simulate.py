@@ -31,8 +31,9 @@ with 7 % fewer right-hand sides, 1e-7 gives 5.4e-7 m with 19 % fewer.
 Reports the final time, final output (tip) position, the largest tip
 deflection (distance from the tip of the rigid mechanism with the same
 actuator coordinates), solver statistics, wall time and the real-time factor
-(simulated seconds per wall-clock second). The wall time is the integration's
-only: before it, the same integration over the first 1e-6 of the interval runs
+(simulated seconds per wall-clock second), and in the JSON ``cpu_time_s``, the
+process's CPU time of the same integration (what to compare on a shared machine). The wall
+time is the integration's only: before it, the same integration over the first 1e-6 of the interval runs
 on a separate workspace, which loads (or, on a first run, compiles) the numba
 kernels.
 """
@@ -147,9 +148,9 @@ def run(args):
         simulate(Dynamics(mech, prescribed=prescribed, forces=forces), 1e-6 * args.t_end,
                  state0, **opts)
     warmup = time.perf_counter() - wall0
-    wall0 = time.perf_counter()
+    wall0, cpu0 = time.perf_counter(), time.process_time()
     res = simulate(dyn, args.t_end, state0, t_eval=t_eval, **opts)
-    wall = time.perf_counter() - wall0
+    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     if not res.success:
         from ..errors import ConvergenceError
         raise ConvergenceError(f"integration failed at t = {res.t[-1]:.6g} s: {res.message}")
@@ -187,6 +188,7 @@ def run(args):
         "warmup_s": warmup,
         "wall_time_s": wall,
         "real_time_factor": float(res.t[-1]) / wall if wall > 0 else None,
+        "cpu_time_s": cpu,   # this process's CPU time of the same integration
     }
     if out:
         np.savez(out, t=res.t, q=res.q, q_dot=res.q_dot, q_names=np.array(mech.q_names),
