@@ -7,8 +7,11 @@
    do first): the cold compile.
 2. ``second_start``: another fresh process on the same cache, as a second venv or colcon
    install space of the same version starts (the cache directory is keyed by the source of
-   kernels.py, numba and Python, not by the install): loads the cached kernels and runs
-   ``flexarm simulate spin_up_beam --t-end 1`` end to end.
+   kernels.py, numba and Python, not by the install): a copy of the flexarm_model package
+   in another temporary directory, first on PYTHONPATH (a second install of the same
+   version at another path), loads the cached kernels and runs
+   ``flexarm simulate spin_up_beam --t-end 1`` end to end; the child checks that it ran
+   the copy and that numba compiled nothing (cache misses 0).
 
 Wall and CPU time (the child's user + system time, resource.getrusage) of each; repeated
 ``--reps`` times with a new cache each (medians). Targets: compile at most 30 s, second
@@ -21,6 +24,7 @@ import json
 import os
 import platform
 import resource
+import shutil
 import statistics
 import subprocess
 import sys
@@ -31,15 +35,27 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "bench" / "out"
 LOAD = "from flexarm_model.warmup import load_kernels; load_kernels()"
-RUN = ("import sys; from flexarm_model.cli import main; "
-       "sys.exit(main(['simulate', 'spin_up_beam', '--t-end', '1', '--json']))")
+RUN = """
+import sys
+import flexarm_model
+from flexarm_model.cli import main
+from flexarm_model import kernels
+from numba.core.registry import CPUDispatcher
+assert flexarm_model.__file__.startswith(sys.argv[1]), flexarm_model.__file__
+rc = main(['simulate', 'spin_up_beam', '--t-end', '1', '--json'])
+d = [f for f in vars(kernels).values() if isinstance(f, CPUDispatcher)]
+misses = sum(sum(f.stats.cache_misses.values()) for f in d)
+assert misses == 0, f"the second install compiled {misses} kernels"
+sys.exit(rc)
+"""
 
 
-def timed(code, env):
-    """(wall s, CPU s) of one ``python -c code`` in ``env``."""
+def timed(code, env, *args):
+    """(wall s, CPU s) of one ``python -c code args`` in ``env``."""
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     w0 = time.perf_counter()
-    p = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    p = subprocess.run([sys.executable, "-c", code, *args], env=env, capture_output=True,
+                       text=True)
     wall = time.perf_counter() - w0
     r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     if p.returncode != 0:
@@ -54,19 +70,28 @@ def main():
     args = ap.parse_args()
     base = {k: v for k, v in os.environ.items()
             if k not in ("NUMBA_CACHE_DIR", "NUMBA_CACHE_LOCATOR_CLASSES")}
+    import flexarm_model
+    load0 = os.getloadavg()[0]
     runs = []
     for _ in range(args.reps):
         with tempfile.TemporaryDirectory(prefix="flexarm-cold-") as cache:
             env = dict(base, XDG_CACHE_HOME=cache)
             cw, cc = timed(LOAD, env)
             print(f"compile: wall {cw:.1f} s, CPU {cc:.1f} s", flush=True)
-            sw, sc = timed(RUN, env)
+            with tempfile.TemporaryDirectory(prefix="flexarm-second-") as site:
+                pkg = Path(flexarm_model.__file__).parent
+                shutil.copytree(pkg, Path(site) / pkg.name,
+                                ignore=shutil.ignore_patterns("__pycache__"))
+                env2 = dict(env, PYTHONPATH=os.pathsep.join(
+                    [site] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p]))
+                sw, sc = timed(RUN, env2, site)
             runs.append({"compile_wall_s": cw, "compile_cpu_s": cc,
                          "second_start_wall_s": sw, "second_start_cpu_s": sc})
             print(json.dumps(runs[-1]), flush=True)
     med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
     results = {"machine": platform.node(), "python": platform.python_version(),
-               "load_avg_1min": os.getloadavg()[0], "runs": runs, "median": med,
+               "load_avg_1min_before": load0, "load_avg_1min_after": os.getloadavg()[0],
+               "cpu_count": os.cpu_count(), "runs": runs, "median": med,
                "targets": {"compile_s": 30.0, "second_start_s": 5.0}}
     OUT.mkdir(parents=True, exist_ok=True)
     path = OUT / "cold_start.json"
