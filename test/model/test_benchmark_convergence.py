@@ -85,8 +85,9 @@ def test_spin_up_in_its_linear_regime_converges_with_the_bending_order_4():
 @pytest.mark.slow
 def test_spin_up_mesh_convergence_has_the_bending_and_the_axial_force_terms():
     """spin_up_beam (Omega = 6 rad/s) with 4, 8, 16 and 32 elements: the peak transverse
-    tip deflection in the hub frame (0.5738 m) converges as P_inf + a/N^4 + b/N^2, the
-    bending error (a) and the error of one axial force per element (b), of opposite signs.
+    tip deflection in the hub frame (0.5738 m) converges as P_inf + a/N^4 + b/N^2: b/N^2
+    the error of one axial force per element, a/N^4 the bending error (and the h^4 part of
+    the axial one), here of opposite signs.
     From 4 to 8 to 16 elements the observed order is about 1 (the two terms cross over),
     from 8 to 16 to 32 it approaches 2 (1.84); the fit through 8, 16 and 32 elements
     predicts the peak with 4 elements within 5 % of its change from 4 to 8 (2.1 %; a

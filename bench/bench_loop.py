@@ -1,0 +1,89 @@
+#!/usr/bin/env python3
+"""The in-process closed loop of the paper task (issue 12), written to bench/out/loop.json.
+
+The three cores without ROS (:class:`flexarm_bringup.closed_loop.LoopSetup`, what
+bench/bench_ros.py calls ``in_process``): paper_manipulator, its task, 500 Hz, the task's
+initial disturbance, 1 s tail (1501 steps of 2 ms). CPU time (time.process_time) of
+``setup.run()``, median of ``--reps`` runs after a warm-up, as ms per step and the
+real-time factor over CPU time (target at least 15).
+
+A second pass splits the step: the CPU time inside the compiled calls (the TR-BDF2 step,
+:func:`flexarm_model.kernels.plant_trbdf2`; the tip's KIN solve of the measurement,
+:func:`~flexarm_model.kernels.kinematics_solve`; :func:`~flexarm_model.kernels.plant_rhs`),
+each wrapped in a process_time pair, the rest is Python (the wrappers add about 1 us per
+call to it).
+
+Usage: ``.venv/bin/python bench/bench_loop.py [--reps N]``
+"""
+import argparse
+import json
+import os
+import platform
+import statistics
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "bench" / "out"
+KERNELS = ("plant_trbdf2", "kinematics_solve", "plant_rhs")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--reps", type=int, default=5)
+    args = ap.parse_args()
+    from flexarm_bringup.closed_loop import LoopSetup
+    from flexarm_model import kernels
+    from flexarm_model.models import load_model
+    from flexarm_sim.node import task_disturbance
+    mech = load_model("paper_manipulator")
+    base = LoopSetup(mech, mech.task, rate_hz=500.0, tail_s=1.0,
+                     disturbance=task_disturbance(mech))
+
+    def run():
+        s = LoopSetup(mech, mech.task, rate_hz=500.0, tail_s=1.0,
+                      disturbance=task_disturbance(mech), table=base.table,
+                      schedule=base.schedule)
+        c0 = time.process_time()
+        h = s.run()
+        return time.process_time() - c0, len(h.t_ns) - 1, h.t_ns[-1] / 1e9
+
+    run()                                           # warm-up
+    runs = [run() for _ in range(args.reps)]
+    cpu = statistics.median(r[0] for r in runs)
+    steps, sim_s = runs[0][1], runs[0][2]
+    acc = {k: 0.0 for k in KERNELS}
+    originals = {k: getattr(kernels, k) for k in KERNELS}
+
+    def wrapped(name, f):
+        def g(*a):
+            c0 = time.process_time()
+            r = f(*a)
+            acc[name] += time.process_time() - c0
+            return r
+        return g
+
+    for k, f in originals.items():
+        setattr(kernels, k, wrapped(k, f))
+    try:
+        split_cpu = run()[0]
+    finally:
+        for k, f in originals.items():
+            setattr(kernels, k, f)
+    res = {"machine": platform.node(), "python": platform.python_version(),
+           "load_avg_1min": os.getloadavg()[0], "model": "paper_manipulator", "rate_hz": 500.0,
+           "steps": steps, "simulated_s": sim_s, "cpu_s": [r[0] for r in runs],
+           "cpu_s_median": cpu, "ms_per_step": cpu / steps * 1e3,
+           "real_time_factor_cpu": sim_s / cpu, "target_real_time_factor": 15.0,
+           "split": {"cpu_s": split_cpu,
+                     **{f"{k}_ms_per_step": v / steps * 1e3 for k, v in acc.items()},
+                     "python_ms_per_step": (split_cpu - sum(acc.values())) / steps * 1e3}}
+    OUT.mkdir(parents=True, exist_ok=True)
+    path = OUT / "loop.json"
+    path.write_text(json.dumps(res, indent=2))
+    print(json.dumps(res, indent=1))
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
