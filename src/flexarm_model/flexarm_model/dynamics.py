@@ -324,10 +324,14 @@ class Dynamics:
                 np.array(fidx, dtype=np.int64), knots)
 
     def _compiled_plant(self, method):
-        """The compiled TR-BDF2 stages, where they apply (compiled backend, no prescribed inputs)."""
-        if method != "trbdf2" or not self.compiled_plant_ok or not self.use_compiled_stages:
+        """The compiled TR-BDF2 stages, where they apply (compiled backend, prescribed inputs
+        and forces Hold or profiles). The plant, once made, holds the profile tables: the
+        check runs once, not per step."""
+        if method != "trbdf2" or not self.use_compiled_stages:
             return None
         if self._plant is None:
+            if not self.compiled_plant_ok:
+                return None
             self._plant = CompiledPlant(self)
         return self._plant
 

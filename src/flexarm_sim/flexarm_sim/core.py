@@ -219,6 +219,7 @@ class SimCore:
         if self.u_applied.shape != (self.n_m,):
             raise ValueError(f"u_init has shape {self.u_applied.shape}, expected ({self.n_m},)")
         self.force_limit = self._limits(force_limit)
+        self._limited = bool(np.any(np.isfinite(self.force_limit)))
         self.method = method
         if substeps:
             self.substeps = int(substeps)
@@ -257,6 +258,7 @@ class SimCore:
     def set_force_limit(self, force_limit):
         """Change the actuator force limits (validated as in the constructor)."""
         self.force_limit = self._limits(force_limit)
+        self._limited = bool(np.any(np.isfinite(self.force_limit)))
         if self._servo is not None:
             self._servo = None           # made again with the new limits
 
@@ -294,6 +296,8 @@ class SimCore:
     def saturate(self, u):
         """u clipped to the force limits; (u_clipped, saturated?)."""
         u = np.asarray(u, float)
+        if not self._limited:
+            return u.copy(), False       # what clip to +-inf gives, without its cost per step
         uc = np.clip(u, -self.force_limit, self.force_limit)
         return uc, bool(np.any(uc != u))
 
