@@ -73,8 +73,14 @@ print("misses", sum(sum(f.stats.cache_misses.values()) for f in d),
 """
 
 
+#: a cold compile takes 1-3 min of CPU; on this shared 2-core machine at a load average of
+#: 19 one took more than 1100 s of wall time. The bound only catches a hang (a lock never
+#: released), so it is far above any compile.
+HANG_S = 3600
+
+
 @pytest.mark.slow
-@pytest.mark.timeout(1200)
+@pytest.mark.timeout(HANG_S + 300)
 def test_two_processes_starting_together_compile_once(tmp_path):
     """Two processes that load the kernels (what every node does first, flexarm_ros.node.
     run_node) start together on an empty shared cache: exactly one compiles (numba cache
@@ -86,7 +92,13 @@ def test_two_processes_starting_together_compile_once(tmp_path):
     procs = [subprocess.Popen([sys.executable, "-c", _LOAD], env=env, text=True,
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE)
              for _ in range(2)]
-    outs = [p.communicate(timeout=1100) for p in procs]
+    try:
+        outs = [p.communicate(timeout=HANG_S) for p in procs]
+    finally:                 # a hang must not leave a compiling process behind
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
     assert [p.returncode for p in procs] == [0, 0], outs
     counts = sorted((int(o.split()[1]), int(o.split()[3])) for o, _ in outs)
     assert counts[0][0] == 0 and counts[0][1] > 0, outs     # one only loaded
