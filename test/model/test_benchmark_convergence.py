@@ -107,7 +107,8 @@ def test_two_link_mesh_convergence_order():
     transverse to its root frame (0.1084 m, at t = 0.75 s) converges monotonically from
     below with observed orders 2.5 (1, 2, 4) and 2.3 (2, 4, 8): the axial-force order 2
     (both links carry the centrifugal force of the 1 kg tip mass and their own mass while
-    they turn) with a smaller bending part (docs/benchmarks.md)."""
+    they turn) with a smaller bending part; 2.1 from 4, 8, 16 (bench/bench_convergence.py,
+    docs/benchmarks.md)."""
     peaks, orders = _peaks("two_link_flexible", (1, 2, 4, 8))
     d = [peaks[2 * n] - peaks[n] for n in (1, 2, 4)]
     assert all(x > 0 for x in d), peaks          # monotone, from below
