@@ -156,9 +156,9 @@ def simulate_model(mech, t_end, *, from_rigid=False, drive_mode="locked", drives
             simulate(Dynamics(mech, prescribed=prescribed, forces=forces), 1e-6 * t_end,
                      state0, **opts)
         warmup = time.perf_counter() - wall0
-    wall0 = time.perf_counter()
+    wall0, cpu0 = time.perf_counter(), time.process_time()
     res = simulate(dyn, t_end, state0, t_eval=t_eval, **opts)
-    wall = time.perf_counter() - wall0
+    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     if not res.success:
         raise ConvergenceError(f"integration failed at t = {res.t[-1]:.6g} s: {res.message}")
     require_finite("simulation", q=res.q, q_dot=res.q_dot)
@@ -192,6 +192,7 @@ def simulate_model(mech, t_end, *, from_rigid=False, drive_mode="locked", drives
         "solver_stats": {k: v for k, v in res.stats.items() if k != "integrator"},
         "warmup_s": warmup,
         "wall_time_s": wall,
+        "cpu_time_s": cpu,
         "real_time_factor": float(res.t[-1]) / wall if wall > 0 else None,
     }
     return Response(res, specs, series, defl, summary)

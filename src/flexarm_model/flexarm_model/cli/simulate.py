@@ -31,8 +31,9 @@ with 7 % fewer right-hand sides, 1e-7 gives 5.4e-7 m with 19 % fewer.
 Reports the final time, final output (tip) position, the largest tip
 deflection (distance from the tip of the rigid mechanism with the same
 actuator coordinates), solver statistics, wall time and the real-time factor
-(simulated seconds per wall-clock second). The wall time is the integration's
-only: before it, the same integration over the first 1e-6 of the interval runs
+(simulated seconds per wall-clock second), and in the JSON ``cpu_time_s``, the
+process's CPU time of the same integration (what to compare on a shared machine). The wall
+time is the integration's only: before it, the same integration over the first 1e-6 of the interval runs
 on a separate workspace, which loads (or, on a first run, compiles) the numba
 kernels.
 """
