@@ -111,7 +111,7 @@ class LinearModel:
         return A, Bs
 
     # ------------------------------------------------------------------ modes
-    def constrained_modes(self, stiffness="total"):
+    def constrained_modes(self, stiffness="total", count=None):
         """Constrained modes (eq. 18): actuators locked, links vibrating about q0.
 
         ``M0^{eps eps} dq_dd + K^{eps eps} dq = 0``, undamped, without the gyroscopic
@@ -123,17 +123,22 @@ class LinearModel:
             'total' uses K0 + K0N + G0 (centrifugal and gravitational stiffening,
             exact for the rotating beam); 'structural' uses K0 alone, the paper's
             literal eq. 18.
+        count : int, optional
+            Only the ``count`` lowest modes, by Lanczos with shift-invert
+            (``scipy.sparse.linalg.eigsh``, shift just below 0: one factorization of
+            K + |sigma| M0) where that is fewer than n_eps - 1; default all (dense).
 
         Returns
         -------
-        freq_hz : ndarray (n_eps,)
+        freq_hz : ndarray (n_eps,) or (count,)
             Natural frequencies (Hz), ascending. A statically unstable mode
             (negative eigenvalue) is given a negative frequency -sqrt(-lambda)/2pi.
-        shapes : ndarray (n_eps, n_eps)
+        shapes : ndarray (n_eps, n_eps) or (n_eps, count)
             Mode shapes in the flexible coordinates (columns, mass-normalized).
         """
         if stiffness not in ("total", "structural"):
             raise ValueError(f"unknown stiffness {stiffness!r}; valid: total, structural")
+        count = _check_count(count)
         m = self.n_m
         if self.n_eps == 0:
             return np.zeros(0), np.zeros((0, 0))
@@ -142,6 +147,8 @@ class LinearModel:
         if not (np.all(np.isfinite(K)) and np.all(np.isfinite(Mee))):
             raise ConvergenceError("constrained modes: the stiffness or mass matrix is not "
                                    "finite at the nominal point")
+        if count is not None and count < self.n_eps - 1:
+            return _lowest_constrained(K, Mee, count)
         try:
             if np.allclose(K, K.T, rtol=1e-10, atol=1e-12 * np.abs(K).max()):
                 lam, V = eigh(0.5 * (K + K.T), Mee)
@@ -157,9 +164,11 @@ class LinearModel:
         lam, V = lam[order], V[:, order]
         _check_resolved(lam, "constrained modes")
         freq = np.sign(lam) * np.sqrt(np.abs(lam)) / (2 * np.pi)
+        if count is not None:
+            return freq[:count], V[:, :count]
         return freq, V
 
-    def modal_coupling(self, stiffness="total"):
+    def modal_coupling(self, stiffness="total", count=None):
         """Effective-mass fractions of the constrained modes seen by each actuator.
 
         For mass-normalized constrained modes phi_k, ``c_ik = (M0^{e eps} phi_k)_i^2 / M0^{ee}_ii``
@@ -169,17 +178,22 @@ class LinearModel:
 
         Returns
         -------
-        c : ndarray (n_m, n_eps), modes ordered as :meth:`constrained_modes`.
+        c : ndarray (n_m, n_eps) (or (n_m, count): the ``count`` lowest modes), modes
+            ordered as :meth:`constrained_modes`.
         """
-        _, V = self.constrained_modes(stiffness)
+        _, V = self.constrained_modes(stiffness, count)
         m = self.n_m
         P = self.M0[:m, m:] @ V
         return P ** 2 / np.diag(self.M0[:m, :m])[:, None]
 
-    def system_modes(self, full=True):
+    def system_modes(self, full=True, count=None):
         """System modes: eigenvalues of the full homogeneous eq. 15 (eq. 17 if not ``full``).
 
         Actuators free (du = 0). Each complex-conjugate pair is reported once.
+        ``count``: only the ``count`` lowest, by Arnoldi with shift-invert
+        (``scipy.sparse.linalg.eigs`` on (A - sigma I)^-1, one factorization of
+        K + sigma C0 + sigma^2 M0 for a small negative sigma) where the model has more
+        than 2 count coordinates; default all (dense).
 
         Returns
         -------
@@ -194,12 +208,15 @@ class LinearModel:
         # hub) is a defective double zero eigenvalue: noise delta in the stiffness (the
         # central differences of K0N, ~1e-10 relative) splits it into +-sqrt(delta).
         # Singular values of K below KERNEL_TOL |K| are that noise and are dropped here.
+        count = _check_count(count)
         n = self.n_q
         K = self.stiffness(full)
         if K.any():
             U, sv, Vt = np.linalg.svd(K)
             sv[sv < KERNEL_TOL * sv[0]] = 0.0
             K = (U * sv) @ Vt
+        if count is not None and 2 * count + 2 < 2 * n:
+            return _lowest_system(self.M0, self.damping(full), K, count)
         A = np.zeros((2 * n, 2 * n))
         A[:n, n:] = np.eye(n)
         try:
@@ -220,9 +237,11 @@ class LinearModel:
         wn = np.concatenate((np.zeros((n_zero + 1) // 2), np.abs(lam)))
         zeta = np.concatenate((np.full((n_zero + 1) // 2, np.nan), -lam.real / np.abs(lam)))
         order = np.lexsort((zeta, wn))
+        if count is not None:
+            order = order[:count]
         return wn[order] / (2 * np.pi), zeta[order]
 
-    def controllability(self, stiffness="total", tol=1e-10):
+    def controllability(self, stiffness="total", tol=1e-10, count=None):
         """Modal controllability of the flexible modes from the actuators (eq. 17).
 
         With the actuator coordinates driven directly, eq. 17 in mass-normalized
@@ -240,13 +259,16 @@ class LinearModel:
         min_coupling : float
             NaN for a model without flexible DOFs (then trivially controllable);
             0 for a model without actuators.
+
+        ``count``: judge the ``count`` lowest constrained modes only (see
+        :meth:`constrained_modes`).
         """
         if self.n_eps == 0:
             return True, float("nan")
         if self.n_m == 0:
             return False, 0.0
-        freq, V = self.constrained_modes(stiffness)
-        c = self.modal_coupling(stiffness)
+        freq, V = self.constrained_modes(stiffness, count)
+        c = self.modal_coupling(stiffness, count)
         worst = float(c.max(axis=0).min())
         ok = worst > tol
         P = self.M0[:self.n_m, self.n_m:] @ V
@@ -326,6 +348,102 @@ class LinearModel:
         return control.ss(A, Bs, C, D, states=states, inputs=inputs, outputs=outs, name=name)
 
 
+def _check_count(count):
+    if count is None:
+        return None
+    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
+        raise ValueError(f"count must be a positive integer (the number of lowest modes), "
+                         f"got {count!r}")
+    return int(count)
+
+
+#: shifts of :func:`_lowest_system`, tried in turn, as fractions of the frequency scale
+SYSTEM_SHIFTS = (1e-6, 1e-4, 1e-3, 1e-2)
+
+
+def _top_estimate(K, M):
+    """max_i K_ii / M_ii: the Rayleigh quotient of a unit coordinate, a lower bound of the
+    largest eigenvalue of (K, M), the scale of the round-off checks when only the lowest
+    eigenvalues are computed."""
+    d = np.abs(np.diag(M))
+    ok = d > 0
+    return float(np.max(np.abs(np.diag(K))[ok] / d[ok])) if np.any(ok) else 0.0
+
+
+def _lowest_constrained(K, M, count):
+    """The ``count`` lowest eigenpairs of (K, M) by eigsh (eig for a non-symmetric K) with
+    shift-invert about a shift just below 0 (:meth:`LinearModel.constrained_modes`)."""
+    from scipy.sparse.linalg import eigs, eigsh, ArpackNoConvergence
+    top = _top_estimate(K, M)
+    sigma = -1e-8 * max(top, 1e-300)
+    try:
+        if np.allclose(K, K.T, rtol=1e-10, atol=1e-12 * np.abs(K).max()):
+            lam, V = eigsh(0.5 * (K + K.T), k=count, M=M, sigma=sigma, which="LM")
+        else:
+            lam, V = eigs(K, k=count, M=M, sigma=sigma, which="LM")
+            lam, V = lam.real, V.real
+    except ArpackNoConvergence:
+        raise ConvergenceError(f"constrained modes: the shift-invert eigensolver did not "
+                               f"converge for the {count} lowest modes") from None
+    except (RuntimeError, np.linalg.LinAlgError) as exc:
+        raise ModelError(f"constrained modes: K - sigma M is singular at the nominal point "
+                         f"({exc}); every flexible deformation needs mass") from None
+    V = V / np.sqrt(np.abs(np.einsum("ik,ij,jk->k", V, M, V)))[None, :]
+    order = np.argsort(lam)
+    lam, V = lam[order], V[:, order]
+    _check_resolved(lam, "constrained modes", top=top)
+    return np.sign(lam) * np.sqrt(np.abs(lam)) / (2 * np.pi), V
+
+
+def _lowest_system(M, C, K, count):
+    """The ``count`` lowest system modes (:meth:`LinearModel.system_modes`) by eigs on
+    (A - sigma I)^-1: with A = [[0, I], [-M^-1 K, -M^-1 C]],
+    (K + sigma C + sigma^2 M) z1 = -M r2 - (C + sigma M) r1 and z2 = r1 + sigma z1.
+    sigma is real, negative and small against the largest frequency (the eigenvalues
+    nearest it are the lowest in magnitude, exactly so for the undamped and the lightly
+    damped modes): 1e-6 of it first, larger where ARPACK does not converge (a shift much
+    closer to the imaginary axis than the spacing of nearly undamped pairs can stall it)."""
+    from scipy.linalg import lu_factor, lu_solve
+    from scipy.sparse.linalg import LinearOperator, eigs, ArpackNoConvergence
+    n = M.shape[0]
+    scale = np.sqrt(_top_estimate(K, M)) if K.any() else 1.0
+    scale = max(scale, 1e-150)
+    k = min(2 * count + 2, 2 * n - 2)
+    for rel in SYSTEM_SHIFTS:
+        sigma = -rel * scale
+        P = K + sigma * C + sigma ** 2 * M
+        if not np.all(np.isfinite(P)):
+            raise ConvergenceError("system modes: the state matrix is not finite at the "
+                                   "nominal point")
+        lu = lu_factor(P, check_finite=False)
+        CsM = C + sigma * M
+
+        def op(r, lu=lu, CsM=CsM, sigma=sigma):
+            r = np.asarray(r).reshape(-1)
+            r1, r2 = r[:n], r[n:]
+            z1 = lu_solve(lu, -(M @ r2) - CsM @ r1, check_finite=False)
+            return np.concatenate((z1, r1 + sigma * z1))
+
+        try:
+            mu = eigs(LinearOperator((2 * n, 2 * n), matvec=op, dtype=float), k=k,
+                      which="LM", return_eigenvectors=False)
+            break
+        except ArpackNoConvergence:
+            continue
+    else:
+        raise ConvergenceError(f"system modes: the shift-invert eigensolver did not converge "
+                               f"for the {count} lowest modes")
+    lam = sigma + 1.0 / mu
+    zero = np.abs(lam) < ZERO_EIG * scale
+    n_zero = int(np.count_nonzero(zero))
+    lam = lam[~zero]
+    lam = lam[lam.imag >= -1e-9 * scale]
+    wn = np.concatenate((np.zeros((n_zero + 1) // 2), np.abs(lam)))
+    zeta = np.concatenate((np.full((n_zero + 1) // 2, np.nan), -lam.real / np.abs(lam)))
+    order = np.lexsort((zeta, wn))[:count]
+    return wn[order] / (2 * np.pi), zeta[order]
+
+
 def _sanitize(names):
     out, seen = [], set()
     for n in names:
@@ -384,6 +502,138 @@ def mass_second(mech, x, DF, D2F):
     return DPhi, D2Phi
 
 
+#: Models with more generalized coordinates than this are linearized without the
+#: second-order transfer function D^2F as an (n_x, n_q, n_q) array (its memory grows as N^3:
+#: 3.6 GB for a cantilever of 256 planar elements), by :func:`geometric_stiffness` and
+#: :func:`second_times`; the smaller models keep the original dense evaluation.
+LARGE_N_Q = 96
+
+
+def _constraint_factor(mech, De):
+    """Sparse LU (SuperLU) of A = dD^(o,m,eps)/dx^c (eq. 6) from the dense De."""
+    from scipy.sparse import csc_matrix
+    from scipy.sparse.linalg import splu
+    A = csc_matrix(De[np.ix_(mech.idx_sel, mech.idx_c)])
+    try:
+        return splu(A)
+    except RuntimeError:
+        raise ConvergenceError("linearization: the constraint Jacobian is singular at the "
+                               "nominal point") from None
+
+
+def nodal_geometric_stiffness(mech, x, DF, g_w, f_x, jets=None, lu=None):
+    """The geometric stiffness in nodal coordinates, G_x (n_x, n_x), sparse, with
+    G0 = DF^T G_x DF (eq. 16) for the loads g_w on the mass coordinates and f_x on the nodes.
+
+    With y = DW^T g_w - f_x and the adjoint A^T lambda = y^c (one sparse solve),
+    y^T D^2F = -sum_e DF_e^T (sum_i lambda_i H_e,i) DF_e over the constraint rows
+    (eq. 8 contracted), so
+
+        G_x = sum_e P_e^T (sum_i g_w,i HW_e,i - sum_i lambda_i HD_e,i) P_e,
+
+    element by element (P_e selects the element's nodal coordinates): the same
+    G0 = (D^2Phi)^T g_w - (D^2F)^T f_x as :func:`linearize` forms from D^2F, without the
+    (n_x, n_q, n_q) array.
+
+    Parameters
+    ----------
+    x : ndarray (n_x,)
+        Solved configuration.
+    DF : ndarray (n_x, n_q)
+        Its first-order transfer function (used for DW^T = DF^T W_x^T only through W_x).
+    g_w : ndarray (n_w,)
+        M_w w_dd - f_w at the nominal point (N).
+    f_x : ndarray (n_x,)
+        Dead nodal loads (N).
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix (n_x, n_x)
+    """
+    from scipy.sparse import coo_matrix
+    if jets is None:
+        _, De, jets = mech.deformations(x, second=True)
+        lu = lu or _constraint_factor(mech, De)
+    _, Dw, wjets = mech.mass_coordinates(x, second=True)
+    y = Dw.T @ g_w - f_x
+    lam = np.zeros(mech.n_e)
+    if len(mech.idx_c):
+        lam[mech.idx_sel] = lu.solve(y[mech.idx_c], trans="T")
+    rows, cols, vals = [], [], []
+    for n, (jet, sl, c) in enumerate(zip(jets, mech.def_slices, mech.el_coords)):
+        H = None
+        if jet is not None and np.any(lam[sl]):
+            H = -np.einsum("i,ijk->jk", lam[sl], jet.H)
+        if n in wjets:
+            Hw = np.einsum("i,ijk->jk", g_w[mech.mass_slices[n]], wjets[n].H)
+            H = Hw if H is None else H + Hw
+        if H is None:
+            continue
+        c = np.asarray(c)
+        rows.append(np.repeat(c, len(c)))
+        cols.append(np.tile(c, len(c)))
+        vals.append(H.ravel())
+    if not rows:
+        return coo_matrix((mech.n_x, mech.n_x)).tocsr()
+    return coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                      shape=(mech.n_x, mech.n_x)).tocsr()
+
+
+def second_times(mech, x, DF, v, jets, lu):
+    """(D^2F v) (n_x, n_q) and (D^2Phi v) (n_w, n_q): the second-order transfer functions
+    contracted with one vector v (n_q,) (eq. 8 with n_q right-hand sides), without D^2F."""
+    n_q = mech.n_q
+    a = DF @ v
+    rhs = np.zeros((mech.n_e, n_q))
+    for jet, sl, c in zip(jets, mech.def_slices, mech.el_coords):
+        if jet is not None:
+            rhs[sl] = np.einsum("ijk,j,kb->ib", jet.H, a[c], DF[c], optimize=True)
+    D2Fv = np.zeros((mech.n_x, n_q))
+    if len(mech.idx_c):
+        D2Fv[mech.idx_c] = -lu.solve(np.ascontiguousarray(rhs[mech.idx_sel]))
+    _, Dw, wjets = mech.mass_coordinates(x, second=True)
+    D2Phiv = Dw @ D2Fv
+    for n, jet in wjets.items():
+        c = mech.el_coords[n]
+        D2Phiv[mech.mass_slices[n]] += np.einsum("ijk,j,kb->ib", jet.H, a[c], DF[c],
+                                                 optimize=True)
+    return D2Fv, D2Phiv
+
+
+def _linearize_large(mech, kin, q0, qd, qdd, K0, B, rows, t, dyn, fd_step):
+    """:func:`linearize` (full) for a large model: the same matrices from the contracted
+    second-order terms (:func:`nodal_geometric_stiffness`, :func:`second_times`)."""
+    n_m = mech.n_m
+    DF = kin.DF
+    _, De, jets = mech.deformations(kin.x, second=True)
+    lu = _constraint_factor(mech, De)
+    _, Dw, _ = mech.mass_coordinates(kin.x)
+    DPhi = Dw @ DF
+    MDPhi = mech.M_w @ DPhi
+    M0 = DPhi.T @ MDPhi
+    if np.any(qd):
+        _, D2Phi_qd = second_times(mech, kin.x, DF, qd, jets, lu)
+        b_w = D2Phi_qd @ qd
+    else:
+        D2Phi_qd = np.zeros((mech.n_w, mech.n_q))
+        b_w = np.zeros(mech.n_w)
+    g_w = mech.M_w @ (DPhi @ qdd + b_w) - mech.f_w
+    Gx = nodal_geometric_stiffness(mech, kin.x, DF, g_w, mech.f_x, jets, lu)
+    G0 = DF.T @ (Gx @ DF)
+    G0 = 0.5 * (G0 + G0.T)
+    C0 = 2.0 * MDPhi.T @ D2Phi_qd
+    C0[n_m:, n_m:] += mech.C_eps
+    if np.any(qdd):
+        dbw = second_times(mech, kin.x, DF, qdd, jets, lu)[1]
+    else:
+        dbw = np.zeros((mech.n_w, mech.n_q))
+    if np.any(qd):
+        dbw = dbw + _d_convective(dyn, q0, qd, fd_step)
+    K0N = MDPhi.T @ dbw
+    return LinearModel(M0, C0, K0, K0N, G0, B, q0, qd, qdd, mech.q_names, mech.input_names,
+                       mech.flexible_names, rows, True, mech.dim, t)
+
+
 def _vec(name, v, n):
     a = np.zeros(n) if v is None else np.asarray(v, float).reshape(-1)
     if a.shape != (n,):
@@ -393,7 +643,8 @@ def _vec(name, v, n):
     return a
 
 
-def linearize(mech, q0, q0_dot=None, q0_dd=None, full=True, t=None, fd_step=1e-5, dyn=None):
+def linearize(mech, q0, q0_dot=None, q0_dd=None, full=True, t=None, fd_step=1e-5, dyn=None,
+              large=None):
     """Linearize eq. 13 about (q0, q0_dot, q0_dd): the matrices of eq. 15-16.
 
     Parameters
@@ -408,6 +659,11 @@ def linearize(mech, q0, q0_dot=None, q0_dd=None, full=True, t=None, fd_step=1e-5
         Time on the trajectory (s), stored in the model.
     fd_step : float
         Central-difference step in q for the D^3Phi term of K0N (m or rad).
+    large : bool, optional
+        Form the second-order terms contracted (:func:`nodal_geometric_stiffness`,
+        :func:`second_times`: memory O(n_q^2), no D^2F array) instead of from the full
+        D^2F (n_x, n_q, n_q). Default: contracted when n_q > ``LARGE_N_Q``. Both give
+        the same matrices to round-off.
 
     Returns
     -------
@@ -437,6 +693,10 @@ def linearize(mech, q0, q0_dot=None, q0_dd=None, full=True, t=None, fd_step=1e-5
         Z = np.zeros((n_q, n_q))
         return LinearModel(M0, Z.copy(), K0, Z.copy(), Z.copy(), B, q0, qd, qdd, mech.q_names,
                            mech.input_names, mech.flexible_names, rows, False, mech.dim, t)
+    if large is None:
+        large = n_q > LARGE_N_Q
+    if large:
+        return _linearize_large(mech, kin, q0, qd, qdd, K0, B, rows, t, dyn, fd_step)
     D2F = transfer_second(mech, kin.x, kin.DF)
     DPhi, D2Phi = mass_second(mech, kin.x, kin.DF, D2F)
     MDPhi = Mw @ DPhi
@@ -486,7 +746,8 @@ def linearize_plan(mech, plan, t, full=True, dyn=None):
     return linearize(mech, q0, qd, qdd, full=full, t=float(t), dyn=dyn)
 
 
-__all__ = ["LinearModel", "linearize", "linearize_plan", "transfer_second", "mass_second"]
+__all__ = ["LinearModel", "linearize", "linearize_plan", "transfer_second", "mass_second",
+           "nodal_geometric_stiffness", "second_times"]
 
 
 #: Eigenvalues of a modal problem smaller than this fraction of the largest one are
@@ -494,7 +755,7 @@ __all__ = ["LinearModel", "linearize", "linearize_plan", "transfer_second", "mas
 EIG_RESOLUTION = 1e-10
 
 
-def _check_resolved(lam, what):
+def _check_resolved(lam, what, top=None):
     """Raise if eigenvalues are not finite, or negative at the noise level.
 
     A negative eigenvalue is a statically unstable mode (a negative frequency) only when
@@ -505,7 +766,7 @@ def _check_resolved(lam, what):
         raise ConvergenceError(f"{what}: eigenvalues are not finite")
     if lam.size == 0:
         return
-    top = float(np.abs(lam).max())
+    top = max(float(np.abs(lam).max()), top or 0.0)
     noise = (lam < 0) & (-lam <= EIG_RESOLUTION * top)
     if np.any(noise):
         k = int(np.flatnonzero(noise)[0])

@@ -60,6 +60,7 @@ class Mechanism:
         self._roles = {}      # (element name, local index) -> (role, global name)
         self._outputs = {}    # name -> point node name
         self._loads = {}      # point node name -> constant force (N)
+        self._release_loads = {}  # the same for loads that act in STATIC only (released at t = 0)
         self.drives = {}      # actuator name -> profiles.Drive (model file 'drives:')
         self.output_specs = {}  # name -> outputs.Output: in frames, rotations, deflections
         self.finalized = False
@@ -138,15 +139,22 @@ class Mechanism:
                 raise ModelError(f"element {element_name!r}: deformation index {k} out of range")
         self._roles[(el.name, k)] = (role, name)
 
-    def add_load(self, point, force):
-        """Constant (dead) force (N) on a point node, in world axes."""
+    def add_load(self, point, force, release=False):
+        """Constant (dead) force (N) on a point node, in world axes.
+
+        ``release=True``: the load holds the initial configuration only. It acts in STATIC
+        (:func:`flexarm_model.statics.static_equilibrium`, ``f_release``) and not in the
+        equations of motion (``f_x``): a simulation that starts from the static equilibrium
+        is the structure released from that load at t = 0.
+        """
         self._check_open()
         if point not in self.nodes or self.nodes[point].kind != POINT:
             raise ModelError(f"load: {point!r} is not a point node")
         f = np.asarray(force, float)
         if f.shape != (self.dim,):
             raise ModelError(f"load on {point!r}: force has shape {f.shape}, expected ({self.dim},)")
-        self._loads[point] = self._loads.get(point, 0.0) + f
+        loads = self._release_loads if release else self._loads
+        loads[point] = loads.get(point, 0.0) + f
 
     def add_output(self, name, point):
         """Declare a monitored point (e.g. the tip) by node name."""
@@ -227,6 +235,10 @@ class Mechanism:
         self.f_x = np.zeros(self.n_x)
         for point, f in self._loads.items():
             self.f_x[self.nodes[point].index] += f
+        #: nodal forces of the released loads (N): in STATIC only, not in eq. 13
+        self.f_release = np.zeros(self.n_x)
+        for point, f in self._release_loads.items():
+            self.f_release[self.nodes[point].index] += f
         self.outputs = dict(self._outputs)
         self.finalized = True
         if check:

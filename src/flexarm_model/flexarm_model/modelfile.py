@@ -50,7 +50,7 @@ ELEMENT_KEYS = ("name", "type", "nodes", "orientation", "axis", "section", "mate
                 "rectangle", "shear_coefficient", "rotary_inertia", "damping", "deformations",
                 "description")
 MASS_KEYS = ("name", "node", "mass", "inertia", "description")
-LOAD_KEYS = ("node", "force", "description")
+LOAD_KEYS = ("node", "force", "release", "description")
 ROLE_KEYS = ("role", "name", "drive_inertia")
 MATERIAL_KEYS = ("E", "G", "nu", "rho", "name")
 
@@ -741,7 +741,8 @@ class _Builder:
             if n.kind != "point":
                 ent.fail("node", f"node {node!r} is a frame node; loads act on point nodes")
             f = ent.vector(ent.require(spec, "force"), "force", self.dim, kind="force")
-            self.mech.add_load(node, f)
+            release = ent.boolean(spec.get("release", False), "release")
+            self.mech.add_load(node, f, release=release)
 
     def _outputs(self, outputs):
         self.top.mapping(outputs, "outputs")
@@ -793,6 +794,12 @@ def parse_file(path, kind="model file"):
     """
     path = os.fspath(path)
     return _parse_yaml(_read_text(path, kind), path)
+
+
+def parse_value(text, source):
+    """One value written in YAML (``64``, ``2.1e11``, ``[0.0, -1.0]``), read with the model
+    files' loader; a one-line ModelError naming ``source`` when it is malformed."""
+    return _parse_yaml(text, source)
 
 
 def _read_text(path, kind):

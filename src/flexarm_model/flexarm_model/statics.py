@@ -4,6 +4,16 @@ At rest (q_dot = 0) eq. 13 reduces to ``0 = h(q) + B u``. With the actuator
 coordinates e^m held, Newton on the flexible coordinates solves
 ``h_eps(e^m, eps) = 0``; the actuator forces that hold the configuration
 are then ``u = -h_e``.
+
+The loads of a model file marked ``release: true`` (``mech.f_release``) act here, in
+addition to gravity and the other loads, and not in the equations of motion: the static
+equilibrium under them is the initial state of a structure released at t = 0.
+
+Newton's tangent: central differences of h for models of up to ``LARGE_N_Q`` coordinates
+(:mod:`flexarm_model.linear`); for larger ones the analytic one,
+``dh_eps/deps = -(K_eps + G0_eps,eps)`` with the geometric stiffness of the loads at rest
+(:func:`flexarm_model.linear.nodal_geometric_stiffness`), which costs one
+linearization instead of 2 n_eps evaluations of eq. 13.
 """
 import numpy as np
 
@@ -22,7 +32,8 @@ class StaticResult:
         return np.concatenate((self.q, np.zeros_like(self.q)))
 
 
-def static_equilibrium(mech, e_m=None, eps0=None, tol=1e-10, max_iter=50, dyn=None):
+def static_equilibrium(mech, e_m=None, eps0=None, tol=1e-10, max_iter=50, dyn=None,
+                       release_loads=True, tangent=None):
     """Static equilibrium with the actuators held at ``e_m``.
 
     Parameters
@@ -35,6 +46,13 @@ def static_equilibrium(mech, e_m=None, eps0=None, tol=1e-10, max_iter=50, dyn=No
     tol : float
         Tolerance on the generalized force residual on eps, relative to the
         unbalanced force of the initial guess.
+    release_loads : bool
+        Include the loads marked ``release: true`` (``mech.f_release``; default), the
+        ones that hold the initial configuration of a simulation; without them the
+        equilibrium of the equations of motion themselves.
+    tangent : {None, 'analytic', 'differences'}
+        Newton's tangent (module docstring); None: analytic for a model of more than
+        ``LARGE_N_Q`` coordinates, else central differences.
 
     Returns
     -------
@@ -55,9 +73,19 @@ def static_equilibrium(mech, e_m=None, eps0=None, tol=1e-10, max_iter=50, dyn=No
     if eps0 is not None:
         q[n_m:] = np.asarray(eps0, float)
     zero = np.zeros(mech.n_q)
+    f_rel = getattr(mech, "f_release", None)
+    if not release_loads or f_rel is None or not np.any(f_rel):
+        f_rel = None
+    from .linear import LARGE_N_Q
+    if tangent not in (None, "analytic", "differences"):
+        raise ValueError(f"unknown tangent {tangent!r}; valid: analytic, differences")
+    large = mech.n_q > LARGE_N_Q if tangent is None else tangent == "analytic"
 
     def h_of(qq):
-        return dyn.terms(qq, zero).h
+        if large:
+            return _h_at_rest(mech, dyn, qq, f_rel)
+        T = dyn.terms(qq, zero)
+        return T.h if f_rel is None else T.h + T.kin.DF.T @ f_rel
 
     try:
         h = h_of(q)
@@ -81,9 +109,10 @@ def static_equilibrium(mech, e_m=None, eps0=None, tol=1e-10, max_iter=50, dyn=No
         if it >= max_iter or not np.isfinite(res):
             raise ConvergenceError(f"static equilibrium did not converge after {it} iterations; "
                                    f"residual {res:.3e} (scale {scale:.3e})")
-        # tangent -dh_eps/deps = K + geometric stiffness, by central differences
-        J = np.empty((n_eps, n_eps))
-        for k in range(n_eps):
+        # tangent -dh_eps/deps = K + geometric stiffness: analytic for a large model,
+        # else by central differences
+        J = _analytic_tangent(mech, dyn, q, f_rel) if large else np.empty((n_eps, n_eps))
+        for k in range(0 if large else n_eps):
             dk = 1e-7 * max(1.0, abs(q[n_m + k]))
             qp, qm = q.copy(), q.copy()
             qp[n_m + k] += dk
@@ -101,6 +130,31 @@ def static_equilibrium(mech, e_m=None, eps0=None, tol=1e-10, max_iter=50, dyn=No
     kin = dyn.kin.solve(q)
     res = float(np.abs(h[n_m:]).max()) if n_eps else 0.0
     return StaticResult(q, -h[:n_m].copy(), kin.x, it, res)
+
+
+def _h_at_rest(mech, dyn, q, f_rel):
+    """h of eq. 13 at (q, 0) plus the released loads: DW^T f_w + DF^T f_x - [0; K eps],
+    without the reduced mass matrix (for the large models)."""
+    kin = dyn.kin.solve(q, second=False)
+    _, Dw, _ = mech.mass_coordinates(kin.x)
+    f = Dw.T @ mech.f_w + mech.f_x
+    if f_rel is not None:
+        f = f + f_rel
+    h = kin.DF.T @ f
+    if mech.n_eps:
+        h[mech.n_m:] -= mech.K_eps @ q[mech.n_m:]
+    return h
+
+
+def _analytic_tangent(mech, dyn, q, f_rel):
+    """dh_eps/deps = -(K_eps + G0) at rest, G0 = DF^T G_x DF for gravity and every load."""
+    from .linear import nodal_geometric_stiffness
+    kin = dyn.kin.solve(q, second=False)
+    f_x = mech.f_x if f_rel is None else mech.f_x + f_rel
+    Gx = nodal_geometric_stiffness(mech, kin.x, kin.DF, -mech.f_w, f_x)
+    DFe = kin.DF[:, mech.n_m:]
+    G = DFe.T @ (Gx @ DFe)
+    return -(mech.K_eps + 0.5 * (G + G.T))
 
 
 def _out_of_reach(mech, e_m, exc, n_bisect=14):

@@ -7,11 +7,16 @@ import numpy as np
 
 
 def add_model_argument(parser):
-    """The positional MODEL argument (a built-in name or a YAML path)."""
+    """The positional MODEL argument (a built-in name or a YAML path) and ``--set``."""
     from ..models import builtin_names
     parser.add_argument("model", metavar="MODEL",
                         help="built-in model name (" + ", ".join(builtin_names())
                              + ") or path to a YAML model file")
+    parser.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
+                        help="override one field of the model file before it is built, "
+                             "e.g. elements.beam.elements=64 (the number of meshed "
+                             "elements) or masses.payload.mass=2.0; PATH as in "
+                             "docs/model-files.md (Overrides), VALUE in YAML; repeatable")
 
 
 def add_json_argument(parser):
@@ -19,9 +24,26 @@ def add_json_argument(parser):
 
 
 def load(args):
-    """Load and finalize the mechanism named by ``args.model``."""
+    """Load and finalize the mechanism named by ``args.model``, with the ``--set`` overrides."""
     from ..models import load_model
-    return load_model(args.model)
+    items = getattr(args, "set", None) or []
+    if not items:
+        return load_model(args.model)
+    return load_model(args.model, overrides=parse_set(items))
+
+
+def parse_set(items):
+    """{path: value} from ``PATH=VALUE`` strings (VALUE read as YAML, as in a model file)."""
+    from . import CommandError
+    from ..modelfile import parse_value
+    out = {}
+    for item in items:
+        path, sep, text = item.partition("=")
+        if not sep or not path.strip() or not text.strip():
+            raise CommandError(f"--set expects PATH=VALUE (e.g. elements.beam.elements=64), "
+                               f"got {item!r}")
+        out[path.strip()] = parse_value(text, f"--set {path.strip()}")
+    return out
 
 
 def to_jsonable(obj):

@@ -23,7 +23,7 @@ def builtin_path(name):
     return os.path.join(_HERE, name + ".yaml")
 
 
-def load_model(name_or_path):
+def load_model(name_or_path, overrides=None):
     """Load a finalized mechanism from a built-in name or a YAML file path.
 
     Parameters
@@ -31,6 +31,10 @@ def load_model(name_or_path):
     name_or_path : str or os.PathLike
         A built-in name (:func:`builtin_names`) or a path to a model file.
         An existing file takes precedence over a built-in of the same name.
+    overrides : dict, optional
+        {path: value} fields of the model file set before it is built
+        (:func:`flexarm_model.overrides.apply_overrides`), e.g.
+        ``{"elements.beam.elements": 64}`` (the meshing of a beam).
 
     Returns
     -------
@@ -45,10 +49,14 @@ def load_model(name_or_path):
         The file is malformed or the mechanism is not well posed.
     """
     s = os.fspath(name_or_path)
-    if os.path.isfile(s):
-        return load_file(s)
-    if s in builtin_names():
-        return load_file(os.path.join(_HERE, s + ".yaml"))
+    path = s if os.path.isfile(s) else (os.path.join(_HERE, s + ".yaml")
+                                         if s in builtin_names() else None)
+    if path is not None:
+        if not overrides:
+            return load_file(path)
+        from ..modelfile import build, parse_file
+        from ..overrides import apply_overrides
+        return build(apply_overrides(parse_file(path), overrides, path), path)
     raise FileNotFoundError(f"model {s!r} is neither a built-in model nor an existing file"
                             f"{_did_you_mean(s)}; built-in models: {', '.join(builtin_names())}")
 
