@@ -111,12 +111,15 @@ def test_set_errors_are_one_line(capsys, item, message):
     assert message in err and "\n" not in err and "Traceback" not in err
 
 
-def run_release(n):
+def run_release(n, rtol, atol):
+    """Tip y (m) at t = 0, 0.5, 1 s of the compiled Radau run (atol on q, 60 atol on the
+    rates as ``flexarm simulate``), the modal reference there, and the CPU time (s)."""
     mech, st = released(n)
     dyn = Dynamics(mech)
     t = np.array([0.0, 0.5, 1.0])
+    tol = np.concatenate((np.full(mech.n_q, atol), np.full(mech.n_q, 60.0 * atol)))
     t0 = time.process_time()
-    res = simulate(dyn, 1.0, st.state(), rtol=1e-6, atol=1e-9, t_eval=t)
+    res = simulate(dyn, 1.0, st.state(), rtol=rtol, atol=tol, t_eval=t, newton_tol=0.1)
     cpu = time.process_time() - t0
     assert res.success
     tip = np.array([mech.output_position(dyn.kin.solve(q, second=False).x, "tip")[1]
@@ -125,7 +128,9 @@ def run_release(n):
 
 
 def test_release_n8_follows_the_modal_reference():
-    tip, ref, _ = run_release(8)
+    # measured: 3e-8 m at t = 0 (the nonlinear STATIC), 4.4e-6 m at 0.5 s (the mesh: 1.8e-7
+    # with 16 elements), 1.4e-7 m at 1 s
+    tip, ref, _ = run_release(8, 1e-4, 1e-7)
     assert abs(tip[0] - ref[0]) < 1e-7
     assert np.abs(tip[1:] - ref[1:]).max() < 1e-5
 

@@ -358,7 +358,9 @@ def _check_count(count):
 
 
 #: shifts of :func:`_lowest_system`, tried in turn, as fractions of the frequency scale
-SYSTEM_SHIFTS = (1e-6, 1e-4, 1e-3, 1e-2)
+#: (1e-6 stalled ARPACK on the undamped cantilever, 1 s per attempt; 1e-4 converges in
+#: 0.02 s there)
+SYSTEM_SHIFTS = (1e-4, 1e-3, 1e-2, 1e-1)
 
 
 def _top_estimate(K, M):
@@ -401,7 +403,7 @@ def _lowest_system(M, C, K, count):
     (K + sigma C + sigma^2 M) z1 = -M r2 - (C + sigma M) r1 and z2 = r1 + sigma z1.
     sigma is real, negative and small against the largest frequency (the eigenvalues
     nearest it are the lowest in magnitude, exactly so for the undamped and the lightly
-    damped modes): 1e-6 of it first, larger where ARPACK does not converge (a shift much
+    damped modes): 1e-4 of it first, larger where ARPACK does not converge (a shift much
     closer to the imaginary axis than the spacing of nearly undamped pairs can stall it)."""
     from scipy.linalg import lu_factor, lu_solve
     from scipy.sparse.linalg import LinearOperator, eigs, ArpackNoConvergence
@@ -426,7 +428,7 @@ def _lowest_system(M, C, K, count):
 
         try:
             mu = eigs(LinearOperator((2 * n, 2 * n), matvec=op, dtype=float), k=k,
-                      which="LM", return_eigenvectors=False)
+                      which="LM", return_eigenvectors=False, maxiter=max(500, 20 * k))
             break
         except ArpackNoConvergence:
             continue
