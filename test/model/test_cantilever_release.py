@@ -111,6 +111,13 @@ def test_set_errors_are_one_line(capsys, item, message):
     assert message in err and "\n" not in err and "Traceback" not in err
 
 
+def test_release_must_be_a_boolean():
+    from flexarm_model.errors import ModelError
+    with pytest.raises(ModelError, match=r"cantilever_release.yaml: loads\[0\]: field "
+                                         r"'release': expected true or false, got an integer 1"):
+        load_model("cantilever_release", overrides={"loads[0].release": 1})
+
+
 def run_release(n, rtol, atol):
     """Tip y (m) at t = 0, 0.5, 1 s of the compiled Radau run (atol on q, 60 atol on the
     rates as ``flexarm simulate``), the modal reference there, and the CPU time (s)."""
