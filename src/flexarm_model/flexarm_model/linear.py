@@ -523,11 +523,11 @@ def _constraint_factor(mech, De):
                                "nominal point") from None
 
 
-def nodal_geometric_stiffness(mech, x, DF, g_w, f_x, jets=None, lu=None):
+def nodal_geometric_stiffness(mech, x, g_w, f_x, jets=None, lu=None):
     """The geometric stiffness in nodal coordinates, G_x (n_x, n_x), sparse, with
     G0 = DF^T G_x DF (eq. 16) for the loads g_w on the mass coordinates and f_x on the nodes.
 
-    With y = DW^T g_w - f_x and the adjoint A^T lambda = y^c (one sparse solve),
+    With y = W_x^T g_w - f_x (W_x = dW/dx) and the adjoint A^T lambda = y^c (one sparse solve),
     y^T D^2F = -sum_e DF_e^T (sum_i lambda_i H_e,i) DF_e over the constraint rows
     (eq. 8 contracted), so
 
@@ -540,13 +540,14 @@ def nodal_geometric_stiffness(mech, x, DF, g_w, f_x, jets=None, lu=None):
     Parameters
     ----------
     x : ndarray (n_x,)
-        Solved configuration.
-    DF : ndarray (n_x, n_q)
-        Its first-order transfer function (used for DW^T = DF^T W_x^T only through W_x).
+        Solved configuration (KIN).
     g_w : ndarray (n_w,)
         M_w w_dd - f_w at the nominal point (N).
     f_x : ndarray (n_x,)
         Dead nodal loads (N).
+    jets, lu : optional
+        The element jets with Hessians at x and the sparse LU of A there (formed if not
+        given).
 
     Returns
     -------
@@ -620,7 +621,7 @@ def _linearize_large(mech, kin, q0, qd, qdd, K0, B, rows, t, dyn, fd_step):
         D2Phi_qd = np.zeros((mech.n_w, mech.n_q))
         b_w = np.zeros(mech.n_w)
     g_w = mech.M_w @ (DPhi @ qdd + b_w) - mech.f_w
-    Gx = nodal_geometric_stiffness(mech, kin.x, DF, g_w, mech.f_x, jets, lu)
+    Gx = nodal_geometric_stiffness(mech, kin.x, g_w, mech.f_x, jets, lu)
     G0 = DF.T @ (Gx @ DF)
     G0 = 0.5 * (G0 + G0.T)
     C0 = 2.0 * MDPhi.T @ D2Phi_qd

@@ -151,7 +151,7 @@ def _analytic_tangent(mech, dyn, q, f_rel):
     from .linear import nodal_geometric_stiffness
     kin = dyn.kin.solve(q, second=False)
     f_x = mech.f_x if f_rel is None else mech.f_x + f_rel
-    Gx = nodal_geometric_stiffness(mech, kin.x, kin.DF, -mech.f_w, f_x)
+    Gx = nodal_geometric_stiffness(mech, kin.x, -mech.f_w, f_x)
     DFe = kin.DF[:, mech.n_m:]
     G = DFe.T @ (Gx @ DFe)
     return -(mech.K_eps + 0.5 * (G + G.T))
