@@ -10,8 +10,8 @@
 #   flexarm simulate cantilever_release --t-end 1 --set elements.beam.elements=64
 #   flexarm modes cantilever_release --set elements.beam.elements=256
 # References (Euler-Bernoulli, beta_n L = 1.8751, 4.6941, 7.8548, 10.9955, ...):
-#   static tip deflection F L^3 / (3 EI) = -3.3333e-3 m (the nonlinear STATIC gives
-#   -3.333329e-3 m: the geometric nonlinearity is 1e-6 relative at this load);
+#   static tip deflection F L^3 / (3 EI) = -3.333333e-3 m (the geometrically nonlinear
+#   STATIC gives -3.333296e-3 m at N = 8, 1e-5 relative at this load, F L^2 / EI = 0.01);
 #   bending frequencies omega_n = (beta_n L)^2 sqrt(EI / (rhoA L^4)):
 #   omega_1 = 35.160 rad/s (5.596 Hz), omega_2 = 220.35 rad/s (35.07 Hz);
 #   tip deflection after the release, modal superposition of 30 modes:
