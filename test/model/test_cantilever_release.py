@@ -144,7 +144,9 @@ def test_release_n8_follows_the_modal_reference():
 
 @pytest.mark.slow
 def test_release_n64_follows_the_modal_reference():
-    tip, ref, cpu = run_release(64)
+    # rtol 1e-4, atol 1e-7 (enough at N = 8, 16) misses by 2.9e-4 m at t = 1 s here
+    # (measured on the dense path: 488 steps, 56 s CPU), so tighter
+    tip, ref, cpu = run_release(64, 1e-5, 1e-8)
     print(f"N = 64: 1 s simulated in {cpu:.1f} s CPU")
     assert abs(tip[0] - ref[0]) < 1e-7
     assert np.abs(tip[1:] - ref[1:]).max() < 1e-5
