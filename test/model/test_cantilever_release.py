@@ -145,7 +145,11 @@ def test_release_n8_follows_the_modal_reference():
 @pytest.mark.slow
 def test_release_n64_follows_the_modal_reference():
     # rtol 1e-4, atol 1e-7 (enough at N = 8, 16) misses by 2.9e-4 m at t = 1 s here
-    # (measured on the dense path: 488 steps, 56 s CPU), so tighter
+    # (measured on the dense path: 488 steps, 56 s CPU), so tighter; on the dense path that
+    # takes more than 11 min CPU (beyond the suite's 300 s timeout), so the test waits for
+    # the sparse equations of motion (issue 13, items 1-2)
+    pytest.importorskip("flexarm_model.sparse_kernels",
+                        reason="N = 64 needs the sparse equations of motion (issue 13)")
     tip, ref, cpu = run_release(64, 1e-5, 1e-8)
     print(f"N = 64: 1 s simulated in {cpu:.1f} s CPU")
     assert abs(tip[0] - ref[0]) < 1e-7
