@@ -72,9 +72,17 @@ class Dynamics:
         Newton tolerance of KIN (m or rad).
     backend : {'compiled', 'python'}
         Element evaluation: numba kernels (fast) or the reference jets.
+    structure : {'auto', 'dense', 'banded'}
+        How the compiled backend solves eq. 13 in :meth:`rhs` and the compiled Radau its
+        Newton systems: dense reduced matrices (DF, Mbar), or the banded augmented system in
+        nodal coordinates (:mod:`flexarm_model.sparse_kernels`, cost linear in the number of
+        elements of a chain); 'auto' takes the banded one for large models with narrow bands
+        (:func:`flexarm_model.sparse.use_sparse`). Both give the same accelerations to
+        round-off.
     """
 
-    def __init__(self, mech, prescribed=None, kin_tol=1e-11, backend="compiled", forces=None):
+    def __init__(self, mech, prescribed=None, kin_tol=1e-11, backend="compiled", forces=None,
+                 structure="auto"):
         self.mech = mech
         self.kin = Kinematics(mech, tol=kin_tol, backend=backend)
         self.compiled_mass = mech.compiled(mass=True) if self.kin.backend == "compiled" else None
@@ -105,6 +113,16 @@ class Dynamics:
         #: run the TR-BDF2 Newton stages in compiled code (same iteration; False: Python loop)
         self.use_compiled_stages = True
         self._u_zero = np.zeros(self.n_m)
+        if structure not in ("auto", "dense", "banded"):
+            raise ValueError(f"structure must be 'auto', 'dense' or 'banded', got {structure!r}")
+        #: the banded path (:class:`flexarm_model.sparse.SparsePath`) or None (dense)
+        self.banded = None
+        if self.compiled_mass is not None and structure != "dense" and self.n_q > 0:
+            from .sparse import AUTO_MIN_NQ, SparsePath, use_sparse
+            if structure == "banded" or self.n_q >= AUTO_MIN_NQ:
+                path = SparsePath(self)
+                if structure == "banded" or use_sparse(path.structure, self.n_q):
+                    self.banded = path
 
     # ------------------------------------------------------------------ eq. 13
     def terms(self, q, q_dot):
@@ -199,6 +217,8 @@ class Dynamics:
         m, kin = self.mech, self.kin
         qdd_p = self.apply_prescribed(t, q, qd)
         uu = self._u_zero if u is None else np.asarray(u, float)
+        if self.banded is not None:
+            return self.banded.accelerations(q, qd, uu, qdd_p)
         x = kin.predict(q)
         have = kin.lu_valid
         kin.lu_valid = False

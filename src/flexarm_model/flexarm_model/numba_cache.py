@@ -3,8 +3,8 @@
 numba keys its cache on the source file's directory (``__pycache__`` beside it, or a
 sub-directory of NUMBA_CACHE_DIR named after the path), so every venv and colcon install
 space compiled :mod:`flexarm_model.kernels` again (70-115 s). :func:`register` adds a numba
-cache locator that serves only ``kernels.py``: its cache directory is
-``$XDG_CACHE_HOME/flexarm/numba/kernels-<sha256 of kernels.py, numba and Python version>``
+cache locator that serves only ``kernels.py`` and ``sparse_kernels.py``: its cache directory is
+``$XDG_CACHE_HOME/flexarm/numba/kernels-<sha256 of both files, numba and Python version>``
 (default ``~/.cache``), the same for every copy of the same source, and numba's own
 source stamp (a content hash) keeps it valid across copies. It steps aside when the user
 has chosen a cache (NUMBA_CACHE_DIR or NUMBA_CACHE_LOCATOR_CLASSES set) or the directory
@@ -20,7 +20,11 @@ import hashlib
 import os
 import sys
 
-_KERNELS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "kernels.py")
+_HERE = os.path.dirname(os.path.abspath(__file__))
+_KERNELS = os.path.join(_HERE, "kernels.py")
+#: the files the locator serves; the cache directory is keyed on all of them, since a cached
+#: function of sparse_kernels.py inlines kernels.py functions (numba's own stamp is per file)
+_SOURCES = (_KERNELS, os.path.join(_HERE, "sparse_kernels.py"))
 #: a kernel whose cache file shows that the integrators were compiled
 _MARKER = "kernels.radau5_plant-"
 
@@ -30,8 +34,10 @@ def cache_dir():
     import numba
     if os.environ.get("NUMBA_CACHE_DIR") or os.environ.get("NUMBA_CACHE_LOCATOR_CLASSES"):
         return None
-    with open(_KERNELS, "rb") as fh:
-        h = hashlib.sha256(fh.read())
+    h = hashlib.sha256()
+    for src in _SOURCES:
+        with open(src, "rb") as fh:
+            h.update(fh.read())
     h.update(f"numba {numba.__version__} python {sys.version_info[:2]}".encode())
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return os.path.join(base, "flexarm", "numba", f"kernels-{h.hexdigest()[:16]}")
@@ -48,7 +54,8 @@ def register():
         return
 
     class FlexarmKernelsLocator(caching._SourceFileBackedLocatorMixin, caching._CacheLocator):
-        """numba locator: flexarm's kernels.py -> the shared per-source cache directory."""
+        """numba locator: flexarm's kernels.py and sparse_kernels.py -> the shared per-source
+        cache directory."""
 
         _flexarm = True
 
@@ -61,7 +68,7 @@ def register():
 
         @classmethod
         def from_function(cls, py_func, py_file):
-            if os.path.abspath(py_file) != _KERNELS:
+            if os.path.abspath(py_file) not in _SOURCES:
                 return None
             return super().from_function(py_func, py_file)
 

@@ -1,0 +1,221 @@
+"""The banded structure of a mechanism for :mod:`flexarm_model.sparse_kernels`.
+
+:class:`SparseStructure` numbers the free nodal coordinates x^c and the constraint rows
+(rigid deformations, prescribed actuators) of the augmented system of eq. 13 in nodal
+coordinates by reverse Cuthill-McKee (``scipy.sparse.csgraph``) on its structural pattern
+(every output of an element may depend on every coordinate of the element), so that the
+matrix is banded with the smallest half-bandwidth that ordering finds; the same for A =
+D^(o,m,eps)_x^c of KIN (rows and columns ordered together on the bipartite graph).
+:func:`use_sparse` decides between this path and the dense one.
+"""
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+#: the banded path is chosen (``structure="auto"``) from this many generalized coordinates on,
+#: when its bandwidths are small; below, the dense path is as fast or faster (bench/bench_scaling.py)
+AUTO_MIN_NQ = 40
+
+
+def _rcm(n, rows, cols):
+    """Reverse Cuthill-McKee order of the symmetric pattern (rows, cols) on n nodes."""
+    r = np.concatenate((rows, cols, np.arange(n)))
+    c = np.concatenate((cols, rows, np.arange(n)))
+    P = coo_matrix((np.ones(len(r)), (r, c)), shape=(n, n)).tocsr()
+    return np.asarray(reverse_cuthill_mckee(P, symmetric_mode=True), dtype=np.int64)
+
+
+class SparseStructure:
+    """Orderings, bandwidths and index maps of the banded path for one mechanism and one
+    set of prescribed actuators (q indices ``idx_p``; the others ``idx_d`` are force driven).
+
+    Parameters
+    ----------
+    mech : Mechanism
+        Finalized.
+    ctab, mtab : tuple
+        Deformation and mass tables (:attr:`flexarm_model.compiled.CompiledElements.table`).
+    idx_d, idx_p : ndarray of int
+    """
+
+    def __init__(self, mech, ctab, mtab, idx_d, idx_p):
+        m = mech
+        types, cols, ncols, rows, nrows = ctab[:5]
+        mtypes, mcols, mncols, mrows, mnrows = mtab[:5]
+        sel, c = np.asarray(m.idx_sel, dtype=np.int64), np.asarray(m.idx_c, dtype=np.int64)
+        n_sel, n_c, n_x, n_e = len(sel), len(c), m.n_x, m.n_e
+        self.n_c = n_c
+        # deformation d -> (table element, local row)
+        def_el = -np.ones(n_e, dtype=np.int64)
+        def_loc = -np.ones(n_e, dtype=np.int64)
+        for k in range(len(types)):
+            for i in range(nrows[k]):
+                def_el[rows[k] + i] = k
+                def_loc[rows[k] + i] = i
+        sel_pos = -np.ones(n_e, dtype=np.int64)
+        sel_pos[sel] = np.arange(n_sel)
+        c_pos = -np.ones(n_x, dtype=np.int64)
+        c_pos[c] = np.arange(n_c)
+        # structural entries of A: (sel position, c position)
+        ar, ac = [], []
+        for k in range(len(types)):
+            cc = c_pos[cols[k, :ncols[k]]]
+            cc = cc[cc >= 0]
+            for i in range(nrows[k]):
+                p = sel_pos[rows[k] + i]
+                if p >= 0:
+                    ar.extend([p] * len(cc))
+                    ac.extend(cc.tolist())
+        ar, ac = np.array(ar, dtype=np.int64), np.array(ac, dtype=np.int64)
+        # A: RCM on the bipartite graph rows 0..n_sel-1, columns n_sel..n_sel+n_c-1
+        order = _rcm(n_sel + n_c, ar, ac + n_sel)
+        rank = np.empty(n_sel + n_c, dtype=np.int64)
+        rank[order] = np.arange(n_sel + n_c)
+        arow_sel = np.argsort(np.argsort(rank[:n_sel], kind="stable"), kind="stable")
+        acol_c = np.argsort(np.argsort(rank[n_sel:], kind="stable"), kind="stable")
+        if len(ar):
+            dif = arow_sel[ar] - acol_c[ac]
+            self.kla, self.kua = int(max(dif.max(), 0)), int(max(-dif.min(), 0))
+        else:
+            self.kla = self.kua = 0
+        arow = -np.ones(n_e, dtype=np.int64)
+        arow[sel] = arow_sel
+        acol = -np.ones(n_x, dtype=np.int64)
+        acol[c] = acol_c
+        # the augmented matrix: free coordinates 0..n_c-1, constrained rows after them
+        idx_p = np.asarray(idx_p, dtype=np.int64)
+        idx_d = np.asarray(idx_d, dtype=np.int64)
+        con = np.concatenate((np.arange(m.n_o), m.n_o + idx_p)).astype(np.int64)
+        n_g = n_c + len(con)
+        con_of = -np.ones(n_sel, dtype=np.int64)
+        con_of[con] = n_c + np.arange(len(con))
+        gr, gc = [], []
+        for k in range(len(mtypes)):
+            cc = c_pos[mcols[k, :mncols[k]]]
+            cc = cc[cc >= 0]
+            gr.append(np.repeat(cc, len(cc)))
+            gc.append(np.tile(cc, len(cc)))
+        isc = con_of[ar] >= 0
+        gr.append(ac[isc])
+        gc.append(con_of[ar[isc]])
+        # elastic coupling A_e^T (K, C) A_e of the Newton matrices
+        eps_sel = (m.n_o + m.n_m + np.arange(m.n_eps)).astype(np.int64)
+        KC = (m.K_eps != 0) | (m.C_eps != 0)
+        ka, kb = np.nonzero(KC)
+        el_cc = [c_pos[cols[k, :ncols[k]]] for k in range(len(types))]
+        el_cc = [cc[cc >= 0] for cc in el_cc]
+        pairs = set()
+        for a, b in zip(ka, kb):
+            e1, e2 = def_el[sel[eps_sel[a]]], def_el[sel[eps_sel[b]]]
+            pairs.add((int(e1), int(e2)))
+        for e1, e2 in pairs:
+            gr.append(np.repeat(el_cc[e1], len(el_cc[e2])))
+            gc.append(np.tile(el_cc[e2], len(el_cc[e1])))
+        gr = np.concatenate(gr).astype(np.int64) if gr else np.zeros(0, dtype=np.int64)
+        gc = np.concatenate(gc).astype(np.int64) if gc else np.zeros(0, dtype=np.int64)
+        gorder = _rcm(n_g, gr, gc)
+        grank = np.empty(n_g, dtype=np.int64)
+        grank[gorder] = np.arange(n_g)
+        self.kg = int(np.abs(grank[gr] - grank[gc]).max()) if len(gr) else 0
+        gx = -np.ones(n_x, dtype=np.int64)
+        gx[c] = grank[:n_c]
+        gcon = -np.ones(n_sel, dtype=np.int64)
+        gcon[con] = grank[con_of[con]]
+        self.n_g = n_g
+        kidx = np.argwhere(m.K_eps != 0).astype(np.int64)
+        kval = m.K_eps[kidx[:, 0], kidx[:, 1]].copy() if len(kidx) else np.zeros(0)
+        cidx = np.argwhere(m.C_eps != 0).astype(np.int64)
+        cval = m.C_eps[cidx[:, 0], cidx[:, 1]].copy() if len(cidx) else np.zeros(0)
+        kidx = kidx.reshape(-1, 2)
+        cidx = cidx.reshape(-1, 2)
+        DB = np.zeros((len(types), max(int(nrows.max()) if len(types) else 1, 1), 14))
+        MB = np.zeros((len(mtypes), max(int(mnrows.max()) if len(mtypes) else 1, 1), 14))
+        self.constants = (m.dim, ctab, sel, c, m.n_o, None, None, None, mtab, m.M_w, m.f_w,
+                          m.f_x, kidx, kval, cidx, cval, m.n_m, idx_d, idx_p, self.kla,
+                          self.kua, arow, acol, arow_sel, acol_c, def_el, def_loc, gx, gcon,
+                          self.kg, n_g, eps_sel, DB, MB)
+        self.arow_sel, self.acol_c = arow_sel, acol_c
+
+    def with_kin(self, ang, tol, max_iter):
+        """The constants tuple with KIN's angular mask and Newton settings filled in."""
+        k = list(self.constants)
+        k[5], k[6], k[7] = ang, float(tol), int(max_iter)
+        return tuple(k)
+
+    def new_factors(self):
+        """Band storage and pivots of A (the KIN factors of the banded path)."""
+        return (np.zeros((self.n_c, 2 * self.kla + self.kua + 1)),
+                np.zeros(self.n_c, dtype=np.int64))
+
+    @property
+    def cost_ratio(self):
+        """Rough flop ratio banded / dense of one evaluation (below 1: the banded is cheaper)."""
+        n = self.n_c
+        banded = self.n_g * self.kg * 3 * self.kg + n * self.kla * (self.kla + self.kua)
+        return banded / max(n ** 3 / 3.0, 1.0)
+
+
+def use_sparse(structure, n_q):
+    """The automatic choice: the banded path for models of AUTO_MIN_NQ coordinates and more
+    whose bands are narrow (each half-bandwidth below a quarter of the size)."""
+    s = structure
+    return (n_q >= AUTO_MIN_NQ and 4 * s.kg < s.n_g and 4 * (s.kla + s.kua) < max(s.n_c, 1))
+
+
+class SparsePath:
+    """The banded evaluation of :meth:`flexarm_model.dynamics.Dynamics.rhs` (one compiled
+    call: KIN with the banded LU of A, then the augmented system), sharing the KIN
+    workspace's last solution with the dense path (its slope DF is not formed here; a
+    dense call after a banded one starts its Newton iteration from the last x)."""
+
+    def __init__(self, dyn, structure=None):
+        m, kin = dyn.mech, dyn.kin
+        self.dyn = dyn
+        self.structure = structure or SparseStructure(
+            m, kin.compiled_elements.table, dyn.compiled_mass.table, dyn.idx_d, dyn.idx_p)
+        self.consts = self.structure.with_kin(kin.angular_mask, kin.tol, kin.max_iter)
+        self.AB, self.apiv = self.structure.new_factors()
+        self.have = False
+        self.x_last = self.q_last = self._seen = None
+
+    def _base(self):
+        kin = self.dyn.kin
+        if kin.x_last is not self._seen:   # KIN moved elsewhere (a dense call): start from there
+            self.x_last, self.q_last = kin.x_last.copy(), kin.q_last.copy()
+            self.have = False
+            self._seen = kin.x_last
+
+    def accelerations(self, q, qd, u, qdd_p):
+        """q_dd (q, qd with their prescribed entries set; u the inputs, qdd_p prescribed)."""
+        from . import sparse_kernels as sk
+        from .dynamics import _massless_message
+        from .errors import ModelError
+        dyn, kin = self.dyn, self.dyn.kin
+        self._base()
+        dq = q - self.q_last
+        jump = float(np.abs(dq).max()) if q.size else 0.0
+        s = self.structure
+        if jump <= kin.max_jump:
+            x = sk.predict_banded(self.x_last, self.q_last, q, self.AB, self.apiv, s.kla, s.kua,
+                                  s.arow_sel, s.acol_c, kin.mech.idx_c, kin.mech.n_o, self.have)
+            have = self.have
+        else:
+            x = kin.predict(q)       # continuation steps (dense; rare)
+            have = False
+        self.have = False
+        status, it, res, worst, e, qdd = sk.sparse_accelerations(
+            x, q, qd, u, qdd_p, have, self.AB, self.apiv, self.consts)
+        if status == sk.MASSLESS:
+            T = dyn.terms(q, qd)
+            d = dyn.idx_d
+            raise ModelError(_massless_message(T.Mbar[dyn._ix_dd], q,
+                                               [dyn.mech.q_names[i] for i in d]))
+        if status != 0:
+            kin.raise_failure(status, it, res, worst, q, x)
+        self.have = True
+        self.x_last, self.q_last = x, q.copy()
+        kin.unwrap(e, q)
+        kin.x_last, kin.q_last, kin.e_last, kin.DF_last = x, q.copy(), e, None
+        kin.lu_valid = False
+        self._seen = x
+        return qdd

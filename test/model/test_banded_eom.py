@@ -1,0 +1,137 @@
+"""The banded evaluation of eq. 13 (flexarm_model.sparse, sparse_kernels): the same
+accelerations as the dense reduced path on every built-in model and on meshed cantilevers,
+with and without locked actuators, along a path (chord iterations and the banded
+predictor), and its automatic choice for large models only."""
+import numpy as np
+import pytest
+
+from flexarm_model import Dynamics
+from flexarm_model.dynamics import Hold
+from flexarm_model.modelfile import load_string
+from flexarm_model.models import builtin_names, load_model
+
+EPS = np.finfo(float).eps
+
+
+def cantilever(n, gravity=True):
+    """The clamped planar cantilever of issue 13: L = 1 m, EI = 100 N m^2, EA = 1e7 N,
+    rhoA = 1 kg/m, meshed into n beam elements."""
+    g = "[0.0, -9.81]" if gravity else "[0.0, 0.0]"
+    return load_string(f"""\
+name: cantilever_{n}
+dim: 2
+gravity: {g}
+nodes:
+  O:  {{position: [0.0, 0.0], fixed: true}}
+  fO: {{type: frame, fixed: true}}
+  P:  {{position: [1.0, 0.0]}}
+  fP: {{type: frame}}
+elements:
+  - name: beam
+    type: planar_beam
+    nodes: [O, fO, P, fP]
+    elements: {n}
+    section: {{EA: 1.0e7, EI: 100.0, rhoA: 1.0}}
+    deformations: {{elongation: flexible, bending_p: flexible, bending_q: flexible}}
+""", source=f"cantilever_{n}.yaml")
+
+
+def states(M, k, seed=0):
+    rng = np.random.default_rng(seed)
+    return [np.concatenate((1e-4 * rng.standard_normal(M.n_q), 1e-2 * rng.standard_normal(M.n_q)))
+            for _ in range(k)]
+
+
+def assert_same(dense, banded, y, u=None):
+    """Banded == dense to round-off: the difference within 50 eps cond(Mbar) of the size of
+    q_dd (both solve the same equations; the bound is the one of any backward-stable solve),
+    and the banded q_dd satisfies eq. 13 with a backward error of round-off."""
+    n = dense.n_q
+    f1 = dense.rhs(0.0, y, u)
+    f2 = banded.rhs(0.0, y, u)
+    assert np.array_equal(f1[:n], f2[:n])
+    q, qd = y[:n].copy(), y[n:].copy()
+    dense.apply_prescribed(0.0, q, qd)
+    T = dense.terms(q, qd)
+    d = dense.idx_d
+    if d.size == 0:
+        assert np.array_equal(f1, f2)
+        return
+    Mdd = T.Mbar[np.ix_(d, d)]
+    cond = np.linalg.cond(Mdd)
+    a1, a2 = f1[n:], f2[n:]
+    scale = np.linalg.norm(a1)
+    assert np.linalg.norm(a1 - a2) <= 50 * EPS * cond * scale + 1e-300, (
+        f"banded differs by {np.linalg.norm(a1 - a2) / scale:.3g} (cond {cond:.3g})")
+    h = T.h.copy()
+    if u is not None:
+        h[:dense.n_m] += u
+    r = (T.Mbar @ a2 - h)[d]   # (locked: Hold, q_dd = 0 there)
+    bound = 1e-12 * (np.linalg.norm(Mdd, 2) * np.linalg.norm(a2) + np.linalg.norm(h))
+    assert np.linalg.norm(r) <= bound
+
+
+@pytest.mark.parametrize("name", builtin_names())
+def test_every_builtin_model_gives_the_dense_accelerations(name):
+    M = load_model(name)
+    dense, banded = Dynamics(M, structure="dense"), Dynamics(M, structure="banded")
+    assert dense.banded is None and banded.banded is not None
+    u = np.linspace(0.5, -0.5, M.n_m) if M.n_m else None
+    for y in states(M, 3):
+        assert_same(dense, banded, y, u)
+
+
+@pytest.mark.parametrize("name", [n for n in builtin_names() if load_model(n).n_m])
+def test_locked_actuators_give_the_dense_accelerations(name):
+    """A locked actuator is a constraint row of the augmented system (its reaction the
+    multiplier)."""
+    M = load_model(name)
+    hold = {M.input_names[0]: Hold(0.1)}
+    dense = Dynamics(M, prescribed=hold, structure="dense")
+    banded = Dynamics(M, prescribed=hold, structure="banded")
+    u = np.full(M.n_m, 0.3)
+    for y in states(M, 2, seed=1):
+        assert_same(dense, banded, y, u)
+
+
+@pytest.mark.parametrize("n", [1, 4, 16, 64])
+def test_meshed_cantilever_gives_the_dense_accelerations(n):
+    M = cantilever(n)
+    dense, banded = Dynamics(M, structure="dense"), Dynamics(M, structure="banded")
+    for y in states(M, 2, seed=n):
+        assert_same(dense, banded, y)
+    s = banded.banded.structure
+    # a chain: bandwidths independent of the number of elements
+    assert s.kg <= 6 and s.kla + s.kua <= 8
+
+
+def test_a_path_of_evaluations_uses_the_banded_predictor_and_stays_on_the_dense_results():
+    """Along a path the banded KIN starts from x + A^-1 [0; dq] with chord iterations;
+    a dense call in between (Dynamics.terms) re-seeds it."""
+    M = load_model("paper_manipulator")
+    dense, banded = Dynamics(M, structure="dense"), Dynamics(M, structure="banded")
+    rng = np.random.default_rng(3)
+    y = np.concatenate((0.02 * rng.standard_normal(M.n_q) * np.r_[np.ones(M.n_m), 1e-3 * np.ones(M.n_eps)],
+                        0.1 * rng.standard_normal(M.n_q)))
+    for k in range(12):
+        y = y + 0.01 * np.r_[y[M.n_q:], rng.standard_normal(M.n_q)]
+        if k == 6:
+            banded.terms(y[:M.n_q].copy(), y[M.n_q:].copy())
+        assert_same(dense, banded, y, np.linspace(1.0, -1.0, M.n_m))
+    # a far jump (1 rad): continuation steps, the same answer
+    M = load_model("double_pendulum")
+    dense, banded = Dynamics(M, structure="dense"), Dynamics(M, structure="banded")
+    y = states(M, 1)[0]
+    assert_same(dense, banded, y)
+    y[0] += 1.0
+    assert_same(dense, banded, y)
+
+
+def test_automatic_choice_is_banded_for_a_long_chain_and_dense_for_the_paper_arm():
+    assert Dynamics(cantilever(64)).banded is not None
+    assert Dynamics(load_model("paper_manipulator")).banded is None
+    assert Dynamics(cantilever(64), structure="dense").banded is None
+    assert Dynamics(cantilever(64), backend="python").banded is None
+    with pytest.raises(ValueError, match="structure must be 'auto', 'dense' or 'banded', got 'lu'"):
+        Dynamics(cantilever(2), structure="lu")
+
