@@ -135,3 +135,58 @@ def test_automatic_choice_is_banded_for_a_long_chain_and_dense_for_the_paper_arm
     with pytest.raises(ValueError, match="structure must be 'auto', 'dense' or 'banded', got 'lu'"):
         Dynamics(cantilever(2), structure="lu")
 
+
+
+# ---------------------------------------------------------------- the compiled Radau on the banded path
+def tip_path(M, res, dyn, node="P", axis=1):
+    i = M.nodes[node].index[axis]
+    return np.array([dyn.kin.solve(q.copy(), positions_only=True).x[i] for q in res.q])
+
+
+def test_banded_radau_follows_the_dense_radau_on_a_meshed_cantilever():
+    """Same tolerances, same trajectory within them: the banded Newton matrices (mass,
+    elastic stiffness and damping in nodal coordinates) change the Newton iteration, not the
+    solution."""
+    from flexarm_model.simulation import simulate
+    M = cantilever(16)
+    y0 = np.zeros(2 * M.n_q)
+    te = np.linspace(0.0, 0.1, 11)
+    out = {}
+    for st in ("dense", "banded"):
+        dyn = Dynamics(M, structure=st)
+        res = simulate(dyn, 0.1, y0, rtol=1e-8, atol=1e-10, t_eval=te)
+        assert res.success
+        assert res.stats["integrator"] == "compiled Radau" + (" (banded)" if st == "banded" else "")
+        out[st] = tip_path(M, res, dyn)
+    # the tip falls under gravity by ~1e-4 m in 0.1 s
+    assert out["dense"][-1] < -1e-5
+    assert np.max(np.abs(out["banded"] - out["dense"])) <= 1e-5 * np.max(np.abs(out["dense"]))
+
+
+def test_banded_radau_with_a_locked_actuator_and_a_force_follows_the_dense_radau():
+    from flexarm_model.simulation import simulate
+    M = load_model("paper_manipulator")
+    hold = {M.input_names[0]: Hold(0.0)}
+    te = np.linspace(0.0, 0.05, 6)
+    y0 = np.zeros(2 * M.n_q)
+    u = np.linspace(20.0, -20.0, M.n_m)
+    qs = {}
+    for st in ("dense", "banded"):
+        dyn = Dynamics(M, prescribed=hold, structure=st)
+        res = simulate(dyn, 0.05, y0, u=u, rtol=1e-8, atol=1e-10, t_eval=te)
+        assert res.success
+        qs[st] = res.q
+    assert np.array_equal(qs["banded"][:, 0], np.zeros(6))   # the locked actuator stays put
+    scale = np.max(np.abs(qs["dense"]), axis=0) + 1e-6
+    assert np.max(np.abs(qs["banded"] - qs["dense"]) / scale) <= 1e-5
+
+
+def test_simulate_chooses_the_banded_radau_for_a_long_chain():
+    from flexarm_model.simulation import simulate
+    M = cantilever(64)
+    dyn = Dynamics(M)
+    res = simulate(dyn, 0.002, np.zeros(2 * M.n_q), rtol=1e-6, atol=1e-8)
+    assert res.success and res.stats["integrator"] == "compiled Radau (banded)"
+    # and the banded predictor carries on after it (a right-hand side at the final state)
+    y = np.r_[res.q[-1], res.q_dot[-1]]
+    assert_same(Dynamics(M, structure="dense"), dyn, y)

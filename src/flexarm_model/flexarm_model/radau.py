@@ -201,18 +201,24 @@ def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=
         raise ValueError(f"thet must be in [0, 1), got {thet!r}")
 
     dyn.fix_prescribed(t0, state0)
-    # seat the KIN predictor at q0 (continuation for a far start is done here, in Python)
-    dyn.kin.solve(state0[:n].copy(), second=False)
-    plant = CompiledPlant(dyn)
-    plant.set_input(uu)
-    ws = plant.workspace()
     frozen = np.zeros(2 * n, dtype=np.bool_)
     frozen[dyn.idx_p] = True
     frozen[n + dyn.idx_p] = True
-    status, t, Y, stats, t_stop, y_fail, pst = kernels.radau5_plant(
-        state0, t0, t_end, te, dense, rtol, atol_v, h1, max_step, int(max_steps), frozen,
-        thet, kappa, plant.u, TABLEAU, ws, plant.constants)
-    plant.commit(ws)  # the last successful plant evaluation: the next predictor
+    if dyn.banded is not None:
+        # the banded path: its own KIN workspace and Newton matrices (flexarm_model.sparse)
+        status, t, Y, stats, t_stop, y_fail, pst = dyn.banded.radau(
+            state0, t0, t_end, te, dense, rtol, atol_v, h1, max_step, int(max_steps), frozen,
+            thet, kappa, uu, TABLEAU)
+    else:
+        # seat the KIN predictor at q0 (continuation for a far start is done here, in Python)
+        dyn.kin.solve(state0[:n].copy(), second=False)
+        plant = CompiledPlant(dyn)
+        plant.set_input(uu)
+        ws = plant.workspace()
+        status, t, Y, stats, t_stop, y_fail, pst = kernels.radau5_plant(
+            state0, t0, t_end, te, dense, rtol, atol_v, h1, max_step, int(max_steps), frozen,
+            thet, kappa, plant.u, TABLEAU, ws, plant.constants)
+        plant.commit(ws)  # the last successful plant evaluation: the next predictor
     if status == kernels.RADAU_OK:
         message, success = "The solver successfully reached the end of the integration interval.", True
     elif status == kernels.RADAU_PLANT_FAILED:
@@ -230,7 +236,8 @@ def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=
     for k, tk in enumerate(t):   # prescribed entries: the profiles (f = 0 there in the kernel)
         dyn.fix_prescribed(tk, y[k])
     res = SimulationResult(np.array(t), y[:, :n], y[:, n:], int(stats[0]), message, success)
-    res.stats = {"integrator": "compiled Radau", "njev": int(stats[1]), "nlu": int(stats[2]),
+    res.stats = {"integrator": "compiled Radau" + (" (banded)" if dyn.banded is not None else ""),
+                 "njev": int(stats[1]), "nlu": int(stats[2]),
                  "n_steps": int(stats[3]), "n_accepted": int(stats[4]),
                  "n_rejected": int(stats[5]), "n_newton": int(stats[6])}
     return res

@@ -219,3 +219,29 @@ class SparsePath:
         kin.lu_valid = False
         self._seen = x
         return qdd
+
+    def radau(self, state0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, max_steps,
+              frozen, thet, kappa, u, tableau):
+        """:func:`flexarm_model.sparse_kernels.radau5_banded` from state0 (arguments and
+        results of :func:`flexarm_model.kernels.radau5_plant`); the last successful
+        evaluation becomes the predictor's base."""
+        from . import sparse_kernels as sk
+        dyn, kin = self.dyn, self.dyn.kin
+        n = dyn.n_q
+        # seat the banded KIN at q0 (continuation for a far start in Python)
+        q0, qd0 = state0[:n].copy(), state0[n:].copy()
+        self.accelerations(q0, qd0, np.asarray(u, float), np.zeros(len(dyn.idx_p)))
+        ws = (self.x_last.copy(), self.q_last.copy(), kin.e_last.copy(), self.AB, self.apiv,
+              np.array([self.have]))
+        consts = (kin.max_jump, dyn.idx_p, dyn.profile_table(), self.consts)
+        out = sk.radau5_banded(state0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step,
+                               max_steps, frozen, thet, kappa, np.asarray(u, float), tableau,
+                               ws, consts)
+        x, q, e, _, _, have = ws
+        self.have = bool(have[0])
+        self.x_last, self.q_last = x, q
+        kin.unwrap(e, q)
+        kin.x_last, kin.q_last, kin.e_last, kin.DF_last = x, q.copy(), e, None
+        kin.lu_valid = False
+        self._seen = x
+        return out

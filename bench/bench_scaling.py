@@ -1,0 +1,172 @@
+#!/usr/bin/env python3
+"""Cost against the size of the model (issue 13), written to bench/out/scaling.json.
+
+The clamped planar cantilever of issue 13 (L = 1 m, EI = 100 N m^2, EA = 1e7 N, rhoA = 1 kg/m,
+meshed into N beam elements with ``elements: N``), for N = 4 ... 256:
+
+1. CPU cost of one right-hand side (``Dynamics.rhs``: KIN + eq. 13 + the accelerations)
+   under gravity at random small states, dense and banded structure (the dense one up to
+   ``--dense-max``), medians of timed batches after a warm-up;
+2. CPU cost per implicit step: the released cantilever (static deflection under a tip
+   force Fy = -1 N, no gravity, no damping, the load removed at t = 0), 1 s simulated by
+   the compiled Radau with the structure Dynamics chooses (``auto``) and with the dense one
+   (up to ``--dense-max``), CPU time / steps, its right-hand sides, Jacobians and LU
+   factorizations, and the tip deflection at t = 0.5 and 1 s against the Euler-Bernoulli
+   modal reference of the issue (30 modes): v(0.5) = -8.897648e-4 m, v(1) = 2.588827e-3 m;
+3. the ratios cost(64) / cost(16) (target at most 4: linear in N) and the targets of the
+   released cantilever (0.15 s CPU at N = 64, 0.6 s at N = 256, tip within 1e-5 m).
+
+Usage: ``.venv/bin/python bench/bench_scaling.py [--quick]`` (repo root, scripts/env.sh sourced).
+"""
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "bench" / "out"
+REF = {0.5: -8.897648e-4, 1.0: 2.588827e-3}
+
+
+def cantilever(n, gravity=True, tip_force=None):
+    from flexarm_model.modelfile import load_string
+    g = "[0.0, -9.81]" if gravity else "[0.0, 0.0]"
+    loads = "" if tip_force is None else f"loads:\n  - {{node: P, force: [0.0, {tip_force}]}}\n"
+    return load_string(f"""\
+name: cantilever_{n}
+dim: 2
+gravity: {g}
+nodes:
+  O:  {{position: [0.0, 0.0], fixed: true}}
+  fO: {{type: frame, fixed: true}}
+  P:  {{position: [1.0, 0.0]}}
+  fP: {{type: frame}}
+elements:
+  - name: beam
+    type: planar_beam
+    nodes: [O, fO, P, fP]
+    elements: {n}
+    section: {{EA: 1.0e7, EI: 100.0, rhoA: 1.0}}
+    deformations: {{elongation: flexible, bending_p: flexible, bending_q: flexible}}
+{loads}""", source=f"cantilever_{n}.yaml")
+
+
+def rhs_cost_us(n, structure, repeats=7):
+    from flexarm_model import Dynamics
+    M = cantilever(n)
+    dyn = Dynamics(M, structure=structure)
+    rng = np.random.default_rng(0)
+    ys = [np.concatenate((1e-5 * rng.standard_normal(M.n_q), 1e-3 * rng.standard_normal(M.n_q)))
+          for _ in range(8)]
+    dyn.rhs(0.0, ys[0])
+    k = max(5, int(4000 / n))
+    ts = []
+    for _ in range(repeats):
+        t0 = time.process_time()
+        for i in range(k):
+            dyn.rhs(0.0, ys[i % 8])
+        ts.append((time.process_time() - t0) / k * 1e6)
+    return float(np.median(ts)), (dyn.banded is not None)
+
+
+def static_deflection(n, force=-1.0):
+    """q of the static equilibrium under the tip force: DF(q)^T f_x = [0; K eps]
+    (eq. 13 at rest without gravity), by the fixed point K eps_(k+1) = DF(q_k)^T f_x."""
+    from flexarm_model.kinematics import Kinematics
+    M = cantilever(n, gravity=False, tip_force=force)
+    kin = Kinematics(M)
+    q = np.zeros(M.n_q)
+    for _ in range(50):
+        g = kin.solve(q.copy(), second=False).DF.T @ M.f_x
+        eps = np.linalg.solve(M.K_eps, g[M.n_m:])
+        step = np.max(np.abs(eps - q[M.n_m:]))
+        q[M.n_m:] = eps
+        if step <= 1e-15 * max(np.max(np.abs(eps)), 1e-300):
+            return q
+    raise RuntimeError(f"static deflection of N = {n} did not converge")
+
+
+def released(n, structure, rtol, atol, repeats=3):
+    """The released cantilever: CPU per 1 s simulated and per step, tip errors."""
+    from flexarm_model import Dynamics
+    from flexarm_model.simulation import simulate
+    M = cantilever(n, gravity=False)
+    y0 = np.concatenate((static_deflection(n), np.zeros(M.n_q)))
+    tip = M.nodes["P"].index[1]
+    cpu = []
+    for _ in range(repeats):
+        dyn = Dynamics(M, structure=structure)
+        t0 = time.process_time()
+        res = simulate(dyn, 1.0, y0, rtol=rtol, atol=atol, t_eval=[0.0, 0.5, 1.0])
+        cpu.append(time.process_time() - t0)
+    v = [float(dyn.kin.solve(res.q[k].copy(), positions_only=True).x[tip]) for k in range(3)]
+    err = max(abs(v[1] - REF[0.5]), abs(v[2] - REF[1.0]))
+    s = res.stats
+    c = float(np.median(cpu))
+    return {"N": n, "structure": "banded" if dyn.banded is not None else "dense",
+            "cpu_s": c, "cpu_s_runs": cpu, "n_steps": s["n_steps"], "nfev": int(res.nfev),
+            "njev": s["njev"], "nlu": s["nlu"], "cpu_per_step_us": c / s["n_steps"] * 1e6,
+            "tip_v0": v[0], "tip_v05": v[1], "tip_v1": v[2], "tip_error_m": err,
+            "integrator": s.get("integrator"), "success": bool(res.success)}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="N up to 64, fewer repeats")
+    ap.add_argument("--dense-max", type=int, default=64,
+                    help="largest N of the dense right-hand side timings")
+    ap.add_argument("--dense-released-max", type=int, default=32,
+                    help="largest N of the dense released-cantilever simulations")
+    ap.add_argument("--rtol", type=float, default=1e-6)
+    ap.add_argument("--atol", type=float, default=1e-8)
+    a = ap.parse_args()
+    Ns = [4, 8, 16, 32, 64] if a.quick else [4, 8, 16, 32, 64, 128, 256]
+    out = {"machine": platform.node(), "python": sys.version.split()[0],
+           "cpu_count": os.cpu_count(), "Ns": Ns, "rtol": a.rtol, "atol": a.atol,
+           "rhs_us": {"banded": {}, "dense": {}, "auto": {}}, "released": {"auto": {}, "dense": {}}}
+    for n in Ns:
+        for st in ("banded", "dense", "auto"):
+            if st == "dense" and n > a.dense_max:
+                continue
+            us, _ = rhs_cost_us(n, st, repeats=3 if a.quick else 7)
+            out["rhs_us"][st][n] = us
+        print(f"N={n}: rhs {out['rhs_us']['banded'][n]:.1f} us banded, "
+              f"{out['rhs_us']['dense'].get(n, float('nan')):.1f} us dense", flush=True)
+    for n in Ns:
+        for st in ("auto", "dense"):
+            if st == "dense" and n > a.dense_released_max:
+                continue
+            r = released(n, st, a.rtol, a.atol, repeats=1 if a.quick else 3)
+            out["released"][st][n] = r
+            print(f"N={n} {st}: {r['structure']} {r['cpu_s']:.3f} s CPU, {r['n_steps']} steps, "
+                  f"{r['cpu_per_step_us']:.0f} us/step, tip error {r['tip_error_m']:.2e} m",
+                  flush=True)
+    ratios = {}
+    for key, d in (("rhs_banded", out["rhs_us"]["banded"]), ("rhs_auto", out["rhs_us"]["auto"]),
+                   ("step_auto", {n: r["cpu_per_step_us"] for n, r in out["released"]["auto"].items()}),
+                   ("released_cpu_auto", {n: r["cpu_s"] for n, r in out["released"]["auto"].items()})):
+        if 16 in d and 64 in d:
+            ratios[key + "_64_over_16"] = d[64] / d[16]
+    out["ratios"] = ratios
+    rel = out["released"]["auto"]
+    out["targets"] = {
+        "rhs_64_over_16_at_most_4": ratios.get("rhs_auto_64_over_16", np.inf) <= 4,
+        "step_64_over_16_at_most_4": ratios.get("step_auto_64_over_16", np.inf) <= 4,
+        "released_N64_cpu_at_most_0.15_s": 64 in rel and rel[64]["cpu_s"] <= 0.15,
+        "released_N256_cpu_at_most_0.6_s": 256 in rel and rel[256]["cpu_s"] <= 0.6,
+        "released_tip_within_1e-5_m": all(r["tip_error_m"] <= 1e-5 for n, r in rel.items() if n >= 64),
+    }
+    OUT.mkdir(parents=True, exist_ok=True)
+    path = OUT / "scaling.json"
+    path.write_text(json.dumps(out, indent=2, default=float))
+    print(json.dumps({"ratios": ratios, "targets": out["targets"]}, indent=2))
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
