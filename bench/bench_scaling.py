@@ -98,6 +98,8 @@ def released(n, structure, rtol, atol, repeats=3):
     M = cantilever(n, gravity=False)
     y0 = np.concatenate((static_deflection(n), np.zeros(M.n_q)))
     tip = M.nodes["P"].index[1]
+    el = np.array(["elongation" in s for s in M.q_names])
+    atol = np.r_[np.where(el, 1e-3, atol / n), np.where(el, 1.0, 100 * atol / n)]
     cpu = []
     for _ in range(repeats):
         dyn = Dynamics(M, structure=structure)
@@ -120,10 +122,14 @@ def main():
     ap.add_argument("--quick", action="store_true", help="N up to 64, fewer repeats")
     ap.add_argument("--dense-max", type=int, default=64,
                     help="largest N of the dense right-hand side timings")
-    ap.add_argument("--dense-released-max", type=int, default=32,
+    ap.add_argument("--dense-released-max", type=int, default=16,
                     help="largest N of the dense released-cantilever simulations")
-    ap.add_argument("--rtol", type=float, default=1e-6)
-    ap.add_argument("--atol", type=float, default=1e-8)
+    ap.add_argument("--rtol", type=float, default=1e-3)
+    ap.add_argument("--atol", type=float, default=1e-6,
+                    help="absolute tolerance c of the released cantilever: c / N on the bending "
+                         "coordinates, 100 c / N on their rates (the per-element coordinates "
+                         "scale with 1 / N), 1e-3 and 1 on the elongations and their rates "
+                         "(axial vibration, not the deflection the reference describes)")
     a = ap.parse_args()
     Ns = [4, 8, 16, 32, 64] if a.quick else [4, 8, 16, 32, 64, 128, 256]
     out = {"machine": platform.node(), "python": sys.version.split()[0],

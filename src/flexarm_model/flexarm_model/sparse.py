@@ -13,8 +13,10 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
 #: the banded path is chosen (``structure="auto"``) from this many generalized coordinates on,
-#: when its bandwidths are small; below, the dense path is as fast or faster (bench/bench_scaling.py)
-AUTO_MIN_NQ = 40
+#: when its bandwidths are small; below, the dense path is as fast or faster
+#: (bench/bench_scaling.py: the planar cantilever's right-hand side costs the same on both at
+#: N = 4 elements, n_q = 12, and is 15 % cheaper banded at N = 8, n_q = 24)
+AUTO_MIN_NQ = 20
 
 
 def _rcm(n, rows, cols):
@@ -147,17 +149,11 @@ class SparseStructure:
         return (np.zeros((self.n_c, 2 * self.kla + self.kua + 1)),
                 np.zeros(self.n_c, dtype=np.int64))
 
-    @property
-    def cost_ratio(self):
-        """Rough flop ratio banded / dense of one evaluation (below 1: the banded is cheaper)."""
-        n = self.n_c
-        banded = self.n_g * self.kg * 3 * self.kg + n * self.kla * (self.kla + self.kua)
-        return banded / max(n ** 3 / 3.0, 1.0)
 
 
 def use_sparse(structure, n_q):
     """The automatic choice: the banded path for models of AUTO_MIN_NQ coordinates and more
-    whose bands are narrow (each half-bandwidth below a quarter of the size)."""
+    whose bands are narrow (half-bandwidths below a quarter of the size)."""
     s = structure
     return (n_q >= AUTO_MIN_NQ and 4 * s.kg < s.n_g and 4 * (s.kla + s.kua) < max(s.n_c, 1))
 
