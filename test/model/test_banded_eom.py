@@ -1,4 +1,4 @@
-"""The banded evaluation of eq. 13 (flexarm_model.sparse, sparse_kernels): the same
+"""The banded evaluation of eq. 13 (flexarm_model.sparse, kernels.banded_eom): the same
 accelerations as the dense reduced path on every built-in model and on meshed cantilevers,
 with and without locked actuators, along a path (chord iterations and the banded
 predictor), and its automatic choice for large models only."""

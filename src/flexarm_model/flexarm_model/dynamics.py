@@ -75,7 +75,7 @@ class Dynamics:
     structure : {'auto', 'dense', 'banded'}
         How the compiled backend solves eq. 13 in :meth:`rhs` and the compiled Radau its
         Newton systems: dense reduced matrices (DF, Mbar), or the banded augmented system in
-        nodal coordinates (:mod:`flexarm_model.sparse_kernels`, cost linear in the number of
+        nodal coordinates (:mod:`flexarm_model.kernels.banded_eom`, cost linear in the number of
         elements of a chain); 'auto' takes the banded one for large models with narrow bands
         (:func:`flexarm_model.sparse.use_sparse`). Both give the same accelerations to
         round-off.

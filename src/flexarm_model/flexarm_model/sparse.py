@@ -1,4 +1,4 @@
-"""The banded structure of a mechanism for :mod:`flexarm_model.sparse_kernels`.
+"""The banded structure of a mechanism for :mod:`flexarm_model.kernels.banded_eom`.
 
 :class:`SparseStructure` numbers the free nodal coordinates x^c and the constraint rows
 (rigid deformations, prescribed actuators) of the augmented system of eq. 13 in nodal
@@ -11,6 +11,8 @@ D^(o,m,eps)_x^c of KIN (rows and columns ordered together on the bipartite graph
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+from .kernels import BandedModel, BandedPlant, BandedWorkspace, plain
 
 #: the banded path is chosen (``structure="auto"``) from this many generalized coordinates on,
 #: when its bandwidths are small; below, the dense path is as fast or faster
@@ -132,17 +134,17 @@ class SparseStructure:
         cidx = cidx.reshape(-1, 2)
         DB = np.zeros((len(types), max(int(nrows.max()) if len(types) else 1, 1), 14))
         MB = np.zeros((len(mtypes), max(int(mnrows.max()) if len(mtypes) else 1, 1), 14))
-        self.constants = (m.dim, ctab, sel, c, m.n_o, None, None, None, mtab, m.M_w, m.f_w,
-                          m.f_x, kidx, kval, cidx, cval, m.n_m, idx_d, idx_p, self.kla,
-                          self.kua, arow, acol, arow_sel, acol_c, def_el, def_loc, gx, gcon,
-                          self.kg, n_g, eps_sel, DB, MB)
+        #: :class:`flexarm_model.kernels.BandedModel` without KIN's settings (:meth:`with_kin`)
+        self.constants = BandedModel(
+            m.dim, plain(ctab), sel, c, m.n_o, None, None, None, plain(mtab), m.M_w, m.f_w,
+            m.f_x, kidx, kval, cidx, cval, m.n_m, idx_d, idx_p, self.kla, self.kua, arow, acol,
+            arow_sel, acol_c, def_el, def_loc, gx, gcon, self.kg, n_g, eps_sel, DB, MB)
         self.arow_sel, self.acol_c = arow_sel, acol_c
 
     def with_kin(self, ang, tol, max_iter):
-        """The constants tuple with KIN's angular mask and Newton settings filled in."""
-        k = list(self.constants)
-        k[5], k[6], k[7] = ang, float(tol), int(max_iter)
-        return tuple(k)
+        """The constants with KIN's angular mask and Newton settings filled in, as the plain
+        tuple the kernels take (:func:`flexarm_model.kernels.plain`)."""
+        return plain(self.constants._replace(ang=ang, tol=float(tol), max_iter=int(max_iter)))
 
     def new_factors(self):
         """Band storage and pivots of A (the KIN factors of the banded path)."""
@@ -183,7 +185,7 @@ class SparsePath:
 
     def accelerations(self, q, qd, u, qdd_p):
         """q_dd (q, qd with their prescribed entries set; u the inputs, qdd_p prescribed)."""
-        from . import sparse_kernels as sk
+        from . import kernels as sk
         from .dynamics import _massless_message
         from .errors import ModelError
         dyn, kin = self.dyn, self.dyn.kin
@@ -199,7 +201,7 @@ class SparsePath:
             x = kin.predict(q)       # continuation steps (dense; rare)
             have = False
         self.have = False
-        status, it, res, worst, e, qdd = sk.sparse_accelerations(
+        status, it, res, worst, e, qdd = sk.banded_accelerations(
             x, q, qd, u, qdd_p, have, self.AB, self.apiv, self.consts)
         if status == sk.MASSLESS:
             T = dyn.terms(q, qd)
@@ -218,21 +220,22 @@ class SparsePath:
 
     def radau(self, state0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, max_steps,
               frozen, thet, kappa, u, tableau):
-        """:func:`flexarm_model.sparse_kernels.radau5_banded` from state0 (arguments and
-        results of :func:`flexarm_model.kernels.radau5_plant`); the last successful
-        evaluation becomes the predictor's base."""
-        from . import sparse_kernels as sk
+        """:func:`flexarm_model.kernels.radau5_plant` on the banded plant from state0 (its
+        arguments and results); the last successful evaluation becomes the predictor's
+        base."""
+        from . import kernels as sk
         dyn, kin = self.dyn, self.dyn.kin
         n = dyn.n_q
         # seat the banded KIN at q0 (continuation for a far start in Python)
         q0, qd0 = state0[:n].copy(), state0[n:].copy()
         self.accelerations(q0, qd0, np.asarray(u, float), np.zeros(len(dyn.idx_p)))
-        ws = (self.x_last.copy(), self.q_last.copy(), kin.e_last.copy(), self.AB, self.apiv,
-              np.array([self.have]))
-        consts = (kin.max_jump, dyn.idx_p, dyn.profile_table(), self.consts)
-        out = sk.radau5_banded(state0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step,
-                               max_steps, frozen, thet, kappa, np.asarray(u, float), tableau,
-                               ws, consts)
+        ws = plain(BandedWorkspace(self.x_last.copy(), self.q_last.copy(), kin.e_last.copy(),
+                                   self.AB, self.apiv, np.array([self.have])))
+        plant = plain(BandedPlant(float(kin.max_jump), dyn.idx_p, dyn.profile_table(),
+                                  self.consts))
+        out = sk.radau5_plant(state0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step,
+                              max_steps, frozen, thet, kappa, np.asarray(u, float), tableau,
+                              ws, plant)
         x, q, e, _, _, have = ws
         self.have = bool(have[0])
         self.x_last, self.q_last = x, q

@@ -16,7 +16,10 @@ One module per job:
 :mod:`.plant`          the plant's state derivative, KIN warm-started (TR-BDF2 and RADAU5)
 :mod:`.trbdf2`         one TR-BDF2 step of the plant (both stages)
 :mod:`.dense_lu`       dense LU, real and complex (RADAU5's Newton systems)
-:mod:`.radau5`         RADAU5 over a whole run of the plant
+:mod:`.banded_lu`      banded LU, real and complex (the banded path's systems)
+:mod:`.banded_eom`     KIN and eq. 13 through the banded augmented nodal system, its plant
+:mod:`.banded_newton`  RADAU5's Newton matrices on the banded path
+:mod:`.radau5`         RADAU5 over a whole run of the plant (dense or banded)
 =====================  ==================================================================
 
 The deformation functions are those of :mod:`flexarm_model.elements`, written with
@@ -40,8 +43,8 @@ from .codes import (  # noqa: E402,F401
     BEAM_MASS, DRIVE_BASE, EULER_NORM, NODE_INERTIA, PLANAR_BEAM, PLANAR_HINGE, POINT_MASS,
     SPATIAL_BEAM, SPATIAL_HINGE, TRUSS, _opts, kernel)
 from .structs import (  # noqa: E402,F401
-    ElementTable, KinModel, KinWorkspace, LUFactors, MassModel, NewtonControl, Plant,
-    ProfileTable, TRBDF2Coefficients, plain)
+    BandedModel, BandedPlant, BandedWorkspace, ElementTable, KinModel, KinWorkspace,
+    LUFactors, MassModel, NewtonControl, Plant, ProfileTable, TRBDF2Coefficients, plain)
 from .jet_rows import (  # noqa: E402,F401
     W, _r_apply, _r_dir2, _r_dir3, _r_dot, _r_lin, _r_mul, _r_point, _r_second_order, _r_sub,
     _r_unit_chord)
@@ -68,6 +71,13 @@ from .trbdf2 import (  # noqa: E402,F401
     plant_newton, plant_trbdf2)
 from .dense_lu import (  # noqa: E402,F401
     _radau_lu_factor, _radau_lu_solve)
+from .banded_lu import (  # noqa: E402,F401
+    band_factor, band_solve)
+from .banded_eom import (  # noqa: E402,F401
+    MASSLESS, assemble_A, assemble_G, banded_accelerations, banded_plant_rhs, jacobian_blocks,
+    kinematics_banded, mass_blocks, predict_banded)
+from .banded_newton import (  # noqa: E402,F401
+    banded_factor, banded_keep_blocks, banded_newton_storage, banded_solve)
 from .radau5 import (  # noqa: E402,F401
     NEWTON_MAX_ITER, RADAU_MAX_STEPS, RADAU_OK, RADAU_PLANT_FAILED, RADAU_STEP_TOO_SMALL,
     _radau_dense, _radau_f, _radau_factor, _radau_initial_step, _radau_jacobian, _radau_rms,

@@ -129,3 +129,69 @@ class TRBDF2Coefficients(NamedTuple):
     d: float
     c1: float
     c0: float
+
+
+class BandedModel(NamedTuple):
+    """The banded structure of a mechanism (:class:`flexarm_model.sparse.SparseStructure`):
+    what the augmented eq. 13 (:func:`.banded_eom.banded_accelerations`) and its Newton
+    matrices (:mod:`.banded_newton`) need. Positions are in the banded orders: A's rows and
+    columns (arow, acol), the augmented matrix's unknowns (gx, gcon)."""
+
+    dim: int            #: 2 or 3
+    tab: ElementTable   #: the deformation elements
+    sel: np.ndarray     #: KIN's selected deformations (as :class:`KinModel`)
+    c: np.ndarray       #: the calculable coordinates
+    n_o: int            #: rigid deformations
+    ang: np.ndarray     #: angular deformations (wrapped to 2 pi)
+    tol: float          #: KIN's Newton tolerance
+    max_iter: int       #: KIN's Newton iterations
+    mtab: ElementTable  #: the mass elements
+    M_w: np.ndarray     #: (n_w, n_w) mass matrix of the mass coordinates
+    f_w: np.ndarray     #: (n_w,) forces on w
+    f_x: np.ndarray     #: (n_x,) forces on x
+    kidx: np.ndarray    #: (nnz, 2) nonzero entries of K_eps
+    kval: np.ndarray    #: their values
+    cidx: np.ndarray    #: (nnz, 2) nonzero entries of C_eps
+    cval: np.ndarray    #: their values
+    n_m: int            #: actuator coordinates
+    idx_d: np.ndarray   #: free entries of q
+    idx_p: np.ndarray   #: prescribed actuators
+    kla: int            #: A's lower half-bandwidth
+    kua: int            #: A's upper half-bandwidth
+    arow: np.ndarray    #: (n_e,) A's row of each deformation (-1 not selected)
+    acol: np.ndarray    #: (n_x,) A's column of each coordinate (-1 fixed)
+    arow_sel: np.ndarray  #: (n_sel,) A's row of each selected deformation
+    acol_c: np.ndarray  #: (n_c,) A's column of each calculable coordinate
+    def_el: np.ndarray  #: (n_e,) table element of each deformation
+    def_loc: np.ndarray  #: (n_e,) its row in the element
+    gx: np.ndarray      #: (n_x,) augmented position of a free coordinate (-1 fixed)
+    gcon: np.ndarray    #: (n_sel,) augmented position of a constrained row (-1 free)
+    kg: int             #: the augmented matrix's half-bandwidth
+    n_g: int            #: its size
+    eps_sel: np.ndarray  #: sel position of each flexible coordinate
+    DB: np.ndarray      #: (n_el, rows, 14) deformation Jacobian blocks (scratch, last state)
+    MB: np.ndarray      #: (n_mel, rows, 14) mass-coordinate Jacobian blocks (scratch)
+
+
+class BandedWorkspace(NamedTuple):
+    """The banded path's last KIN solution (as :class:`KinWorkspace`, A's banded LU in place
+    of DF and the sparse factors)."""
+
+    x: np.ndarray       #: (n_x,) nodal coordinates
+    q: np.ndarray       #: (n_q,) generalized coordinates
+    e: np.ndarray       #: (n_e,) deformations
+    AB: np.ndarray      #: banded LU of A at that solution (:mod:`.banded_lu` storage)
+    apiv: np.ndarray    #: its pivots
+    have: np.ndarray    #: (1,) bool: AB belongs to that solution
+
+
+class BandedPlant(NamedTuple):
+    """The compiled plant's constant data on the banded path (as :class:`Plant`).
+
+    It has four fields, :class:`Plant` six: the compiled integrators tell the two apart by
+    that count (:mod:`.plant_ops`)."""
+
+    max_jump: float     #: largest step in q from the last KIN solution
+    idx_p: np.ndarray   #: prescribed actuators
+    prof: ProfileTable
+    model: BandedModel

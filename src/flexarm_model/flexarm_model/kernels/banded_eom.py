@@ -1,0 +1,449 @@
+"""Compiled equations of motion at a cost linear in the model: the augmented nodal system.
+
+The dense path (:func:`.eom.rhs_accelerations`) forms DF (n_x x n_q) and
+Mbar = DF^T M DF (eq. 10) and solves eq. 13 by Cholesky: O(n_q^2 n_x) per evaluation. For
+chains and trees of beams the same accelerations follow from a sparse system in the nodal
+coordinates x^c. With the nodal mass matrix M_x = W_x^T M_w W_x, the nodal forces
+f = W_x^T (f_w - M_w ((D^2W) x_dot) x_dot) + f_x, A = D^(o,m,eps)_x^c (the KIN matrix) and
+s = ((D^2 D) x_dot) x_dot (eq. 8), x_dd = DF q_dd + (D^2F q_dot) q_dot is the solution of
+
+    M_x x_dd - A_k^T sigma_k = f + A_d^T Q_d          (n_c rows)
+    A_k x_dd                 = e_dd,k - s_k           (constrained rows k)
+
+and q_dd,d = A_d x_dd + s_d, where the rows k are the rigid deformations (e_dd = 0) and the
+prescribed actuators (e_dd = their accelerations), the rows d the other generalized
+coordinates, Q_d = u - K eps - C eps_dot their generalized forces, and sigma_k the
+multipliers (the stress resultants of the rigid deformations and the actuator reactions).
+Multiplying the first row by DF^T (A_k DF = 0, A_d DF = [I 0]) gives eq. 13 back. The
+matrix is nonsingular exactly when Mbar_dd is positive definite.
+
+Ordered along the chain (reverse Cuthill-McKee, :mod:`flexarm_model.sparse`), A and the
+augmented matrix are banded: each is factored by a banded LU with partial pivoting
+(:func:`.banded_lu.band_factor`, LAPACK's dgbtf2 algorithm) at O(n b^2). The KIN Newton
+iteration uses the same banded LU of A; the predictor of the next configuration is x + A^-1 [0; dq]
+(the dense path's x + DF dq without DF).
+
+The compiled Radau (:func:`.radau5.radau5_plant` given a :class:`.structs.BandedPlant`;
+the Newton matrices in :mod:`.banded_newton`) solves its Newton systems with the same
+structure:
+(mu I - J) on y = [q, q_dot] reduces to (mu^2 Mbar + mu Cbar + Kbar) dq = r, the Schur
+complement of the augmented matrix with M_x -> mu^2 M_x + A_eps^T (mu C + K) A_eps
+(Kbar, Cbar: the elastic stiffness and damping; the geometric and convective terms are left
+out of the iteration matrix, which changes the convergence rate of the simplified Newton
+iteration, not its solution).
+"""
+import numpy as np
+
+from .assembly import evaluate_curvature, evaluate_values
+from .banded_lu import band_factor, band_solve
+from .codes import kernel
+from .drive_profiles import profile_eval
+from .element_formulas import _j_element, _m_element
+from .jet_elements import _e_element, _e_mass
+from .jet_rows import W
+from .kin import KIN_NOT_CONVERGED, KIN_OK, KIN_SINGULAR
+from .plant import PLANT_JUMP
+from .structs import BandedModel, BandedPlant, BandedWorkspace
+
+#: status when the augmented matrix is singular (Mbar_dd not positive definite), as
+#: :func:`.eom.rhs_accelerations`
+MASSLESS = 3
+
+
+# ---------------------------------------------------------------- element blocks
+@kernel
+def jacobian_blocks(x, dim, types, cols, ncols, rows, nrows, par, bases, out_v, out_B):
+    """e = D(x) and, per deformation element k, its Jacobian block out_B[k, :nrows, :ncols]
+    over its own coordinates (:func:`.assembly.evaluate_jacobian` without the
+    dense n_e x n_x matrix)."""
+    S = np.empty((40, W))
+    V = np.empty((6, 3))
+    G = np.empty((6, 3, 4))
+    E = np.empty((3, 3))
+    g = np.empty((6, 14))
+    ev = np.empty(6)
+    xe = np.empty(14)
+    ae = np.zeros(14)
+    for k in range(types.shape[0]):
+        nc = ncols[k]
+        for j in range(nc):
+            xe[j] = x[cols[k, j]]
+        r0 = rows[k]
+        nr = _j_element(V, G, E, g, types[k], xe, dim, par, bases, k, ev)
+        if nr >= 0:
+            for i in range(nr):
+                out_v[r0 + i] = ev[i]
+                for j in range(nc):
+                    out_B[k, i, j] = g[i, j]
+        else:
+            o = _e_element(S, types[k], xe, ae, dim, par[k], bases[k], True)
+            for i in range(nrows[k]):
+                out_v[r0 + i] = S[o + i, 0]
+                for j in range(nc):
+                    out_B[k, i, j] = S[o + i, 3 + j]
+
+
+@kernel
+def mass_blocks(x, a, dim, types, cols, ncols, rows, nrows, par, bases, out_v, out_B, out_s):
+    """Mass coordinates w, their Jacobian blocks W_x (per mass element, over its own
+    coordinates) and ((D^2 W) a) a (:func:`.assembly.evaluate_all` with
+    ``mass=True`` without the dense n_w x n_x matrix)."""
+    S = np.empty((40, W))
+    xe = np.empty(14)
+    ae = np.empty(14)
+    mv = np.empty(24)
+    mg = np.empty((24, 14))
+    ms = np.empty(24)
+    for k in range(types.shape[0]):
+        nc = ncols[k]
+        for j in range(nc):
+            xe[j] = x[cols[k, j]]
+            ae[j] = a[cols[k, j]]
+        r0 = rows[k]
+        if _m_element(types[k], xe, ae, dim, par, bases, k, nrows[k], nc, mv, mg, ms):
+            for i in range(nrows[k]):
+                out_v[r0 + i] = mv[i]
+                out_s[r0 + i] = ms[i]
+                for j in range(nc):
+                    out_B[k, i, j] = mg[i, j]
+            continue
+        o = _e_mass(S, types[k], xe, ae, dim, par[k], bases[k])
+        for i in range(nrows[k]):
+            out_v[r0 + i] = S[o + i, 0]
+            out_s[r0 + i] = S[o + i, 2]
+            for j in range(nc):
+                out_B[k, i, j] = S[o + i, 3 + j]
+
+
+# ---------------------------------------------------------------- assembly
+@kernel
+def assemble_A(DB, tab, arow, acol, kl, AB):
+    """Band of A = D^(sel)_x^c (rows arow[d] of deformation d, -1 if not selected; columns
+    acol[x index], -1 if fixed) from the Jacobian blocks DB."""
+    types, cols, ncols, rows, nrows, par, bases, n_e = tab
+    AB[:, :] = 0.0
+    for k in range(types.shape[0]):
+        for i in range(nrows[k]):
+            r = arow[rows[k] + i]
+            if r < 0:
+                continue
+            for j in range(ncols[k]):
+                cc = acol[cols[k, j]]
+                if cc >= 0:
+                    AB[r, cc - r + kl] = DB[k, i, j]
+
+
+@kernel
+def _a_solve(AB, kl, ku, piv, arow_sel, acol_c, rhs, out):
+    """out[c[j]] += (A^-1 rhs)[j]: rhs in the sel order, out over x (only x^c written)."""
+    n = arow_sel.shape[0]
+    b = np.empty(n)
+    for i in range(n):
+        b[arow_sel[i]] = rhs[i]
+    band_solve(AB, kl, ku, piv, b)
+    return b
+
+
+@kernel
+def assemble_G(GB, kg, scale, MB, mtab, M_w, gx, DB, tab, def_el, def_loc, sel, gcon,
+               stiff, kc, ks, kidx, kval, cidx, cval, eps_sel):
+    """Band (kl = ku = kg) of the augmented matrix [[scale M_x + A_e^T (kc C + ks K) A_e,
+    -A_k^T], [A_k, 0]] (``stiff``: include the elastic terms, for the Newton matrices).
+
+    gx[x index]: position of a free coordinate (-1 fixed); gcon[sel position]: position of
+    a constrained row (-1 free). kidx (nnz, 2), kval: K_eps in coordinates; the same for C.
+    eps_sel: sel position of flexible coordinate a.
+    """
+    mtypes, mcols, mncols, mrows, mnrows, mpar, mbases, n_w = mtab
+    types, cols, ncols, rows, nrows, par, bases, n_e = tab
+    GB[:, :] = 0.0
+    for k in range(mtypes.shape[0]):
+        r0 = mrows[k]
+        nr = mnrows[k]
+        nc = mncols[k]
+        for j1 in range(nc):
+            p1 = gx[mcols[k, j1]]
+            if p1 < 0:
+                continue
+            for j2 in range(nc):
+                p2 = gx[mcols[k, j2]]
+                if p2 < 0:
+                    continue
+                acc = 0.0
+                for i1 in range(nr):
+                    d1 = MB[k, i1, j1]
+                    if d1 == 0.0:
+                        continue
+                    for i2 in range(nr):
+                        acc += d1 * M_w[r0 + i1, r0 + i2] * MB[k, i2, j2]
+                GB[p1, p2 - p1 + kg] += scale * acc
+    n_sel = sel.shape[0]
+    for p in range(n_sel):
+        pc = gcon[p]
+        if pc < 0:
+            continue
+        d = sel[p]
+        k = def_el[d]
+        i = def_loc[d]
+        for j in range(ncols[k]):
+            px = gx[cols[k, j]]
+            if px < 0:
+                continue
+            v = DB[k, i, j]
+            GB[px, pc - px + kg] -= v
+            GB[pc, px - pc + kg] += v
+    if stiff:
+        for t in range(kval.shape[0] + cval.shape[0]):
+            if t < kval.shape[0]:
+                a, b2, v = kidx[t, 0], kidx[t, 1], ks * kval[t]
+            else:
+                t2 = t - kval.shape[0]
+                a, b2, v = cidx[t2, 0], cidx[t2, 1], kc * cval[t2]
+            da = sel[eps_sel[a]]
+            db = sel[eps_sel[b2]]
+            ka, ia = def_el[da], def_loc[da]
+            kb, ib = def_el[db], def_loc[db]
+            for j1 in range(ncols[ka]):
+                p1 = gx[cols[ka, j1]]
+                if p1 < 0:
+                    continue
+                f1 = DB[ka, ia, j1] * v
+                if f1 == 0.0:
+                    continue
+                for j2 in range(ncols[kb]):
+                    p2 = gx[cols[kb, j2]]
+                    if p2 >= 0:
+                        GB[p1, p2 - p1 + kg] += f1 * DB[kb, ib, j2]
+
+
+# ---------------------------------------------------------------- KIN with the banded LU
+@kernel
+def kinematics_banded(x, q, q_dot, dim, tab, sel, c, n_o, ang, tol, max_iter, have_lu, AB, apiv,
+                      kla, kua, arow, acol, arow_sel, acol_c, DB):
+    """:func:`.kin.kinematics_solve` with the banded LU of A (AB, apiv; the
+    factors at the previous solution serve chord iterations when ``have_lu``, and are
+    overwritten with those at the new solution) and without DF: returns
+    status, iterations, residual, worst, e, x_dot (DB holds the Jacobian blocks at x)."""
+    types, cols, ncols, rows, nrows, par, bases, n_e = tab
+    n_x = x.shape[0]
+    n_sel = sel.shape[0]
+    n_c = c.shape[0]
+    e = np.empty(n_e)
+    target = np.zeros(n_sel)
+    target[n_o:] = q
+    r = np.empty(n_sel)
+    xd = np.zeros(n_x)
+    it = 0
+    res = 0.0
+    res_prev = np.inf
+    worst = 0
+    status = KIN_OK
+    two_pi = 2.0 * np.pi
+    chord = have_lu
+    de_ok = False
+    while True:
+        if chord and it == 0:
+            evaluate_values(x, dim, types, cols, ncols, rows, nrows, par, bases, e)
+            de_ok = False
+        else:
+            jacobian_blocks(x, dim, types, cols, ncols, rows, nrows, par, bases, e, DB)
+            de_ok = True
+        res = 0.0
+        for i in range(n_sel):
+            k = sel[i]
+            v = e[k] - target[i]
+            if ang[k]:
+                v -= two_pi * np.round(v / two_pi)
+            r[i] = v
+            if abs(v) > res or not np.isfinite(v):
+                res = abs(v)
+                worst = i
+        if res <= tol:
+            break
+        if it >= max_iter or not np.isfinite(res):
+            status = KIN_NOT_CONVERGED
+            break
+        if chord and res > 0.1 * res_prev:
+            chord = False
+        if not chord:
+            if not de_ok:
+                jacobian_blocks(x, dim, types, cols, ncols, rows, nrows, par, bases, e, DB)
+                de_ok = True
+            assemble_A(DB, tab, arow, acol, kla, AB)
+            if not band_factor(AB, kla, kua, apiv):
+                status = KIN_SINGULAR
+                break
+        b = _a_solve(AB, kla, kua, apiv, arow_sel, acol_c, r, xd)
+        for j in range(n_c):
+            x[c[j]] -= b[acol_c[j]]
+        res_prev = res
+        it += 1
+    if status != KIN_OK:
+        return status, it, res, worst, e, xd
+    if not de_ok:
+        jacobian_blocks(x, dim, types, cols, ncols, rows, nrows, par, bases, e, DB)
+    assemble_A(DB, tab, arow, acol, kla, AB)
+    if not band_factor(AB, kla, kua, apiv):
+        return KIN_SINGULAR, it, res, worst, e, xd
+    for i in range(n_sel):
+        r[i] = 0.0
+    for i in range(q_dot.shape[0]):
+        r[n_o + i] = q_dot[i]
+    b = _a_solve(AB, kla, kua, apiv, arow_sel, acol_c, r, xd)
+    for j in range(n_c):
+        xd[c[j]] = b[acol_c[j]]
+    return status, it, res, worst, e, xd
+
+
+@kernel
+def predict_banded(x_last, q_last, q, AB, apiv, kla, kua, arow_sel, acol_c, c, n_o, have):
+    """Newton predictor x_last + A^-1 [0; q - q_last] (x_last itself without valid factors)."""
+    x = x_last.copy()
+    if not have:
+        return x
+    n_sel = arow_sel.shape[0]
+    r = np.zeros(n_sel)
+    for i in range(q.shape[0]):
+        r[n_o + i] = q[i] - q_last[i]
+    b = _a_solve(AB, kla, kua, apiv, arow_sel, acol_c, r, x)
+    for j in range(c.shape[0]):
+        x[c[j]] += b[acol_c[j]]
+    return x
+
+
+# ---------------------------------------------------------------- eq. 13, the augmented system
+@kernel
+def banded_accelerations(x, q, q_dot, u, qdd_p, have_lu, AB, apiv, bm):
+    """KIN and the accelerations of eq. 13 through the augmented nodal system.
+
+    ``bm`` is the mechanism's banded structure (:class:`.structs.BandedModel`, built by
+    :class:`flexarm_model.sparse.SparseStructure`). Returns status (as
+    :func:`.eom.rhs_accelerations`), iterations, residual, worst, e, q_dd.
+    """
+    (dim, tab, sel, c, n_o, ang, tol, max_iter, mtab, M_w, f_w, f_x, kidx, kval, cidx, cval,
+     n_m, idx_d, idx_p, kla, kua, arow, acol, arow_sel, acol_c, def_el, def_loc, gx, gcon,
+     kg, n_g, eps_sel, DB, MB) = bm
+    n_q = q.shape[0]
+    qdd = np.zeros(n_q)
+    status, it, res, worst, e, xd = kinematics_banded(
+        x, q, q_dot, dim, tab, sel, c, n_o, ang, tol, max_iter, have_lu, AB, apiv, kla, kua,
+        arow, acol, arow_sel, acol_c, DB)
+    if status != KIN_OK:
+        return status, it, res, worst, e, qdd
+    types, cols, ncols, rows, nrows, par, bases, n_e = tab
+    s = np.empty(n_e)
+    evaluate_curvature(x, xd, dim, types, cols, ncols, rows, nrows, par, bases, s)
+    mtypes, mcols, mncols, mrows, mnrows, mpar, mbases, n_w = mtab
+    w = np.empty(n_w)
+    sw = np.empty(n_w)
+    mass_blocks(x, xd, dim, mtypes, mcols, mncols, mrows, mnrows, mpar, mbases, w, MB, sw)
+    GB = np.empty((n_g, 3 * kg + 1))
+    assemble_G(GB, kg, 1.0, MB, mtab, M_w, gx, DB, tab, def_el, def_loc, sel, gcon,
+               False, 0.0, 0.0, kidx, kval, cidx, cval, eps_sel)
+    rhs = np.zeros(n_g)
+    # nodal forces: W_x^T (f_w - M_w s_w) + f_x
+    for k in range(mtypes.shape[0]):
+        r0 = mrows[k]
+        nr = mnrows[k]
+        for i in range(nr):
+            acc = f_w[r0 + i]
+            for i2 in range(nr):
+                acc -= M_w[r0 + i, r0 + i2] * sw[r0 + i2]
+            if acc != 0.0:
+                for j in range(mncols[k]):
+                    p = gx[mcols[k, j]]
+                    if p >= 0:
+                        rhs[p] += MB[k, i, j] * acc
+    for j in range(f_x.shape[0]):
+        p = gx[j]
+        if p >= 0:
+            rhs[p] += f_x[j]
+    # generalized forces Q of the free coordinates: u - K eps - C eps_dot
+    Q = np.zeros(n_q)
+    for i in range(n_m):
+        Q[i] = u[i]
+    for t in range(kval.shape[0]):
+        Q[n_m + kidx[t, 0]] -= kval[t] * q[n_m + kidx[t, 1]]
+    for t in range(cval.shape[0]):
+        Q[n_m + cidx[t, 0]] -= cval[t] * q_dot[n_m + cidx[t, 1]]
+    for a in range(idx_d.shape[0]):
+        iq = idx_d[a]
+        d = sel[n_o + iq]
+        k, i = def_el[d], def_loc[d]
+        v = Q[iq]
+        if v != 0.0:
+            for j in range(ncols[k]):
+                p = gx[cols[k, j]]
+                if p >= 0:
+                    rhs[p] += DB[k, i, j] * v
+    # constrained rows: A_k x_dd = e_dd,k - s_k
+    for p in range(n_o):
+        rhs[gcon[p]] = -s[sel[p]]
+    for a in range(idx_p.shape[0]):
+        p = n_o + idx_p[a]
+        rhs[gcon[p]] = qdd_p[a] - s[sel[p]]
+    piv = np.empty(n_g, dtype=np.int64)
+    if not band_factor(GB, kg, kg, piv):
+        return MASSLESS, it, res, worst, e, qdd
+    band_solve(GB, kg, kg, piv, rhs)
+    for a in range(idx_d.shape[0]):
+        iq = idx_d[a]
+        d = sel[n_o + iq]
+        k, i = def_el[d], def_loc[d]
+        acc = s[d]
+        for j in range(ncols[k]):
+            p = gx[cols[k, j]]
+            if p >= 0:
+                acc += DB[k, i, j] * rhs[p]
+        qdd[iq] = acc
+    for a in range(idx_p.shape[0]):
+        qdd[idx_p[a]] = qdd_p[a]
+    return status, it, res, worst, e, qdd
+
+
+# ---------------------------------------------------------------- the plant on the banded path
+@kernel
+def banded_plant_rhs(t, y, u, ws, plant):
+    """:func:`.plant.plant_rhs` on the banded path: [q_dot, q_dd] at time t with the banded
+    KIN workspace ``ws`` (:class:`.structs.BandedWorkspace`) updated in place; ``plant`` is
+    the constant data (:class:`.structs.BandedPlant`). Returns (status, f) as plant_rhs."""
+    x_last, q_last, e_last, AB, apiv, have = BandedWorkspace(*ws)
+    p = BandedPlant(*plant)
+    max_jump, idx_p, prof = p.max_jump, p.idx_p, p.prof
+    bm = BandedModel(*p.model)
+    n = q_last.shape[0]
+    f = np.empty(2 * n)
+    q = y[:n].copy()
+    qd = y[n:].copy()
+    kinds_m, par_m, kinds_f, par_f, idx_f, knots = prof
+    qdd_p = np.empty(idx_p.shape[0])
+    for k in range(idx_p.shape[0]):
+        i = idx_p[k]
+        q[i], qd[i], qdd_p[k] = profile_eval(kinds_m[k], par_m[k], knots, t)
+    uu = u.copy()
+    for j in range(idx_f.shape[0]):
+        uu[idx_f[j]] += profile_eval(kinds_f[j], par_f[j], knots, t)[0]
+    jump = 0.0
+    for i in range(n):
+        d = abs(q[i] - q_last[i])
+        if not d <= jump:
+            jump = d
+    if not jump <= max_jump:
+        return PLANT_JUMP, f
+    x = predict_banded(x_last, q_last, q, AB, apiv, bm.kla, bm.kua, bm.arow_sel, bm.acol_c,
+                       bm.c, bm.n_o, have[0])
+    status, it, res, worst, e, qdd = banded_accelerations(x, q, qd, uu, qdd_p, have[0], AB,
+                                                          apiv, p.model)
+    have[0] = False
+    if status != KIN_OK:
+        return status, f
+    have[0] = True
+    x_last[:] = x
+    q_last[:] = q
+    e_last[:] = e
+    f[:n] = qd
+    f[n:] = qdd
+    for k in range(idx_p.shape[0]):
+        f[idx_p[k]] = 0.0
+        f[n + idx_p[k]] = 0.0
+    return 0, f
