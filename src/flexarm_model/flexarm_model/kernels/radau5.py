@@ -370,11 +370,16 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
         Held actuator forces (N, N m).
     tableau : tuple
         :data:`TABLEAU`.
-    ws : KinWorkspace
-        KIN workspace (:class:`.structs.KinWorkspace`, updated in place through plant_rhs).
-    plant : Plant
+    ws : KinWorkspace or BandedWorkspace
+        KIN workspace (:class:`.structs.KinWorkspace`, updated in place through plant_rhs;
+        on the banded path :class:`.structs.BandedWorkspace`).
+    plant : Plant or BandedPlant
         The plant's data (:class:`.structs.Plant`) of
-        :class:`flexarm_model.dynamics.CompiledPlant`.
+        :class:`flexarm_model.dynamics.CompiledPlant`, or :class:`.structs.BandedPlant`
+        (:class:`flexarm_model.sparse.SparsePath`): the right-hand side is then
+        :func:`.banded_eom.banded_plant_rhs` and the Newton systems are solved by the banded
+        augmented matrix (:mod:`.banded_newton`; its "Jacobian" is the element blocks at a
+        state, one right-hand side, so ``njev`` counts those).
 
     Returns
     -------
