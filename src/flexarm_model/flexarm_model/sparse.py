@@ -220,9 +220,9 @@ class SparsePath:
 
     def radau(self, state0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, max_steps,
               frozen, thet, kappa, u, tableau):
-        """:func:`flexarm_model.kernels.radau5_plant` on the banded plant from state0 (its
-        arguments and results); the last successful evaluation becomes the predictor's
-        base."""
+        """:func:`flexarm_model.kernels.radau5_banded` from state0 (the arguments and
+        results of :func:`flexarm_model.kernels.radau5_plant`); the last successful
+        evaluation becomes the predictor's base."""
         from . import kernels as sk
         dyn, kin = self.dyn, self.dyn.kin
         n = dyn.n_q
@@ -233,9 +233,9 @@ class SparsePath:
                                    self.AB, self.apiv, np.array([self.have])))
         plant = plain(BandedPlant(float(kin.max_jump), dyn.idx_p, dyn.profile_table(),
                                   self.consts))
-        out = sk.radau5_plant(state0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step,
-                              max_steps, frozen, thet, kappa, np.asarray(u, float), tableau,
-                              ws, plant)
+        out = sk.radau5_banded(state0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step,
+                               max_steps, frozen, thet, kappa, np.asarray(u, float), tableau,
+                               ws, plant)
         x, q, e, _, _, have = ws
         self.have = bool(have[0])
         self.x_last, self.q_last = x, q

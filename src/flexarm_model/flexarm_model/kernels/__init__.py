@@ -19,7 +19,8 @@ One module per job:
 :mod:`.banded_lu`      banded LU, real and complex (the banded path's systems)
 :mod:`.banded_eom`     KIN and eq. 13 through the banded augmented nodal system, its plant
 :mod:`.banded_newton`  RADAU5's Newton matrices on the banded path
-:mod:`.radau5`         RADAU5 over a whole run of the plant (dense or banded)
+:mod:`.radau5`         RADAU5 over a whole run of the plant
+:mod:`.banded_radau5`  the same on the banded path (a known duplicate of :mod:`.radau5`)
 =====================  ==================================================================
 
 The deformation functions are those of :mod:`flexarm_model.elements`, written with
@@ -82,3 +83,5 @@ from .radau5 import (  # noqa: E402,F401
     NEWTON_MAX_ITER, RADAU_MAX_STEPS, RADAU_OK, RADAU_PLANT_FAILED, RADAU_STEP_TOO_SMALL,
     _radau_dense, _radau_f, _radau_factor, _radau_initial_step, _radau_jacobian, _radau_rms,
     _radau_solve, radau5_plant)
+from .banded_radau5 import (  # noqa: E402,F401
+    _banded_f, _banded_initial_step, banded_jacobian, radau5_banded)

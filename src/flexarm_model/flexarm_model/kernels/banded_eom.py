@@ -23,8 +23,8 @@ augmented matrix are banded: each is factored by a banded LU with partial pivoti
 iteration uses the same banded LU of A; the predictor of the next configuration is x + A^-1 [0; dq]
 (the dense path's x + DF dq without DF).
 
-The compiled Radau (:func:`.radau5.radau5_plant` given a :class:`.structs.BandedPlant`;
-the Newton matrices in :mod:`.banded_newton`) solves its Newton systems with the same
+The compiled Radau (:func:`.banded_radau5.radau5_banded`, the Newton matrices in
+:mod:`.banded_newton`) solves its Newton systems with the same
 structure:
 (mu I - J) on y = [q, q_dot] reduces to (mu^2 Mbar + mu Cbar + Kbar) dq = r, the Schur
 complement of the augmented matrix with M_x -> mu^2 M_x + A_eps^T (mu C + K) A_eps

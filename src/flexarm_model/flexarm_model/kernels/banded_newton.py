@@ -1,5 +1,5 @@
-"""The Newton matrices of RADAU5 on the banded path (:func:`.radau5.radau5_plant` given a
-:class:`.structs.BandedPlant`): the dense path's forward-difference Jacobian, condensed
+"""The Newton matrices of RADAU5 on the banded path (:func:`.banded_radau5.radau5_banded`):
+the dense path's forward-difference Jacobian, condensed
 LU and solve (:func:`.radau5._radau_jacobian`, ``_radau_factor``, ``_radau_solve``) in
 the banded augmented form of :mod:`.banded_eom`.
 

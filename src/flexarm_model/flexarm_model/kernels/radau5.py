@@ -1,14 +1,9 @@
 """Compiled Radau IIA (RADAU5) integration of the plant, the whole run in one call."""
 import numpy as np
-from numba.core import types
-from numba.extending import overload
 
-from .banded_eom import banded_plant_rhs
-from .banded_newton import banded_factor, banded_keep_blocks, banded_newton_storage, banded_solve
 from .codes import kernel
 from .dense_lu import _radau_lu_factor, _radau_lu_solve
 from .plant import PLANT_JUMP, plant_rhs
-from .structs import BandedPlant, Plant
 
 
 # ---------------------------------------------------------------- compiled Radau IIA (RADAU5)
@@ -46,14 +41,7 @@ from .structs import BandedPlant, Plant
 #
 # The right-hand side is :func:`flexarm_model.kernels.plant_rhs` (KIN + eq. 13 + the
 # mixed-input solve) with the KIN workspace ``ws`` (:class:`.structs.KinWorkspace`) and the
-# plant's data ``plant`` (:class:`.structs.Plant`) of :class:`flexarm_model.dynamics.CompiledPlant`,
-# or on the banded path (:mod:`.banded_eom`) :func:`.banded_eom.banded_plant_rhs` with a
-# :class:`.structs.BandedWorkspace` and a :class:`.structs.BandedPlant`. The one driver
-# serves both: the plant evaluation, the Newton matrices' storage, Jacobian, factors and
-# solve are chosen at compile time by the plant's type (:func:`_plant_eval`,
-# :func:`_newton_storage`, :func:`_jacobian`, :func:`_factor`, :func:`_solve`), so each
-# structure gets its own compiled copy of the driver and the dense one calls exactly the
-# dense functions it called before.
+# plant's data ``plant`` (:class:`.structs.Plant`) of :class:`flexarm_model.dynamics.CompiledPlant`.
 
 #: status codes of :func:`radau5_plant`
 RADAU_OK, RADAU_STEP_TOO_SMALL, RADAU_PLANT_FAILED, RADAU_MAX_STEPS = 0, 1, 2, 3
@@ -84,7 +72,7 @@ def _radau_f(t, y, t_ok, y_ok, u, ws, plant):
     farther is left failed (the step is too large). On success y_ok becomes y.
     Returns (status, f, evaluations).
     """
-    st, f = _plant_eval(t, y, u, ws, plant)
+    st, f = plant_rhs(t, y, u, ws, plant)
     nfev = 1
     pieces = 2
     n = y.shape[0]
@@ -100,7 +88,7 @@ def _radau_f(t, y, t_ok, y_ok, u, ws, plant):
                 for j in range(n):
                     ys[j] = y_start[j] + (k / pieces) * (y[j] - y_start[j])
                 ts = t_start + (k / pieces) * (t - t_start)
-            st, f = _plant_eval(ts, ys, u, ws, plant)
+            st, f = plant_rhs(ts, ys, u, ws, plant)
             nfev += 1
             if st != 0:
                 break
@@ -223,7 +211,7 @@ def _radau_initial_step(y, f0, t_ok, y_ok, t0, t_end, rtol, atol, max_step, u, w
         h0 = 0.01 * d0 / d1
     h0 = min(h0, span)
     y1 = y + h0 * f0
-    st, f1 = _plant_eval(t0 + h0, y1, u, ws, plant)
+    st, f1 = plant_rhs(t0 + h0, y1, u, ws, plant)
     if st != 0:
         return min(1e-6 * span, max_step), 1
     y_ok[:] = y1
@@ -234,99 +222,6 @@ def _radau_initial_step(y, f0, t_ok, y_ok, t0, t_end, rtol, atol, max_step, u, w
     else:
         h1 = (0.01 / max(d1, d2)) ** (1.0 / 4.0)
     return min(100.0 * h0, h1, span, max_step), 1
-
-
-# ---------------------------------------------------------------- the plant's structure
-# Each of these is a Python stand-in whose compiled implementation numba chooses by the
-# type of ``plant`` (typing time, no run-time branch): the plain twin of a Plant (six
-# fields, dense reduced matrices) or of a BandedPlant (four fields, the banded path).
-assert len(Plant._fields) != len(BandedPlant._fields)
-
-
-def _banded(plant):
-    """True if the numba type ``plant`` is a BandedPlant's plain twin, False for a Plant's;
-    anything else is a typing error."""
-    if isinstance(plant, types.BaseTuple):
-        if len(plant) == len(BandedPlant._fields):
-            return True
-        if len(plant) == len(Plant._fields):
-            return False
-    raise TypeError(f"radau5_plant: plant must be a Plant or BandedPlant tuple, got {plant}")
-
-
-def _plant_eval(t, y, u, ws, plant):
-    """plant_rhs or banded_plant_rhs by the plant's structure (compiled code only)."""
-    raise NotImplementedError
-
-
-@overload(_plant_eval)
-def _ov_plant_eval(t, y, u, ws, plant):
-    if _banded(plant):
-        return lambda t, y, u, ws, plant: banded_plant_rhs(t, y, u, ws, plant)
-    return lambda t, y, u, ws, plant: plant_rhs(t, y, u, ws, plant)
-
-
-def _newton_storage(n, plant):
-    """(J, Sr, Sc, pr, pc): the Jacobian's storage and the real and complex LU storage and
-    pivots of the Newton matrices (compiled code only)."""
-    raise NotImplementedError
-
-
-@overload(_newton_storage)
-def _ov_newton_storage(n, plant):
-    if _banded(plant):
-        return lambda n, plant: banded_newton_storage(plant)
-
-    def dense(n, plant):
-        nq = n // 2
-        return (np.empty((n, n)), np.empty((nq, nq)), np.empty((nq, nq), dtype=np.complex128),
-                np.empty(nq, dtype=np.int64), np.empty(nq, dtype=np.int64))
-    return dense
-
-
-def _jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, plant):
-    """The Newton matrices' data at (t, y) into J: (status, evaluations) (compiled only)."""
-    raise NotImplementedError
-
-
-@overload(_jacobian)
-def _ov_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, plant):
-    if _banded(plant):
-        def banded(t, y, f0, t_ok, y_ok, u, frozen, J, ws, plant):
-            # the element blocks at (t, y): one evaluation there
-            st, f, ne = _radau_f(t, y, t_ok, y_ok, u, ws, plant)
-            if st != 0:
-                return st, ne
-            banded_keep_blocks(J, plant)
-            return 0, ne
-        return banded
-    return (lambda t, y, f0, t_ok, y_ok, u, frozen, J, ws, plant:
-            _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, plant))
-
-
-def _factor(J, mu, free_q, S, piv, plant):
-    """LU of the Newton matrix for mu into (S, piv); False if singular (compiled only)."""
-    raise NotImplementedError
-
-
-@overload(_factor)
-def _ov_factor(J, mu, free_q, S, piv, plant):
-    if _banded(plant):
-        return lambda J, mu, free_q, S, piv, plant: banded_factor(J, mu, S, piv, plant)
-    return lambda J, mu, free_q, S, piv, plant: _radau_factor(J, mu, free_q, S, piv)
-
-
-def _solve(S, piv, J, mu, free_q, plant, r):
-    """Solve (mu I - J) x = r with the factors of :func:`_factor` (compiled only)."""
-    raise NotImplementedError
-
-
-@overload(_solve)
-def _ov_solve(S, piv, J, mu, free_q, plant, r):
-    if _banded(plant):
-        return (lambda S, piv, J, mu, free_q, plant, r:
-                banded_solve(S, piv, J, mu, free_q, plant, r))
-    return lambda S, piv, J, mu, free_q, plant, r: _radau_solve(S, piv, J, mu, free_q, r)
 
 
 # ---------------------------------------------------------------- the integrator
@@ -370,16 +265,11 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
         Held actuator forces (N, N m).
     tableau : tuple
         :data:`TABLEAU`.
-    ws : KinWorkspace or BandedWorkspace
-        KIN workspace (:class:`.structs.KinWorkspace`, updated in place through plant_rhs;
-        on the banded path :class:`.structs.BandedWorkspace`).
-    plant : Plant or BandedPlant
+    ws : KinWorkspace
+        KIN workspace (:class:`.structs.KinWorkspace`, updated in place through plant_rhs).
+    plant : Plant
         The plant's data (:class:`.structs.Plant`) of
-        :class:`flexarm_model.dynamics.CompiledPlant`, or :class:`.structs.BandedPlant`
-        (:class:`flexarm_model.sparse.SparsePath`): the right-hand side is then
-        :func:`.banded_eom.banded_plant_rhs` and the Newton systems are solved by the banded
-        augmented matrix (:mod:`.banded_newton`; its "Jacobian" is the element blocks at a
-        state, one right-hand side, so ``njev`` counts those).
+        :class:`flexarm_model.dynamics.CompiledPlant`.
 
     Returns
     -------
@@ -446,14 +336,18 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
         h, ne = _radau_initial_step(y, f0, t_ok, y_ok, t0, t_end, rtol, atol, max_step, u, ws,
                                     plant)
         nfev += ne
-    J, Sr, Sc, pr, pc = _newton_storage(n, plant)
+    J = np.empty((n, n))
     nq = n // 2
     free_q = np.empty(nq, dtype=np.bool_)
     for i in range(nq):
         free_q[i] = not frozen[i]
+    Sr = np.empty((nq, nq))
+    Sc = np.empty((nq, nq), dtype=np.complex128)
+    pr = np.empty(nq, dtype=np.int64)
+    pc = np.empty(nq, dtype=np.int64)
     mur = 1.0
     muc = complex(1.0, 0.0)
-    st, ne = _jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, plant)
+    st, ne = _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, plant)
     nfev += ne
     njev += 1
     if st != 0:
@@ -501,8 +395,7 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
         if need_lu:
             mur = gamma / h
             muc = complex(alpha / h, beta / h)
-            ok = (_factor(J, mur, free_q, Sr, pr, plant)
-                  and _factor(J, muc, free_q, Sc, pc, plant))
+            ok = _radau_factor(J, mur, free_q, Sr, pr) and _radau_factor(J, muc, free_q, Sc, pc)
             nlu += 1
             need_lu = False
             if not ok:  # singular iteration matrix: smaller step (RADAU5: at most 5 times)
@@ -562,8 +455,8 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
                 g1[j] = a0 - fr * W[0, j]
                 gc[j] = complex(a1 - (ar * W[1, j] - br * W[2, j]),
                                 a2 - (br * W[1, j] + ar * W[2, j]))
-            _solve(Sr, pr, J, mur, free_q, plant, g1)
-            _solve(Sc, pc, J, muc, free_q, plant, gc)
+            _radau_solve(Sr, pr, J, mur, free_q, g1)
+            _radau_solve(Sc, pc, J, muc, free_q, gc)
             acc = 0.0
             for j in range(n):
                 r0 = g1[j] / scale[j]
@@ -608,7 +501,7 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
             last = False
             need_lu = True
             if not caljac and not plant_bad:
-                st, ne = _jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, plant)
+                st, ne = _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, plant)
                 nfev += ne
                 njev += 1
                 caljac = True
@@ -624,19 +517,19 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
             ze[j] = (E[0] * Z[0, j] + E[1] * Z[1, j] + E[2] * Z[2, j]) / h
             err[j] = f0[j] + ze[j]
             scale[j] = atol[j] + rtol * max(abs(y[j]), abs(ynew[j]))
-        _solve(Sr, pr, J, mur, free_q, plant, err)
+        _radau_solve(Sr, pr, J, mur, free_q, err)
         err_norm = _radau_rms(err, scale)
         if err_norm >= 1.0 and (first or reject):
             for j in range(n):
                 ys[j] = y[j] + err[j]
-            st, fe = _plant_eval(t, ys, u, ws, plant)  # no continuation: err may be large
+            st, fe = plant_rhs(t, ys, u, ws, plant)  # no continuation: err may be large
             nfev += 1
             if st == 0:
                 y_ok[:] = ys
                 t_ok[0] = t
                 for j in range(n):
                     err[j] = fe[j] + ze[j]
-                _solve(Sr, pr, J, mur, free_q, plant, err)
+                _radau_solve(Sr, pr, J, mur, free_q, err)
                 err_norm = _radau_rms(err, scale)
         if not np.isfinite(err_norm):
             err_norm = 1e10
@@ -703,7 +596,7 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
             if last:
                 break
             if theta > thet:
-                st, ne = _jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, plant)
+                st, ne = _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, plant)
                 nfev += ne
                 njev += 1
                 caljac = True

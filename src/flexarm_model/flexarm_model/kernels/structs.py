@@ -186,10 +186,7 @@ class BandedWorkspace(NamedTuple):
 
 
 class BandedPlant(NamedTuple):
-    """The compiled plant's constant data on the banded path (as :class:`Plant`).
-
-    It has four fields, :class:`Plant` six: the compiled integrators tell the two apart by
-    that count (:mod:`.plant_ops`)."""
+    """The compiled plant's constant data on the banded path (as :class:`Plant`)."""
 
     max_jump: float     #: largest step in q from the last KIN solution
     idx_p: np.ndarray   #: prescribed actuators
