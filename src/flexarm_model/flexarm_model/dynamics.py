@@ -13,7 +13,7 @@ Mbar = DW^T M_w DW (eq. 10), B = [I; 0] (eq. 12). The state layout is
 import numpy as np
 
 from . import kernels
-from .errors import ModelError, fmt_array
+from .errors import ModelError, massless_message
 from .kinematics import Kinematics
 from .integrators import STEPPERS
 
@@ -240,7 +240,7 @@ class Dynamics:
         if status == 3:
             T = self.terms(q, qd)
             d = self.idx_d
-            raise ModelError(_massless_message(T.Mbar[self._ix_dd], q,
+            raise ModelError(massless_message(T.Mbar[self._ix_dd], q,
                                                [m.q_names[i] for i in d]))
         if status != kernels.KIN_OK:
             kin.raise_failure(status, it, res, worst, q, x)
@@ -440,16 +440,5 @@ class CompiledPlant:
 def _spd_solve(M, f, q, names=None):
     ok, y = kernels.spd_solve(np.ascontiguousarray(M), np.asarray(f, float))
     if not ok:
-        raise ModelError(_massless_message(M, q, names))
+        raise ModelError(massless_message(M, q, names))
     return y
-
-
-def _massless_message(M, q, names=None):
-    """Name the generalized coordinate that carries (almost) no mass."""
-    lam, V = np.linalg.eigh(0.5 * (M + M.T))
-    k = int(np.argmax(np.abs(V[:, 0])))
-    which = names[k] if names is not None else f"q[{k}]"
-    return (f"reduced mass matrix is not positive definite at q = "
-            f"{fmt_array(q)}: {which!r} carries no mass "
-            f"(smallest eigenvalue {lam[0]:.3g}); give the element rotary inertia, a point mass "
-            f"or a drive inertia")

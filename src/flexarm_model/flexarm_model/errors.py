@@ -40,3 +40,15 @@ def require_finite(what, **arrays):
                                    f"({int(np.count_nonzero(~np.isfinite(a)))} of {a.size} "
                                    f"entries); the model's numbers are beyond what the "
                                    f"solvers resolve")
+
+
+def massless_message(M, q, names=None):
+    """One line naming the generalized coordinate that carries (almost) no mass in ``M``."""
+    import numpy as np
+    lam, V = np.linalg.eigh(0.5 * (M + M.T))
+    k = int(np.argmax(np.abs(V[:, 0])))
+    which = names[k] if names is not None else f"q[{k}]"
+    return (f"reduced mass matrix is not positive definite at q = "
+            f"{fmt_array(q)}: {which!r} carries no mass "
+            f"(smallest eigenvalue {lam[0]:.3g}); give the element rotary inertia, a point mass "
+            f"or a drive inertia")

@@ -186,8 +186,7 @@ class SparsePath:
     def accelerations(self, q, qd, u, qdd_p):
         """q_dd (q, qd with their prescribed entries set; u the inputs, qdd_p prescribed)."""
         from . import kernels as sk
-        from .dynamics import _massless_message
-        from .errors import ModelError
+        from .errors import ModelError, massless_message
         dyn, kin = self.dyn, self.dyn.kin
         self._base()
         dq = q - self.q_last
@@ -206,7 +205,7 @@ class SparsePath:
         if status == sk.MASSLESS:
             T = dyn.terms(q, qd)
             d = dyn.idx_d
-            raise ModelError(_massless_message(T.Mbar[dyn._ix_dd], q,
+            raise ModelError(massless_message(T.Mbar[dyn._ix_dd], q,
                                                [dyn.mech.q_names[i] for i in d]))
         if status != 0:
             kin.raise_failure(status, it, res, worst, q, x)
