@@ -33,27 +33,12 @@ OUT = ROOT / "bench" / "out"
 REF = {0.5: -8.897648e-4, 1.0: 2.588827e-3}
 
 
-def cantilever(n, gravity=True, tip_force=None):
-    from flexarm_model.modelfile import load_string
-    g = "[0.0, -9.81]" if gravity else "[0.0, 0.0]"
-    loads = "" if tip_force is None else f"loads:\n  - {{node: P, force: [0.0, {tip_force}]}}\n"
-    return load_string(f"""\
-name: cantilever_{n}
-dim: 2
-gravity: {g}
-nodes:
-  O:  {{position: [0.0, 0.0], fixed: true}}
-  fO: {{type: frame, fixed: true}}
-  P:  {{position: [1.0, 0.0]}}
-  fP: {{type: frame}}
-elements:
-  - name: beam
-    type: planar_beam
-    nodes: [O, fO, P, fP]
-    elements: {n}
-    section: {{EA: 1.0e7, EI: 100.0, rhoA: 1.0}}
-    deformations: {{elongation: flexible, bending_p: flexible, bending_q: flexible}}
-{loads}""", source=f"cantilever_{n}.yaml")
+def cantilever(n, gravity=True):
+    """The built-in cantilever_release (L = 1 m, EI = 100 N m^2, EA = 1e7 N, rhoA = 1 kg/m;
+    its tip force Fy = -1 N acts in STATIC only) meshed into n elements, under gravity or not."""
+    from flexarm_model.models import load_model
+    return load_model("cantilever_release", overrides={
+        "elements.beam.elements": n, "gravity": [0.0, -9.81] if gravity else [0.0, 0.0]})
 
 
 def rhs_cost_us(n, structure, repeats=7):
@@ -74,21 +59,10 @@ def rhs_cost_us(n, structure, repeats=7):
     return float(np.median(ts)), (dyn.banded is not None)
 
 
-def static_deflection(n, force=-1.0):
-    """q of the static equilibrium under the tip force: DF(q)^T f_x = [0; K eps]
-    (eq. 13 at rest without gravity), by the fixed point K eps_(k+1) = DF(q_k)^T f_x."""
-    from flexarm_model.kinematics import Kinematics
-    M = cantilever(n, gravity=False, tip_force=force)
-    kin = Kinematics(M)
-    q = np.zeros(M.n_q)
-    for _ in range(50):
-        g = kin.solve(q.copy(), second=False).DF.T @ M.f_x
-        eps = np.linalg.solve(M.K_eps, g[M.n_m:])
-        step = np.max(np.abs(eps - q[M.n_m:]))
-        q[M.n_m:] = eps
-        if step <= 1e-15 * max(np.max(np.abs(eps)), 1e-300):
-            return q
-    raise RuntimeError(f"static deflection of N = {n} did not converge")
+def static_deflection(n):
+    """q of the static equilibrium under the released tip force (STATIC, no gravity)."""
+    from flexarm_model.statics import static_equilibrium
+    return static_equilibrium(cantilever(n, gravity=False)).q
 
 
 def released(n, structure, rtol, atol, repeats=3):
@@ -97,7 +71,7 @@ def released(n, structure, rtol, atol, repeats=3):
     from flexarm_model.simulation import simulate
     M = cantilever(n, gravity=False)
     y0 = np.concatenate((static_deflection(n), np.zeros(M.n_q)))
-    tip = M.nodes["P"].index[1]
+    tip = M.nodes["tip"].index[1]
     el = np.array(["elongation" in s for s in M.q_names])
     atol = np.r_[np.where(el, 1e-3, atol / n), np.where(el, 1.0, 100 * atol / n)]
     cpu = []

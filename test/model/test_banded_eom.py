@@ -7,33 +7,16 @@ import pytest
 
 from flexarm_model import Dynamics
 from flexarm_model.dynamics import Hold
-from flexarm_model.modelfile import load_string
 from flexarm_model.models import builtin_names, load_model
 
 EPS = np.finfo(float).eps
 
 
 def cantilever(n, gravity=True):
-    """The clamped planar cantilever of issue 13: L = 1 m, EI = 100 N m^2, EA = 1e7 N,
-    rhoA = 1 kg/m, meshed into n beam elements."""
-    g = "[0.0, -9.81]" if gravity else "[0.0, 0.0]"
-    return load_string(f"""\
-name: cantilever_{n}
-dim: 2
-gravity: {g}
-nodes:
-  O:  {{position: [0.0, 0.0], fixed: true}}
-  fO: {{type: frame, fixed: true}}
-  P:  {{position: [1.0, 0.0]}}
-  fP: {{type: frame}}
-elements:
-  - name: beam
-    type: planar_beam
-    nodes: [O, fO, P, fP]
-    elements: {n}
-    section: {{EA: 1.0e7, EI: 100.0, rhoA: 1.0}}
-    deformations: {{elongation: flexible, bending_p: flexible, bending_q: flexible}}
-""", source=f"cantilever_{n}.yaml")
+    """The clamped planar cantilever of issue 13 (the built-in cantilever_release: L = 1 m,
+    EI = 100 N m^2, EA = 1e7 N, rhoA = 1 kg/m), meshed into n beam elements."""
+    return load_model("cantilever_release", overrides={
+        "elements.beam.elements": n, "gravity": [0.0, -9.81] if gravity else [0.0, 0.0]})
 
 
 def states(M, k, seed=0):
@@ -138,7 +121,7 @@ def test_automatic_choice_is_banded_for_a_long_chain_and_dense_for_the_paper_arm
 
 
 # ---------------------------------------------------------------- the compiled Radau on the banded path
-def tip_path(M, res, dyn, node="P", axis=1):
+def tip_path(M, res, dyn, node="tip", axis=1):
     i = M.nodes[node].index[axis]
     return np.array([dyn.kin.solve(q.copy(), positions_only=True).x[i] for q in res.q])
 
