@@ -18,11 +18,8 @@ def warm_kernels():
 
 @pytest.fixture(scope="module")
 def client(warm_kernels):
-    from dask.distributed import Client, LocalCluster
-    import logging
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
-    c = Client(cluster)
+    from flexarm_bringup.sweep.execute import open_client
+    c, cluster = open_client(workers=2, dashboard=None)     # the cluster flexarm sweep makes
     yield c
     c.close()
     cluster.close()

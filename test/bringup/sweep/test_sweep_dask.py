@@ -182,3 +182,39 @@ def test_a_failing_row_records_its_error_and_the_sweep_goes_on(client, tmp_path)
     assert [r["status"] for r in rows] == ["ok", "error"] and res["failed"] == 1
     assert rows[1]["error"] and "\n" not in rows[1]["error"]
     assert json.loads(rows[1]["task.B"]) == [5.0, 5.0]
+
+
+def test_workers_run_with_the_sweep_settings_and_all_are_warmed(client):
+    """The local cluster's workers carry WORKER_CONFIG (Dask's profiler and monitors
+    slowed down), also when their nanny restarts them, and warm_workers loads the
+    kernels on every worker before a row."""
+    import dask
+    from flexarm_bringup.sweep.execute import WORKER_CONFIG, warm_workers
+    from flexarm_bringup.sweep.job import kernel_stats
+
+    def settings():
+        return {k: dask.config.get(k) for k in WORKER_CONFIG}
+    for addr, got in client.run(settings).items():
+        assert got == WORKER_CONFIG, addr
+    client.restart()                          # fresh worker processes: nothing loaded
+    for addr, got in client.run(settings).items():
+        assert got == WORKER_CONFIG, ("restarted", addr)   # the nanny kept the settings
+    assert all(s["kernel_cache_hits"] == 0 for s in client.run(kernel_stats).values())
+    spec = load_spec(grid_spec())
+    out = warm_workers(client, spec, spec.rows[0])
+    workers = set(client.scheduler_info()["workers"])
+    assert set(out) == workers and len(workers) == 2
+    for addr, s in client.run(kernel_stats).items():
+        assert s["kernel_cache_hits"] > 0 and s["kernel_compiles"] == 0, (addr, s)
+
+
+def test_the_docs_give_remote_workers_the_same_settings():
+    """docs/sweep.md's exports for ``dask worker`` are WORKER_CONFIG, as Dask reads them."""
+    import dask
+    from flexarm_bringup.sweep.execute import WORKER_CONFIG
+    doc = (Path(__file__).resolve().parents[3] / "docs" / "sweep.md").read_text()
+    env = dict(line.split(None, 1)[1].split("=", 1) for line in doc.splitlines()
+               if line.startswith("export DASK_"))
+    cfg = dask.config.collect_env(env)
+    got = {k: dask.config.get(k, config=cfg) for k in WORKER_CONFIG}
+    assert got == WORKER_CONFIG

@@ -69,13 +69,34 @@ def open_client(scheduler=None, workers=None, dashboard=":8787", timeout_s=10.0)
                                 or workers < 1):
         raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
     n = int(workers or os.cpu_count() or 1)
+    import copy
     import dask
-    # Dask's statistical profiler samples the running task's stack every 10 ms in each
-    # worker; a row is pure Python and numba on one core, so that is CPU taken from it.
-    with dask.config.set({"distributed.worker.profile.enabled": False}):
+    with dask.config.set(WORKER_CONFIG):
+        # the whole configuration given to each nanny: a worker it restarts (after a
+        # crash, or Client.restart) would otherwise start with Dask's defaults
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=dashboard, silence_logs=logging.ERROR)
+                               dashboard_address=dashboard, silence_logs=logging.ERROR,
+                               config=copy.deepcopy(dask.config.config))
     return Client(cluster), cluster
+
+
+#: Dask settings of the embedded LocalCluster's workers (their nannies pass them on).
+#: A row is pure Python and numba on the worker's one task thread, so every wake-up of
+#: the worker's event-loop thread takes the GIL and CPU from it. By default the worker
+#: samples the task's stack every 10 ms (statistical profiler), ticks its event loop
+#: every 20 ms, polls its memory every 100 ms and its system figures every 500 ms;
+#: measured on the paper task's rows, the event-loop thread then took 4 % of a row's
+#: CPU, and 1 % with these values (bench/bench_sweep.py). They only coarsen the
+#: dashboard's figures and the blocked-event-loop warnings; the memory limits still act
+#: within a second. A cluster started with ``dask worker`` uses its own configuration
+#: (docs/sweep.md shows the same settings for it).
+WORKER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.admin.system-monitor.gil.enabled": False,
+    "distributed.worker.memory.monitor-interval": "1s",
+}
 
 
 class _Bar:
@@ -110,14 +131,31 @@ def _running(client, keys, nthreads):
                for w, ks in proc.items())
 
 
-def warm_hosts(client, spec, row):
-    """Warm the kernels on one worker per host (:func:`~flexarm_bringup.sweep.job.warm_up`)."""
+def warm_workers(client, spec, row):
+    """Load the kernels and the model on every worker (:func:`~flexarm_bringup.sweep.job.warm_up`).
+
+    First on one worker per host, which compiles the kernels into the host's shared
+    cache if they are not there yet; then on the other workers together, which load
+    them from that cache. So no two workers of a host compile side by side, and no row
+    carries a worker's start-up in its time.
+
+    Returns
+    -------
+    dict
+        ``{worker address: warm_up's record}``.
+    """
     from .job import warm_up
     by_host = {}
-    for addr, w in client.scheduler_info()["workers"].items():
+    workers = list(client.scheduler_info()["workers"].items())
+    for addr, w in workers:
         by_host.setdefault(w.get("host"), addr)
-    return client.run(warm_up, spec.job, spec.model_data, spec.settings(row), str(spec.source),
-                      workers=list(by_host.values()))
+    args = (warm_up, spec.job, spec.model_data, spec.settings(row), str(spec.source))
+    first = list(by_host.values())
+    out = client.run(*args, workers=first)
+    rest = [addr for addr, _ in workers if addr not in out]
+    if rest:
+        out.update(client.run(*args, workers=rest))
+    return out
 
 
 def _lost_and_rerun(client, keys):
@@ -190,7 +228,7 @@ def run_sweep(spec, out_dir, workers=None, scheduler=None, resume=False, progres
                 f"worker(s) at {client.scheduler.address}; dashboard: "
                 f"{client.dashboard_link or 'none'}")
         if todo:
-            warm_hosts(client, spec, todo[0])
+            warm_workers(client, spec, todo[0])
         nthreads = {a: w.get("nthreads", 1)
                     for a, w in client.scheduler_info()["workers"].items()}
         tag = digest(spec.identity())

@@ -72,6 +72,7 @@ class Store:
         self.rows_dir = self.dir / "rows"
         self.results = self.dir / "results.parquet"
         self.meta = self.dir / "sweep.json"
+        self._written = {}     # part path -> its table, for the parts this process wrote
 
     def part(self, index):
         return self.rows_dir / f"row-{int(index):05d}.parquet"
@@ -127,8 +128,10 @@ class Store:
         flat = flat_record(rec, swept)
         p = self.part(flat["row_index"])
         tmp = p.with_name(p.name + ".tmp")
-        pq.write_table(pa.Table.from_pylist([flat]), tmp)
+        table = pa.Table.from_pylist([flat])
+        pq.write_table(table, tmp)
         os.replace(tmp, p)
+        self._written[p] = table
         return flat
 
     def merge(self):
@@ -138,7 +141,8 @@ class Store:
         parts = sorted(self.rows_dir.glob("row-*.parquet"))
         if not parts:
             return None
-        tables = [pq.read_table(p) for p in parts]
+        # the parts written here are not read back (a read costs more than the write)
+        tables = [self._written[p] if p in self._written else pq.read_table(p) for p in parts]
         table = pa.concat_tables(tables, promote_options="permissive")
         table = table.sort_by("row_index")
         tmp = self.results.with_name(self.results.name + ".tmp")
