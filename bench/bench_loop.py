@@ -9,7 +9,9 @@ real-time factor over CPU time (target at least 15).
 
 A second pass splits the step: the CPU time inside the compiled calls (the TR-BDF2 step,
 :func:`flexarm_model.kernels.plant_trbdf2`; the tip's KIN solve of the measurement,
-:func:`~flexarm_model.kernels.kinematics_solve`; :func:`~flexarm_model.kernels.plant_rhs`),
+:func:`~flexarm_model.kernels.kinematics_positions`; other KIN solves,
+:func:`~flexarm_model.kernels.kinematics_solve`; :func:`~flexarm_model.kernels.plant_rhs`
+(the Jacobians); :func:`~flexarm_model.kernels.unwrap_angles`),
 each wrapped in a process_time pair, the rest is Python (the wrappers add about 1 us per
 call to it).
 
@@ -25,7 +27,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "bench" / "out"
-KERNELS = ("plant_trbdf2", "kinematics_solve", "plant_rhs")
+KERNELS = ("plant_trbdf2", "kinematics_positions", "kinematics_solve", "plant_rhs",
+           "unwrap_angles")
 
 
 def main():

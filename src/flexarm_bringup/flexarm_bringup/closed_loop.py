@@ -91,6 +91,9 @@ def run_closed_loop(sim, controller, table, end_ns, feedforward=True, on_step=No
     # LQR/LQG cores (flexarm_control.designs) take the whole measurement, the PD only e, e_dot
     full_state = hasattr(controller, "delta_u_meas")
     servo = hasattr(controller, "command")
+    # a PDCore on this plan takes the plan's sample of t_k, which the feed-forward uses too
+    pd_setpoint = isinstance(controller, PDCore) and controller.table is table
+    sp = None
     while True:
         meas = sim.measure()
         for key in ("t_ns", "q", "q_dot", "effort", "p_WT"):
@@ -104,6 +107,9 @@ def run_closed_loop(sim, controller, table, end_ns, feedforward=True, on_step=No
             du = cmd.delta_u(meas.q[:n_m], meas.q_dot[:n_m])
         elif full_state:
             du = controller.delta_u_meas(meas.t_ns, meas.q, meas.q_dot, meas.p_WT)
+        elif pd_setpoint:
+            sp = table.sample(meas.t_ns)
+            du = controller.delta_u(meas.t_ns, meas.q[:n_m], meas.q_dot[:n_m], setpoint=sp)
         else:
             du = controller.delta_u(meas.t_ns, meas.q[:n_m], meas.q_dot[:n_m])
         hist._add("du", du)
@@ -120,7 +126,7 @@ def run_closed_loop(sim, controller, table, end_ns, feedforward=True, on_step=No
             continue
         u = du
         if feedforward:
-            u = table.sample(meas.t_ns).u0 + du
+            u = (sp if sp is not None else table.sample(meas.t_ns)).u0 + du
         hist._add("u", sim.advance(u))
     return hist.freeze()
 

@@ -69,14 +69,16 @@ class PDCore:
         self.schedule = schedule
         self.n_m = table.n_m
 
-    def errors(self, t_ns, e, e_dot):
-        """Tracking errors (de, de_dot) at ``t_ns`` (ns) of measured e, e_dot (n_m,)."""
-        sp = self.table.sample(t_ns)
+    def errors(self, t_ns, e, e_dot, setpoint=None):
+        """Tracking errors (de, de_dot) at ``t_ns`` (ns) of measured e, e_dot (n_m,);
+        ``setpoint``: ``table.sample(t_ns)`` when the caller has it already."""
+        sp = self.table.sample(t_ns) if setpoint is None else setpoint
         return np.asarray(e, float) - sp.e, np.asarray(e_dot, float) - sp.e_dot
 
-    def delta_u(self, t_ns, e, e_dot):
-        """The feedback correction du (n_m,) for measurements at ``t_ns``."""
-        de, de_dot = self.errors(t_ns, e, e_dot)
+    def delta_u(self, t_ns, e, e_dot, setpoint=None):
+        """The feedback correction du (n_m,) for measurements at ``t_ns`` (``setpoint`` as in
+        :meth:`errors`)."""
+        de, de_dot = self.errors(t_ns, e, e_dot, setpoint)
         Kp, Kv = self.schedule.gains(to_s(t_ns))
         return -(np.asarray(Kp) @ de) - (np.asarray(Kv) @ de_dot)
 

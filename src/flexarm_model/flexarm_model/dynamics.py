@@ -310,7 +310,7 @@ class Dynamics:
         if callable(u):
             fun = lambda tt, yy: self.rhs(tt, yy, u(tt, yy))  # noqa: E731
             for k in range(substeps):
-                y = stepper.step(fun, t + k * h, y, h)
+                y = stepper.step(fun, t + k * h, y, h, u=u)
             self.fix_prescribed(t + dt, y)
             return y
         uu = None if u is None else np.asarray(u, float)
@@ -321,11 +321,11 @@ class Dynamics:
         if plant is not None:
             plant.set_input(uu)
             for k in range(substeps):
-                y = stepper.step(fun, t + k * h, y, h, plant=plant)
+                y = stepper.step(fun, t + k * h, y, h, plant=plant, u=uu)
                 self.fix_prescribed(t + (k + 1) * h, y)
         else:
             for k in range(substeps):
-                y = stepper.step(fun, t + k * h, y, h)
+                y = stepper.step(fun, t + k * h, y, h, u=uu)
         self.fix_prescribed(t + dt, y)
         return y
 
@@ -371,7 +371,19 @@ class Dynamics:
             if method not in STEPPERS:
                 raise ValueError(f"unknown step method {method!r}; valid: {', '.join(STEPPERS)}")
             st = self._steppers[method] = STEPPERS[method]()
+            if self.idx_p.size and hasattr(st, "free_rows"):
+                free = np.ones(2 * self.n_q, dtype=bool)
+                free[self.idx_p] = free[self.n_q + self.idx_p] = False
+                st.free_rows = np.flatnonzero(free)
+                st.fix_f = self._prescribed_rates
         return st
+
+    def _prescribed_rates(self, t, f):
+        """Write the prescribed rates and accelerations at t into a state derivative f."""
+        n = self.n_q
+        for i in self.idx_p:
+            _, ed, edd = self.prescribed[i](t)
+            f[i], f[n + i] = ed, edd
 
     def fix_prescribed(self, t, y):
         n = self.n_q
@@ -396,6 +408,10 @@ class CompiledPlant:
         m, kin = dyn.mech, dyn.kin
         self.dyn, self.kin = dyn, kin
         self.u = np.zeros(m.n_m)
+        #: written by :meth:`trbdf2`: the derivative at the end of the step (first same as
+        #: last) and the input map d q_dd / d u of its last evaluation
+        self.f1 = np.zeros(2 * m.n_q)
+        self.mb = np.zeros((m.n_q, m.n_m))
         #: the plant's constant data (:class:`~flexarm_model.kernels.Plant`)
         self.plant = kernels.Plant(kin.max_jump, dyn.idx_d, dyn.idx_p, kin.kin_model(),
                                    dyn.mass_model(), dyn.profile_table())
@@ -423,7 +439,8 @@ class CompiledPlant:
         """Both TR-BDF2 stages from time t (:func:`flexarm_model.kernels.plant_trbdf2`) in one call.
 
         ``consts = (gamma, d, c1, c0)``; ``f0`` None lets the kernel evaluate it; ``f_prev``
-        None: no quadratic predictor term. Returns (status, y1, f0, n_rhs, its1, its2).
+        None: no quadratic predictor term. Returns (status, y1, f0, n_rhs, its1, its2); on
+        success :attr:`f1` and :attr:`mb` hold the end derivative and the input map.
         """
         ws = self.workspace()
         have_f0 = f0 is not None
@@ -432,7 +449,7 @@ class CompiledPlant:
             float(t), y, f0 if have_f0 else y, have_f0, h, tuple(map(float, consts)), Minv,
             eta_io, f_prev if use_prev else y, use_prev,
             (float(atol), float(rtol), int(max_iter)),   # kernels.NewtonControl
-            self.u, ws, self.constants)
+            self.u, ws, self.constants, self.f1, self.mb)
         self.commit(ws)
         return out
 

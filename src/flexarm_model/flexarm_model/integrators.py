@@ -8,8 +8,13 @@ one-element links have stiff high modes, and stiffness-proportional damping
 turns them into large negative real eigenvalues that an explicit method must
 resolve with tiny steps. The Jacobian J of the state equation is formed by
 forward differences and frozen; it is refreshed only when Newton converges
-slowly, so a step costs a handful of right-hand-side evaluations. The rules
-depend only on the computed numbers, so the same inputs give the same bits.
+slowly, so a step costs a handful of right-hand-side evaluations: none for f0 at
+the start of a step that continues the last one (first same as last: the
+derivative at y1 from the BDF2 stage's own equation, (y1 - b2) / (d h), carried
+over to a new held input by d q_dd / d u on the compiled plant), and the BDF2
+stage starts from one linearly implicit step about the converged first stage,
+yg + (I - d h J)^-1 (b2 - b1). The rules depend only on the computed numbers, so
+the same inputs give the same bits.
 
 :class:`RK4` is the classical explicit method with substeps sized from the
 spectral radius of the linearized system (for non-stiff models and checks).
@@ -73,20 +78,40 @@ class TRBDF2:
         self._h = None
         self.n_jacobians = 0
         self.n_rhs = 0
+        #: State rows the right-hand side depends on (None: all); the owner sets it
+        #: (:class:`flexarm_model.dynamics.Dynamics`: the rows that are not prescribed).
+        self.free_rows = None
+        #: fix_f(t, f): the prescribed rows of the Python right-hand side at t, written into f
+        #: (None: no prescribed rows).
+        self.fix_f = None
+        # first same as last: (t_end, y_end, f_end, u_end, input map) of the last step
+        self._fsal = None
 
-    def step(self, fun, t, y, h, plant=None):
+    def step(self, fun, t, y, h, plant=None, u=None):
         """One step of size h from (t, y); fun(t, y) is the state derivative (u held).
 
         ``plant`` (optional, :class:`flexarm_model.dynamics.CompiledPlant`) runs the
         Newton stages in compiled code with the same iteration; where it cannot (a large
         jump in q, a KIN failure) the step is redone here, which reports the error.
+
+        ``u`` is the input inside ``fun``: an array held over the step, a callable
+        ``u(t, y)``, or None (none). The derivative at the end of a step (from the BDF2
+        stage's own equation) serves as the next step's f0 when that step starts at the
+        same time and state with the same input value (first same as last; with the
+        compiled plant also for a new held input, carried over by d q_dd / d u), so a step
+        usually costs the Newton iterations only.
         """
         if plant is not None:
             try:
                 return self._step_plant(fun, t, y, h, plant)
             except _Fallback:
-                pass
-        f0 = self._f(fun, t, y)
+                self._fsal = None
+        u_now = _input_value(u, t, y)
+        f0 = self._fsal_f0(t, y, h, u_now, None)
+        self._fsal = None
+        exact = f0 is None or self.J is None or self._stale
+        if exact:
+            f0 = self._f(fun, t, y)
         if self.J is None or self._stale:
             self._refresh(fun, t, y, f0, h)
             self._stale = False
@@ -95,28 +120,76 @@ class TRBDF2:
         for attempt in range(2):
             try:
                 # stage predictors: quadratic Taylor with y_dd ~ df/dt from the last step,
-                # then quadratic through f(t) and f(t + gamma h)
+                # then one linearly implicit step about the converged first stage
                 yg0 = y + GAMMA * h * f0
                 if self._f_prev is not None and self._h_prev == h:
                     yg0 += (0.5 * GAMMA * GAMMA * h) * (f0 - self._f_prev)
-                yg = self._newton(fun, t + GAMMA * h, yg0, y + D * h * f0, h)
-                fg = self._f_last
+                b1 = y + D * h * f0
+                yg = self._newton(fun, t + GAMMA * h, yg0, b1, h)
                 rhs2 = C1 * yg - C0 * y
-                y1 = y + h * (f0 + (fg - f0) / (2 * GAMMA))
+                y1 = yg + self._Minv @ (rhs2 - b1)
                 y1 = self._newton(fun, t + h, y1, rhs2, h)
                 self._f_prev, self._h_prev = f0, h
+                self._remember(t + h, y1, rhs2, h, _input_value(u, t + h, y1), None)
                 return y1
             except _SlowNewton:
                 if attempt:
                     break
+                if not exact:
+                    f0 = self._f(fun, t, y)   # the Jacobian's base point must be f(t, y)
+                    exact = True
                 self._refresh(fun, t, y, f0, h)
         raise _not_converged(t, h)
 
+    def _fsal_f0(self, t, y, h, u_now, mb_ok):
+        """The remembered end derivative as f0 of a step from (t, y), or None where it does
+        not apply (another time, state or step size; another input value, unless
+        ``mb_ok`` (the compiled plant) carries it over with the input map)."""
+        fs = self._fsal
+        if fs is None:
+            return None
+        t_end, y_end, f_end, u_end, mb = fs
+        if not abs(t - t_end) <= 1e-9 * h:
+            return None
+        rows = self.free_rows
+        if rows is None:
+            if not np.array_equal(y, y_end):
+                return None
+        elif not np.array_equal(y[rows], y_end[rows]):
+            return None
+        if u_now is None or u_end is None:
+            same = u_now is None and u_end is None
+        else:
+            same = np.array_equal(u_now, u_end)
+        if same:
+            return f_end.copy()
+        if mb_ok is None or mb is None:
+            return None
+        f0 = f_end.copy()
+        du = (np.zeros(mb.shape[1]) if u_now is None else u_now) - (
+            np.zeros(mb.shape[1]) if u_end is None else u_end)
+        f0[y.size // 2:] += mb @ du
+        return f0
+
+    def _remember(self, t_end, y1, rhs2, h, u_end, mb, f1=None):
+        """Keep the end of a step for the next one's f0 (see :meth:`step`)."""
+        if f1 is None:
+            n = y1.size // 2
+            f1 = np.empty(y1.size)
+            f1[:n] = y1[n:]
+            f1[n:] = (y1[n:] - rhs2[n:]) / (D * h)
+            if self.fix_f is not None:
+                self.fix_f(t_end, f1)
+        self._fsal = (t_end, y1.copy(), f1, None if u_end is None else u_end.copy(), mb)
+
     def _step_plant(self, fun, t, y, h, plant):
         """The step with both stages in one compiled call (same iteration as :meth:`step`)."""
-        f0 = None
         pfun = _plant_fun(plant)   # the Jacobian of the plant's own f (zero at prescribed rows)
+        f0 = self._fsal_f0(t, y, h, plant.u, True)
+        self._fsal = None
+        exact = f0 is None   # f0 will be f(t, y) itself (evaluated), not carried over
         if self.J is None or self._stale:
+            exact = True
             st, f0 = plant.f(t, y)
             self.n_rhs += 1
             if st:
@@ -140,11 +213,18 @@ class TRBDF2:
                 self._stale = True
             if st == 0:
                 self._f_prev, self._h_prev = f0, h
+                self._remember(t + h, y1, None, h, plant.u, plant.mb.copy(), plant.f1.copy())
                 return y1
             if st != plant.SLOW:
                 raise _Fallback()
             if attempt:
                 break
+            if not exact:
+                st, f0 = plant.f(t, y)     # the Jacobian's base point must be f(t, y) itself
+                self.n_rhs += 1
+                if st:
+                    raise _Fallback()
+                exact = True
             self._refresh(pfun, t, y, f0, h)
         raise _not_converged(t, h)
 
@@ -203,6 +283,15 @@ def _not_converged(t, h):
                             f"use more substeps")
 
 
+def _input_value(u, t, y):
+    """The input value of :meth:`TRBDF2.step`'s ``u`` at (t, y): the held array, u(t, y), or None."""
+    if u is None:
+        return None
+    if callable(u):
+        return np.array(u(t, y), dtype=float)
+    return u
+
+
 def _plant_fun(plant):
     """fun(t, y) of the compiled plant; a plant failure falls back to the Python step."""
     def fun(t, y):
@@ -229,7 +318,8 @@ class RK4:
     def __init__(self):
         self.n_rhs = 0
 
-    def step(self, fun, t, y, h):
+    def step(self, fun, t, y, h, u=None):
+        """One step of size h from (t, y) (``u``, the input inside fun, is not needed)."""
         k1 = fun(t, y)
         k2 = fun(t + h / 2, y + h / 2 * k1)
         k3 = fun(t + h / 2, y + h / 2 * k2)

@@ -83,6 +83,9 @@ class Kinematics:
         rigid = set(int(k) for k in mech.idx_o)
         self._ang_src = [(int(k), qpos.get(int(k), -1 if int(k) in rigid else -2))
                          for k in mech.idx_angular]
+        # the same as arrays, for kernels.unwrap_angles
+        self._ang_k = np.array([k for k, _ in self._ang_src], dtype=np.int64)
+        self._ang_from = np.array([src for _, src in self._ang_src], dtype=np.int64)
         self._zero = np.zeros(mech.n_x)
         self.reset()
         n_sel = len(mech.idx_sel)
@@ -304,10 +307,44 @@ class Kinematics:
         return r
 
     def unwrap(self, e, q):
-        """Keep angular deformations continuous: inputs at their target turn, others near the last value."""
-        for k, src in self._ang_src:
-            ref = q[src] if src >= 0 else (0.0 if src == -1 else self.e_last[k])
-            e[k] += TWO_PI * round((ref - e[k]) / TWO_PI)
+        """Keep angular deformations continuous: inputs at their target turn, others near the
+        last value (:func:`flexarm_model.kernels.unwrap_angles`, in place)."""
+        if self._ang_k.size:
+            kernels.unwrap_angles(e, np.asarray(q, float), self.e_last, self._ang_k,
+                                  self._ang_from)
+
+    def positions_from(self, other, q):
+        """x = F(q) (positions only) predicted from another workspace's last solution, which
+        is read, never changed: what ``seed_from(other)`` and ``solve(q, second=False,
+        positions_only=True).x`` give, bit for bit, in one compiled call
+        (:func:`flexarm_model.kernels.kinematics_positions`) without the intermediate copies.
+        This workspace keeps the solution as its own last one (its predictor's slope stays
+        ``other``'s DF). Returns x (n_x,)."""
+        q = np.asarray(q, float)
+        if (self.compiled_elements is None or other.DF_last is None or q.shape != other.q_last.shape):
+            self.seed_from(other)
+            return self.solve(q, second=False, positions_only=True).x
+        dq = q - other.q_last
+        jump = float(np.abs(dq).max()) if q.size else 0.0
+        if not jump <= self.max_jump:
+            self.seed_from(other)
+            return self.solve(q, second=False, positions_only=True).x
+        x = other.x_last + other.DF_last @ dq
+        self.DF_last = other.DF_last
+        self.e_last = other.e_last      # the reference of the unwrap below (read only)
+        have = self.lu_valid
+        self.lu_valid = False
+        e = np.empty(self.mech.n_e)
+        status, it, res, worst = kernels.kinematics_positions(
+            x, q, self.kin_model(plain=True), self.lu_factors, have, e)
+        if status != kernels.KIN_OK:
+            self.x_last, self.q_last = other.x_last.copy(), other.q_last.copy()
+            self.e_last = other.e_last.copy()
+            self.raise_failure(status, it, res, worst, q, x)
+        self.lu_valid = have or it > 0
+        self.unwrap(e, q)
+        self.x_last, self.q_last, self.e_last = x, q.copy(), e
+        return x
 
     def _factor(self, A, q, x):
         with warnings.catch_warnings():

@@ -284,8 +284,7 @@ class SimCore:
         if self.output is not None:
             # predictor from the integrator's last KIN solution (read only: the integrator's
             # own workspace is not changed by measuring)
-            self._kin_out.seed_from(self.dyn.kin)
-            x = self._kin_out.solve(q, second=False, positions_only=True).x
+            x = self._kin_out.positions_from(self.dyn.kin, q)
             # F(q) of the measured q (no sensor noise: the measured q is the state's): the
             # markers draw it without a KIN solve of their own
             self.measured_x = x if self.noise is None else None
@@ -318,7 +317,7 @@ class SimCore:
         u = np.asarray(u, float)
         if u.shape != (self.n_m,):
             raise ValueError(f"u has shape {u.shape}, expected ({self.n_m},)")
-        if not np.all(np.isfinite(u)):
+        if not np.isfinite(u).all():
             raise ValueError(f"u is not finite: {u.tolist()}")
         uc, sat = self.saturate(u)
         self.saturated_steps += sat
@@ -334,7 +333,7 @@ class SimCore:
         try:
             y = self.dyn.step(self.state, uc, self.dt, t=t, substeps=self.substeps,
                               method=self.method)
-            if np.all(np.isfinite(y)):
+            if np.isfinite(y).all():
                 return y
             first = "the state is not finite"
         except (ConvergenceError, np.linalg.LinAlgError, FloatingPointError) as exc:

@@ -60,14 +60,15 @@ from .sparse_lu import (  # noqa: E402,F401
     REFACTOR_THRESHOLD, _full_factor, _refactor, new_factors, sparse_lu_factor,
     sparse_lu_solve)
 from .kin import (  # noqa: E402,F401
-    KIN_NOT_CONVERGED, KIN_OK, KIN_SINGULAR, kinematics_solve)
+    KIN_NOT_CONVERGED, KIN_OK, KIN_SINGULAR, _kin_newton, kinematics_positions, kinematics_solve,
+    unwrap_angles)
 from .eom import (  # noqa: E402,F401
-    eom_terms, rhs_accelerations, spd_solve)
+    accelerations_and_input_map, eom_terms, rhs_accelerations, spd_back, spd_factor, spd_solve)
 from .drive_profiles import (  # noqa: E402,F401
     PROFILE_CONST, PROFILE_CYCLOIDAL, PROFILE_NPAR, PROFILE_RAMP, PROFILE_SPIN_UP,
     PROFILE_TABLE, PROFILE_TRAPEZOIDAL, _hermite5_scalar, profile_eval, profile_values)
 from .plant import (  # noqa: E402,F401
-    PLANT_JUMP, PLANT_SLOW, plant_rhs)
+    PLANT_JUMP, PLANT_SLOW, plant_rhs, plant_rhs_map)
 from .trbdf2 import (  # noqa: E402,F401
     plant_newton, plant_trbdf2)
 from .dense_lu import (  # noqa: E402,F401

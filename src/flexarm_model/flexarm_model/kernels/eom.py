@@ -80,22 +80,29 @@ def eom_terms(x, xd, DF, z, q, q_dot, mm):
 
 
 @kernel
-def spd_solve(M, f):
-    """Solve M y = f for symmetric positive definite M by Cholesky; (ok, y)."""
+def spd_factor(M, L):
+    """Cholesky factor L (lower, overwritten) of a symmetric positive definite M; False if a
+    pivot is not positive (relative to the diagonal entry)."""
     n = M.shape[0]
-    L = np.zeros((n, n))
     for j in range(n):
         d = M[j, j]
         for k in range(j):
             d -= L[j, k] * L[j, k]
         if not d > 1e-14 * max(abs(M[j, j]), 1e-300):
-            return False, np.zeros(n)
+            return False
         L[j, j] = np.sqrt(d)
         for i in range(j + 1, n):
             v = M[i, j]
             for k in range(j):
                 v -= L[i, k] * L[j, k]
             L[i, j] = v / L[j, j]
+    return True
+
+
+@kernel
+def spd_back(L, f):
+    """y = (L L^T)^-1 f with the factor of :func:`spd_factor`."""
+    n = L.shape[0]
     y = f.copy()
     for i in range(n):
         for k in range(i):
@@ -105,7 +112,17 @@ def spd_solve(M, f):
         for k in range(i + 1, n):
             y[i] -= L[k, i] * y[k]
         y[i] /= L[i, i]
-    return True, y
+    return y
+
+
+@kernel
+def spd_solve(M, f):
+    """Solve M y = f for symmetric positive definite M by Cholesky; (ok, y)."""
+    n = M.shape[0]
+    L = np.zeros((n, n))
+    if not spd_factor(M, L):
+        return False, np.zeros(n)
+    return True, spd_back(L, f)
 
 
 @kernel
@@ -121,13 +138,24 @@ def rhs_accelerations(x, q, q_dot, u, qdd_p, idx_d, idx_p, km, fac, have_lu, mm)
     status (KIN status, or 3 when Mbar_dd is not positive definite), iterations, residual,
     worst, e, DF, q_dd
     """
+    return accelerations_and_input_map(x, q, q_dot, u, qdd_p, idx_d, idx_p, km, fac, have_lu,
+                                       mm, np.empty((0, 0)))
+
+
+@kernel
+def accelerations_and_input_map(x, q, q_dot, u, qdd_p, idx_d, idx_p, km, fac, have_lu, mm, mb):
+    """:func:`rhs_accelerations`, and (when ``mb`` is (n_q, n_m), not (0, 0)) the input map
+    mb = d q_dd / d u = Mbar_dd^-1 B_d of the same evaluation written into ``mb`` (zero rows
+    at prescribed entries, zero columns for prescribed actuators): what a change of the
+    held input alone does to q_dd."""
     status, it, res, worst, e, De, DF, xd, z = kinematics_solve(x, q, q_dot, km, fac, have_lu, False)
     n_q = q.shape[0]
     qdd = np.zeros(n_q)
     if status != KIN_OK:
         return status, it, res, worst, e, DF, qdd
     Mbar, h, DW, b = eom_terms(x, xd, DF, z, q, q_dot, mm)
-    for i in range(MassModel(*mm).n_m):
+    n_m = MassModel(*mm).n_m
+    for i in range(n_m):
         h[i] += u[i]
     nd = idx_d.shape[0]
     np_ = idx_p.shape[0]
@@ -141,11 +169,24 @@ def rhs_accelerations(x, q, q_dot, u, qdd_p, idx_d, idx_p, km, fac, have_lu, mm)
         fd[a] = acc
         for b2 in range(nd):
             Mdd[a, b2] = Mbar[ia, idx_d[b2]]
-    ok, y = spd_solve(Mdd, fd)
-    if not ok:
+    L = np.zeros((nd, nd))
+    if not spd_factor(Mdd, L):
         return 3, it, res, worst, e, DF, qdd
+    y = spd_back(L, fd)
     for a in range(nd):
         qdd[idx_d[a]] = y[a]
     for k in range(np_):
         qdd[idx_p[k]] = qdd_p[k]
+    if mb.shape[0] == n_q:
+        mb[:, :] = 0.0
+        col = np.zeros(nd)
+        for a in range(nd):
+            j = idx_d[a]
+            if j >= n_m:
+                continue
+            col[:] = 0.0
+            col[a] = 1.0
+            v = spd_back(L, col)
+            for a2 in range(nd):
+                mb[idx_d[a2], j] = v[a2]
     return status, it, res, worst, e, DF, qdd

@@ -32,7 +32,7 @@ def kinematics_solve(x, q, q_dot, km, fac, have_lu, positions_only=False):
     status, iterations, residual, worst (index into sel), e, De, DF (n_x, n_q), x_dot, D2F_qdqd
     """
     km = KinModel(*km)
-    dim, sel, c, n_o, ang, tol, max_iter = km.dim, km.sel, km.c, km.n_o, km.ang, km.tol, km.max_iter
+    dim, sel, c, n_o = km.dim, km.sel, km.c, km.n_o
     types, cols, ncols, rows, nrows, par, bases, n_e = km.tab
     n_x = x.shape[0]
     n_sel = sel.shape[0]
@@ -40,11 +40,56 @@ def kinematics_solve(x, q, q_dot, km, fac, have_lu, positions_only=False):
     n_c = c.shape[0]
     e = np.empty(n_e)
     De = np.zeros((n_e, n_x))
-    s = np.empty(n_e)
-    target = np.zeros(n_sel)
-    target[n_o:] = q
     r = np.empty((n_sel, 1))
     dx = np.empty((n_c, 1))
+    status, it, res, worst, de_ok = _kin_newton(x, q, km, fac, have_lu, positions_only, e, De,
+                                                r, dx)
+    DF = np.zeros((n_x, n_q))
+    xd = np.zeros(n_x)
+    z = np.zeros(n_x)
+    if status == KIN_OK and not de_ok and not positions_only:
+        # De at the solution, for DF
+        evaluate_jacobian(x, dim, types, cols, ncols, rows, nrows, par, bases, e, De)
+    if status != KIN_OK or positions_only:
+        return status, it, res, worst, e, De, DF, xd, z
+    # one factorization at the solution serves DF and the convective term
+    if not sparse_lu_factor(De, sel, c, fac):
+        return KIN_SINGULAR, it, res, worst, e, De, DF, xd, z
+    R = np.zeros((n_sel, n_q))
+    for k in range(n_q):
+        R[n_o + k, k] = 1.0
+    Xc = np.empty((n_c, n_q))
+    sparse_lu_solve(fac, R, Xc)
+    for j in range(n_c):
+        for k in range(n_q):
+            DF[c[j], k] = Xc[j, k]
+    for j in range(n_c):
+        i = c[j]
+        acc = 0.0
+        for k in range(n_q):
+            acc += DF[i, k] * q_dot[k]
+        xd[i] = acc
+    s = np.empty(n_e)
+    evaluate_curvature(x, xd, dim, types, cols, ncols, rows, nrows, par, bases, s)
+    for i in range(n_sel):
+        r[i, 0] = -s[sel[i]]
+    sparse_lu_solve(fac, r, dx)
+    for j in range(n_c):
+        z[c[j]] = dx[j, 0]
+    return status, it, res, worst, e, De, DF, xd, z
+
+
+@kernel
+def _kin_newton(x, q, km, fac, have_lu, positions_only, e, De, r, dx):
+    """The Newton loop of :func:`kinematics_solve` on D^(sel)(x) = (0, q): x (the predictor)
+    and e, De, r, dx (work) updated in place. Returns status, iterations, residual, worst
+    and whether De is current (evaluated at the last x)."""
+    dim, sel, c, n_o, ang, tol, max_iter = km.dim, km.sel, km.c, km.n_o, km.ang, km.tol, km.max_iter
+    types, cols, ncols, rows, nrows, par, bases, n_e = km.tab
+    n_sel = sel.shape[0]
+    n_c = c.shape[0]
+    target = np.zeros(n_sel)
+    target[n_o:] = q
     it = 0
     res = 0.0
     res_prev = np.inf
@@ -89,35 +134,37 @@ def kinematics_solve(x, q, q_dot, km, fac, have_lu, positions_only=False):
             x[c[j]] -= dx[j, 0]
         res_prev = res
         it += 1
-    DF = np.zeros((n_x, n_q))
-    xd = np.zeros(n_x)
-    z = np.zeros(n_x)
-    if status == KIN_OK and not de_ok and not positions_only:
-        # De at the solution, for DF
-        evaluate_jacobian(x, dim, types, cols, ncols, rows, nrows, par, bases, e, De)
-    if status != KIN_OK or positions_only:
-        return status, it, res, worst, e, De, DF, xd, z
-    # one factorization at the solution serves DF and the convective term
-    if not sparse_lu_factor(De, sel, c, fac):
-        return KIN_SINGULAR, it, res, worst, e, De, DF, xd, z
-    R = np.zeros((n_sel, n_q))
-    for k in range(n_q):
-        R[n_o + k, k] = 1.0
-    Xc = np.empty((n_c, n_q))
-    sparse_lu_solve(fac, R, Xc)
-    for j in range(n_c):
-        for k in range(n_q):
-            DF[c[j], k] = Xc[j, k]
-    for j in range(n_c):
-        i = c[j]
-        acc = 0.0
-        for k in range(n_q):
-            acc += DF[i, k] * q_dot[k]
-        xd[i] = acc
-    evaluate_curvature(x, xd, dim, types, cols, ncols, rows, nrows, par, bases, s)
-    for i in range(n_sel):
-        r[i, 0] = -s[sel[i]]
-    sparse_lu_solve(fac, r, dx)
-    for j in range(n_c):
-        z[c[j]] = dx[j, 0]
-    return status, it, res, worst, e, De, DF, xd, z
+    return status, it, res, worst, de_ok
+
+
+@kernel
+def kinematics_positions(x, q, km, fac, have_lu, e):
+    """x = F(q) only (the Newton loop of :func:`kinematics_solve` with ``positions_only``):
+    x (the predictor on entry) and e (n_e,) are written in place, the factors as
+    :func:`kinematics_solve` leaves them. Nothing else is allocated or returned, for
+    monitoring outputs once per control period. Returns status, iterations, residual, worst."""
+    kmt = KinModel(*km)
+    n_e = kmt.tab[7]
+    De = np.zeros((n_e, x.shape[0]))
+    r = np.empty((kmt.sel.shape[0], 1))
+    dx = np.empty((kmt.c.shape[0], 1))
+    status, it, res, worst, de_ok = _kin_newton(x, q, kmt, fac, have_lu, True, e, De, r, dx)
+    return status, it, res, worst
+
+
+@kernel
+def unwrap_angles(e, q, e_last, ks, srcs):
+    """Keep angular deformations continuous, in place: e[ks[i]] moved by whole turns to the
+    turn of q[srcs[i]] (srcs[i] >= 0, an input), of 0 (-1, rigid) or of e_last[ks[i]] (-2)
+    (what ``Kinematics.unwrap`` documents)."""
+    two_pi = 2.0 * np.pi
+    for i in range(ks.shape[0]):
+        k = ks[i]
+        src = srcs[i]
+        if src >= 0:
+            ref = q[src]
+        elif src == -1:
+            ref = 0.0
+        else:
+            ref = e_last[k]
+        e[k] += two_pi * np.round((ref - e[k]) / two_pi)

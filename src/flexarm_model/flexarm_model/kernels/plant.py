@@ -5,7 +5,7 @@ import numpy as np
 
 from .codes import kernel
 from .drive_profiles import profile_eval
-from .eom import rhs_accelerations
+from .eom import accelerations_and_input_map
 from .kin import KIN_OK
 from .structs import KinWorkspace, Plant
 
@@ -16,6 +16,12 @@ PLANT_JUMP, PLANT_SLOW = 10, 11
 
 @kernel
 def plant_rhs(t, y, u, ws, plant):
+    """:func:`plant_rhs_map` without the input map."""
+    return plant_rhs_map(t, y, u, ws, plant, np.empty((0, 0)))
+
+
+@kernel
+def plant_rhs_map(t, y, u, ws, plant, mb):
     """State derivative [q_dot, q_dd] at time t (s) with the KIN workspace ``ws``
     (:class:`.structs.KinWorkspace`) updated in place; ``plant`` is the constant data
     (:class:`.structs.Plant`), u the held input.
@@ -27,8 +33,11 @@ def plant_rhs(t, y, u, ws, plant):
     overwrites with the profile). The force profiles (row j for actuator idx_f[j]) are
     added to u.
 
-    Returns status (0, a KIN/mass status of :func:`rhs_accelerations`, or PLANT_JUMP when q
-    is more than ``max_jump`` from the last solution) and f.
+    ``mb`` (n_q, n_m), or (0, 0) for none, receives d q_dd / d u of this evaluation
+    (:func:`.eom.accelerations_and_input_map`).
+
+    Returns status (0, a KIN/mass status of :func:`.eom.rhs_accelerations`, or PLANT_JUMP
+    when q is more than ``max_jump`` from the last solution) and f.
     """
     x_last, q_last, DF_last, e_last, fac, have = KinWorkspace(*ws)
     p = Plant(*plant)
@@ -53,8 +62,8 @@ def plant_rhs(t, y, u, ws, plant):
     if not jump <= max_jump:
         return PLANT_JUMP, f
     x = x_last + DF_last @ dq
-    status, it, res, worst, e, DF, qdd = rhs_accelerations(
-        x, q, qd, uu, qdd_p, idx_d, idx_p, p.kin, fac, have[0], p.mass)
+    status, it, res, worst, e, DF, qdd = accelerations_and_input_map(
+        x, q, qd, uu, qdd_p, idx_d, idx_p, p.kin, fac, have[0], p.mass, mb)
     have[0] = False
     if status != KIN_OK:
         return status, f

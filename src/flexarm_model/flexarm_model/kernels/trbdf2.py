@@ -4,16 +4,17 @@
 import numpy as np
 
 from .codes import kernel
-from .plant import PLANT_SLOW, plant_rhs
-from .structs import NewtonControl, TRBDF2Coefficients
+from .plant import PLANT_SLOW, plant_rhs, plant_rhs_map
+from .structs import NewtonControl, Plant, TRBDF2Coefficients
 
 
 @kernel
-def plant_newton(t, y, b, dh, Minv, eta0, newton, u, ws, plant):
+def plant_newton(t, y, b, dh, Minv, eta0, newton, u, ws, plant, mb):
     """Simplified Newton on y - dh f(t, y) = b (one TR-BDF2 stage at time t) in one call.
 
     ``newton`` (:class:`.structs.NewtonControl`) holds atol, rtol and the iterations;
-    ``u``, ``ws`` and ``plant`` are those of :func:`.plant.plant_rhs`.
+    ``u``, ``ws``, ``plant`` and ``mb`` are those of :func:`.plant.plant_rhs_map` (``mb``
+    holds the input map of the last evaluation).
 
     Same iteration and stopping rule as ``integrators.TRBDF2._newton``.
     Returns status (0, PLANT_SLOW, or a :func:`plant_rhs` status), y, f at the last iterate
@@ -25,7 +26,7 @@ def plant_newton(t, y, b, dh, Minv, eta0, newton, u, ws, plant):
     eta = max(eta0, 1e-16) ** 0.8
     f = np.zeros(y.shape[0])
     for it in range(newton_iter):
-        st, f = plant_rhs(t, y, u, ws, plant)
+        st, f = plant_rhs_map(t, y, u, ws, plant, mb)
         if st != 0:
             return st, y, f, eta, it + 1
         G = y - dh * f - b
@@ -51,16 +52,24 @@ def plant_newton(t, y, b, dh, Minv, eta0, newton, u, ws, plant):
 
 @kernel
 def plant_trbdf2(t, y, f0, have_f0, h, coef, Minv, eta_io, f_prev, use_prev, newton, u, ws,
-                 plant):
+                 plant, f1, mb):
     """One TR-BDF2 step from time t of ``integrators.TRBDF2`` (both stages) in one call.
 
     Same predictors, iterations and stopping rules as ``TRBDF2._step_plant``: the
     trapezoidal stage to t + gamma h from y + gamma h f0 (plus the quadratic term with
-    f_prev when ``use_prev``), then the BDF2 stage from the quadratic through f0 and
-    f(t + gamma h). ``coef`` is :class:`.structs.TRBDF2Coefficients`, ``newton``
-    :class:`.structs.NewtonControl`; ``u``, ``ws`` and ``plant`` are those of
-    :func:`.plant.plant_rhs`. ``eta_io[0]`` carries the Newton contraction estimate between
-    stages and steps (updated after each successful stage).
+    f_prev when ``use_prev``), then the BDF2 stage from the linearly implicit predictor
+    yg + Minv (b2 - b1) (one Newton step about the converged first stage, whose derivative
+    is (yg - b1) / (d h) by its own equation). ``coef`` is
+    :class:`.structs.TRBDF2Coefficients`, ``newton`` :class:`.structs.NewtonControl`;
+    ``u``, ``ws`` and ``plant`` are those of :func:`.plant.plant_rhs`. ``eta_io[0]``
+    carries the Newton contraction estimate between stages and steps (updated after each
+    successful stage).
+
+    On success ``f1`` (2 n_q) receives the derivative at y1 for the next step's f0 (first
+    same as last): q_dot of y1 in the position rows, (y1 - b2) / (d h) of the BDF2 stage's
+    own equation in the velocity rows, zero at prescribed entries; ``mb`` (n_q, n_m) the
+    input map d q_dd / d u of the last evaluation (:func:`.plant.plant_rhs_map`), which
+    carries f1 over to a new held input.
 
     Returns
     -------
@@ -79,17 +88,27 @@ def plant_trbdf2(t, y, f0, have_f0, h, coef, Minv, eta_io, f_prev, use_prev, new
     yg0 = y + gamma * h * f0
     if use_prev:
         yg0 += (0.5 * gamma * gamma * h) * (f0 - f_prev)
+    b1 = y + dh * f0
     st, yg, fg, eta, its1 = plant_newton(
-        t + gamma * h, yg0, y + dh * f0, dh, Minv, eta_io[0], newton, u, ws, plant)
+        t + gamma * h, yg0, b1, dh, Minv, eta_io[0], newton, u, ws, plant, mb)
     n_rhs += its1
     if st != 0:
         return st, y, f0, n_rhs, its1, 0
     eta_io[0] = eta
-    y1 = y + h * (f0 + (fg - f0) / (2 * gamma))
-    st, y1, f1, eta, its2 = plant_newton(
-        t + h, y1, c1 * yg - c0 * y, dh, Minv, eta_io[0], newton, u, ws, plant)
+    b2 = c1 * yg - c0 * y
+    y1 = yg + Minv @ (b2 - b1)
+    st, y1, fl, eta, its2 = plant_newton(
+        t + h, y1, b2, dh, Minv, eta_io[0], newton, u, ws, plant, mb)
     n_rhs += its2
     if st != 0:
         return st, y, f0, n_rhs, its1, its2
     eta_io[0] = eta
+    n = y.shape[0] // 2
+    for i in range(n):
+        f1[i] = y1[n + i]
+        f1[n + i] = (y1[n + i] - b2[n + i]) / dh
+    idx_p = Plant(*plant).idx_p
+    for k in range(idx_p.shape[0]):
+        f1[idx_p[k]] = 0.0
+        f1[n + idx_p[k]] = 0.0
     return 0, y1, f0, n_rhs, its1, its2
