@@ -386,6 +386,8 @@ class Dynamics:
             f[i], f[n + i] = ed, edd
 
     def fix_prescribed(self, t, y):
+        if not self.idx_p.size:
+            return
         n = self.n_q
         for i in self.idx_p:
             e, ed, _ = self.prescribed[i](t)
@@ -412,6 +414,7 @@ class CompiledPlant:
         #: last) and the input map d q_dd / d u of its last evaluation
         self.f1 = np.zeros(2 * m.n_q)
         self.mb = np.zeros((m.n_q, m.n_m))
+        self._controls = (None, None, None)   # (key, coefficients, Newton control) as floats
         #: the plant's constant data (:class:`~flexarm_model.kernels.Plant`)
         self.plant = kernels.Plant(kin.max_jump, dyn.idx_d, dyn.idx_p, kin.kin_model(),
                                    dyn.mass_model(), dyn.profile_table())
@@ -445,10 +448,13 @@ class CompiledPlant:
         ws = self.workspace()
         have_f0 = f0 is not None
         use_prev = f_prev is not None
+        key = (consts, atol, rtol, max_iter)
+        if key != self._controls[0]:
+            self._controls = (key, tuple(map(float, consts)),
+                              (float(atol), float(rtol), int(max_iter)))   # kernels.NewtonControl
         out = kernels.plant_trbdf2(
-            float(t), y, f0 if have_f0 else y, have_f0, h, tuple(map(float, consts)), Minv,
-            eta_io, f_prev if use_prev else y, use_prev,
-            (float(atol), float(rtol), int(max_iter)),   # kernels.NewtonControl
+            float(t), y, f0 if have_f0 else y, have_f0, h, self._controls[1], Minv,
+            eta_io, f_prev if use_prev else y, use_prev, self._controls[2],
             self.u, ws, self.constants, self.f1, self.mb)
         self.commit(ws)
         return out

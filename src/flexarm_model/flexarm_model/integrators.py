@@ -152,23 +152,18 @@ class TRBDF2:
         if not abs(t - t_end) <= 1e-9 * h:
             return None
         rows = self.free_rows
-        if rows is None:
-            if not np.array_equal(y, y_end):
-                return None
-        elif not np.array_equal(y[rows], y_end[rows]):
+        if not (_same(y, y_end) if rows is None else _same(y[rows], y_end[rows])):
             return None
         if u_now is None or u_end is None:
-            same = u_now is None and u_end is None
-        else:
-            same = np.array_equal(u_now, u_end)
-        if same:
-            return f_end.copy()
+            if u_now is None and u_end is None:
+                return f_end
+            return None
+        if _same(u_now, u_end):
+            return f_end
         if mb_ok is None or mb is None:
             return None
         f0 = f_end.copy()
-        du = (np.zeros(mb.shape[1]) if u_now is None else u_now) - (
-            np.zeros(mb.shape[1]) if u_end is None else u_end)
-        f0[y.size // 2:] += mb @ du
+        f0[y.size // 2:] += mb @ (u_now - u_end)
         return f0
 
     def _remember(self, t_end, y1, rhs2, h, u_end, mb, f1=None):
@@ -281,6 +276,11 @@ def _not_converged(t, h):
     return ConvergenceError(f"TR-BDF2 Newton iteration did not converge at t = {t:.6g} s "
                             f"with h = {h:.3g} s even with a fresh Jacobian; reduce dt or "
                             f"use more substeps")
+
+
+def _same(a, b):
+    """a and b (arrays) have the same shape and entries."""
+    return a.shape == b.shape and bool((a == b).all())
 
 
 def _input_value(u, t, y):
