@@ -94,12 +94,20 @@ def run_closed_loop(sim, controller, table, end_ns, feedforward=True, on_step=No
     # a PDCore on this plan takes the plan's sample of t_k, which the feed-forward uses too
     pd_setpoint = isinstance(controller, PDCore) and controller.table is table
     sp = None
+    rows = hist._rows
+    add_t, add_q, add_qd, add_eff, add_p = (rows[k].append for k in (
+        "t_ns", "q", "q_dot", "effort", "p_WT"))
+    add_true = tuple(rows[k].append for k in ("q_true", "q_dot_true", "p_true"))
+    add_du, add_u = rows["du"].append, rows["u"].append
     while True:
         meas = sim.measure()
-        for key in ("t_ns", "q", "q_dot", "effort", "p_WT"):
-            hist._add(key, getattr(meas, key))
-        for key, v in zip(("q_true", "q_dot_true", "p_true"), meas.true):
-            hist._add(key, v)
+        add_t(meas.t_ns)
+        add_q(meas.q)
+        add_qd(meas.q_dot)
+        add_eff(meas.effort)
+        add_p(meas.p_WT)
+        for add, v in zip(add_true, meas.true):
+            add(v)
         if controller is None:
             du = zero
         elif servo:
@@ -112,7 +120,7 @@ def run_closed_loop(sim, controller, table, end_ns, feedforward=True, on_step=No
             du = controller.delta_u(meas.t_ns, meas.q[:n_m], meas.q_dot[:n_m], setpoint=sp)
         else:
             du = controller.delta_u(meas.t_ns, meas.q[:n_m], meas.q_dot[:n_m])
-        hist._add("du", du)
+        add_du(du)
         if on_step is not None:
             on_step(sim.k, meas)
         if meas.t_ns >= end_ns:
@@ -122,12 +130,12 @@ def run_closed_loop(sim, controller, table, end_ns, feedforward=True, on_step=No
             if feedforward:
                 u0a = table.sample(meas.t_ns).u0
                 u0b = table.sample(meas.t_ns + sim.dt_ns).u0
-            hist._add("u", sim.advance_servo(cmd, u0a, u0b))
+            add_u(sim.advance_servo(cmd, u0a, u0b))
             continue
         u = du
         if feedforward:
             u = (sp if sp is not None else table.sample(meas.t_ns)).u0 + du
-        hist._add("u", sim.advance(u))
+        add_u(sim.advance(u))
     return hist.freeze()
 
 

@@ -438,24 +438,33 @@ class CompiledPlant:
         self.commit(ws)
         return st, f
 
-    def trbdf2(self, t, y, f0, h, consts, Minv, eta_io, f_prev, atol, rtol, max_iter):
+    def trbdf2(self, t, y, f0, h, consts, Minv, eta_io, f_prev, atol, rtol, max_iter,
+               carry=None):
         """Both TR-BDF2 stages from time t (:func:`flexarm_model.kernels.plant_trbdf2`) in one call.
 
         ``consts = (gamma, d, c1, c0)``; ``f0`` None lets the kernel evaluate it; ``f_prev``
-        None: no quadratic predictor term. Returns (status, y1, f0, n_rhs, its1, its2); on
-        success :attr:`f1` and :attr:`mb` hold the end derivative and the input map.
+        None: no quadratic predictor term; ``carry`` the last step's end
+        ``(t_end, y1, f1, u, mb)`` to carry f0 over from where the state is the same (the
+        kernel checks). Returns (status, y1, f0, n_rhs, its1, its2, carried); on success
+        :attr:`f1` and :attr:`mb` hold the end derivative and the input map.
         """
         ws = self.workspace()
-        have_f0 = f0 is not None
-        use_prev = f_prev is not None
         key = (consts, atol, rtol, max_iter)
         if key != self._controls[0]:
             self._controls = (key, tuple(map(float, consts)),
                               (float(atol), float(rtol), int(max_iter)))   # kernels.NewtonControl
+        if carry is not None:
+            _, y_end, f_end, u_end, mb_end = carry
+            f0, have_f0 = f_end, False
+        else:
+            y_end, u_end, mb_end = y, self.u, self.mb
+            have_f0 = f0 is not None
+        use_prev = f_prev is not None
         out = kernels.plant_trbdf2(
-            float(t), y, f0 if have_f0 else y, have_f0, h, self._controls[1], Minv,
+            float(t), y, f0 if f0 is not None else y, have_f0, h, self._controls[1], Minv,
             eta_io, f_prev if use_prev else y, use_prev, self._controls[2],
-            self.u, ws, self.constants, self.f1, self.mb)
+            self.u, ws, self.constants, self.f1, self.mb, carry is not None, y_end, u_end,
+            mb_end)
         self.commit(ws)
         return out
 

@@ -84,7 +84,8 @@ class TRBDF2:
         #: fix_f(t, f): the prescribed rows of the Python right-hand side at t, written into f
         #: (None: no prescribed rows).
         self.fix_f = None
-        # first same as last: (t_end, y_end, f_end, u_end, input map) of the last step
+        # first same as last: (t_end, y_end, f_end, u_end, input map or None) of the last
+        # step (the map from the compiled plant, None after a Python step)
         self._fsal = None
 
     def step(self, fun, t, y, h, plant=None, u=None):
@@ -107,7 +108,7 @@ class TRBDF2:
             except _Fallback:
                 self._fsal = None
         u_now = _input_value(u, t, y)
-        f0 = self._fsal_f0(t, y, h, u_now, None)
+        f0 = self._fsal_f0(t, y, h, u_now)
         self._fsal = None
         exact = f0 is None or self.J is None or self._stale
         if exact:
@@ -130,7 +131,7 @@ class TRBDF2:
                 y1 = yg + self._Minv @ (rhs2 - b1)
                 y1 = self._newton(fun, t + h, y1, rhs2, h)
                 self._f_prev, self._h_prev = f0, h
-                self._remember(t + h, y1, rhs2, h, _input_value(u, t + h, y1), None)
+                self._remember(t + h, y1, rhs2, h, _input_value(u, t + h, y1))
                 return y1
             except _SlowNewton:
                 if attempt:
@@ -141,64 +142,59 @@ class TRBDF2:
                 self._refresh(fun, t, y, f0, h)
         raise _not_converged(t, h)
 
-    def _fsal_f0(self, t, y, h, u_now, mb_ok):
-        """The remembered end derivative as f0 of a step from (t, y), or None where it does
-        not apply (another time, state or step size; another input value, unless
-        ``mb_ok`` (the compiled plant) carries it over with the input map)."""
+    def _fsal_f0(self, t, y, h, u_now):
+        """The remembered end derivative as f0 of a Python step from (t, y), or None where it
+        does not apply (another time, state, step size or input value, or the end of a
+        compiled step, whose f1 is the compiled plant's)."""
         fs = self._fsal
         if fs is None:
             return None
         t_end, y_end, f_end, u_end, mb = fs
-        if not abs(t - t_end) <= 1e-9 * h:
+        if mb is not None or not abs(t - t_end) <= 1e-9 * h:
             return None
         rows = self.free_rows
         if not (_same(y, y_end) if rows is None else _same(y[rows], y_end[rows])):
             return None
         if u_now is None or u_end is None:
-            if u_now is None and u_end is None:
-                return f_end
-            return None
-        if _same(u_now, u_end):
-            return f_end
-        if mb_ok is None or mb is None:
-            return None
-        f0 = f_end.copy()
-        f0[y.size // 2:] += mb @ (u_now - u_end)
-        return f0
+            return f_end if (u_now is None and u_end is None) else None
+        return f_end if _same(u_now, u_end) else None
 
-    def _remember(self, t_end, y1, rhs2, h, u_end, mb, f1=None):
-        """Keep the end of a step for the next one's f0 (see :meth:`step`)."""
-        if f1 is None:
-            n = y1.size // 2
-            f1 = np.empty(y1.size)
-            f1[:n] = y1[n:]
-            f1[n:] = (y1[n:] - rhs2[n:]) / (D * h)
-            if self.fix_f is not None:
-                self.fix_f(t_end, f1)
-        self._fsal = (t_end, y1.copy(), f1, None if u_end is None else u_end.copy(), mb)
+    def _remember(self, t_end, y1, rhs2, h, u_end):
+        """Keep the end of a Python step for the next one's f0 (see :meth:`step`)."""
+        n = y1.size // 2
+        f1 = np.empty(y1.size)
+        f1[:n] = y1[n:]
+        f1[n:] = (y1[n:] - rhs2[n:]) / (D * h)
+        if self.fix_f is not None:
+            self.fix_f(t_end, f1)
+        self._fsal = (t_end, y1.copy(), f1, None if u_end is None else u_end.copy(), None)
 
     def _step_plant(self, fun, t, y, h, plant):
-        """The step with both stages in one compiled call (same iteration as :meth:`step`)."""
+        """The step with both stages in one compiled call (same iteration as :meth:`step`;
+        the kernel itself decides whether f0 carries over from the last step)."""
         pfun = _plant_fun(plant)   # the Jacobian of the plant's own f (zero at prescribed rows)
-        f0 = self._fsal_f0(t, y, h, plant.u, True)
+        fs = self._fsal
         self._fsal = None
-        exact = f0 is None   # f0 will be f(t, y) itself (evaluated), not carried over
+        f0 = None
+        carry = None
         if self.J is None or self._stale:
-            exact = True
             st, f0 = plant.f(t, y)
             self.n_rhs += 1
             if st:
                 raise _Fallback()
             self._refresh(pfun, t, y, f0, h)
             self._stale = False
-        elif h != self._h:
-            self._factor(h)
+        else:
+            if h != self._h:
+                self._factor(h)
+            if fs is not None and abs(t - fs[0]) <= 1e-9 * h:
+                carry = fs
         f_prev = self._f_prev if (self._f_prev is not None and self._h_prev == h) else None
         eta = np.array([self._eta])
         for attempt in range(2):
-            st, y1, f0, n_rhs, its1, its2 = plant.trbdf2(
+            st, y1, f0, n_rhs, its1, its2, carried = plant.trbdf2(
                 t, y, f0, h, (GAMMA, D, C1, C0), self._Minv, eta, f_prev, self.atol, self.rtol,
-                self.max_iter)
+                self.max_iter, carry)
             self.n_rhs += n_rhs
             self._eta = float(eta[0])
             # as in _newton: a stage that converged slowly asks for a new J next step
@@ -208,18 +204,19 @@ class TRBDF2:
                 self._stale = True
             if st == 0:
                 self._f_prev, self._h_prev = f0, h
-                self._remember(t + h, y1, None, h, plant.u, plant.mb.copy(), plant.f1.copy())
+                self._fsal = (t + h, y1.copy(), plant.f1.copy(), plant.u.copy(),
+                              plant.mb.copy())
                 return y1
             if st != plant.SLOW:
                 raise _Fallback()
             if attempt:
                 break
-            if not exact:
+            carry = None
+            if carried:
                 st, f0 = plant.f(t, y)     # the Jacobian's base point must be f(t, y) itself
                 self.n_rhs += 1
                 if st:
                     raise _Fallback()
-                exact = True
             self._refresh(pfun, t, y, f0, h)
         raise _not_converged(t, h)
 

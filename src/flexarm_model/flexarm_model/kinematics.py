@@ -214,14 +214,16 @@ class Kinematics:
         built again only when one of its parts was replaced, e.g. ``tol``); ``plain``: its
         plain-tuple twin (:func:`flexarm_model.kernels.plain`), what the kernels are passed."""
         m = self.mech
-        key = (self.compiled_elements, m.idx_sel, m.idx_c, m.n_o, self.angular_mask, self.tol,
-               self.max_iter)
+        # identities of the parts (the cache holds the parts, so their ids stay theirs)
+        key = (id(self.compiled_elements), id(m.idx_sel), id(m.idx_c), id(m.n_o),
+               id(self.angular_mask), id(self.tol), id(self.max_iter))
         cached = getattr(self, "_kin_model", None)
-        if cached is None or len(cached[0]) != len(key) or any(
-                a is not b for a, b in zip(cached[0], key)):
+        if cached is None or cached[0] != key:
             km = kernels.KinModel(m.dim, self.compiled_elements.table, m.idx_sel, m.idx_c,
                                   m.n_o, self.angular_mask, self.tol, self.max_iter)
-            self._kin_model = cached = (key, km, kernels.plain(km))
+            self._kin_model = cached = (key, km, kernels.plain(km),
+                                        (self.compiled_elements, m.idx_sel, m.idx_c, m.n_o,
+                                         self.angular_mask, self.tol, self.max_iter))
         return cached[2] if plain else cached[1]
 
     def restore(self, state):
@@ -321,28 +323,26 @@ class Kinematics:
         This workspace keeps the solution as its own last one (its predictor's slope stays
         ``other``'s DF). Returns x (n_x,)."""
         q = np.asarray(q, float)
-        if (self.compiled_elements is None or other.DF_last is None or q.shape != other.q_last.shape):
+        if (self.compiled_elements is None or other.DF_last is None
+                or q.shape != other.q_last.shape):
             self.seed_from(other)
             return self.solve(q, second=False, positions_only=True).x
-        dq = q - other.q_last
-        jump = float(np.abs(dq).max()) if q.size else 0.0
-        if not jump <= self.max_jump:
-            self.seed_from(other)
-            return self.solve(q, second=False, positions_only=True).x
-        x = other.x_last + other.DF_last @ dq
-        self.DF_last = other.DF_last
-        self.e_last = other.e_last      # the reference of the unwrap below (read only)
         have = self.lu_valid
         self.lu_valid = False
         e = np.empty(self.mech.n_e)
-        status, it, res, worst = kernels.kinematics_positions(
-            x, q, self.kin_model(plain=True), self.lu_factors, have, e)
+        status, it, res, worst, x = kernels.kinematics_positions(
+            other.x_last, other.q_last, other.DF_last, self.max_jump, q,
+            self.kin_model(plain=True), self.lu_factors, have, e, other.e_last, self._ang_k,
+            self._ang_from)
+        if status == -1:                 # far from the last solution: continuation steps
+            self.lu_valid = have
+            self.seed_from(other)
+            return self.solve(q, second=False, positions_only=True).x
         if status != kernels.KIN_OK:
-            self.x_last, self.q_last = other.x_last.copy(), other.q_last.copy()
-            self.e_last = other.e_last.copy()
+            self.seed_from(other)
             self.raise_failure(status, it, res, worst, q, x)
         self.lu_valid = have or it > 0
-        self.unwrap(e, q)
+        self.DF_last = other.DF_last
         self.x_last, self.q_last, self.e_last = x, q.copy(), e
         return x
 

@@ -138,18 +138,38 @@ def _kin_newton(x, q, km, fac, have_lu, positions_only, e, De, r, dx):
 
 
 @kernel
-def kinematics_positions(x, q, km, fac, have_lu, e):
-    """x = F(q) only (the Newton loop of :func:`kinematics_solve` with ``positions_only``):
-    x (the predictor on entry) and e (n_e,) are written in place, the factors as
-    :func:`kinematics_solve` leaves them. Nothing else is allocated or returned, for
-    monitoring outputs once per control period. Returns status, iterations, residual, worst."""
+def kinematics_positions(x_last, q_last, DF_last, max_jump, q, km, fac, have_lu, e, e_ref,
+                         ang_k, ang_from):
+    """x = F(q) only, predicted from a last solution (x_last, q_last, DF_last; read, never
+    changed): the predictor x_last + DF_last (q - q_last), the Newton loop of
+    :func:`kinematics_solve` with ``positions_only`` (the factors as it leaves them) and
+    the angles of e made continuous against e_ref (:func:`unwrap_angles`); e (n_e,) is
+    written in place. Nothing but x is allocated, for monitoring outputs once per control
+    period.
+
+    Returns
+    -------
+    status (a KIN status, or -1 when q is more than ``max_jump`` from q_last: nothing was
+    solved, the caller continues in steps), iterations, residual, worst, x
+    """
     kmt = KinModel(*km)
+    n_q = q.shape[0]
+    jump = 0.0
+    for i in range(n_q):
+        v = abs(q[i] - q_last[i])
+        if not v <= jump:
+            jump = v
+    if not jump <= max_jump:
+        return -1, 0, 0.0, 0, x_last.copy()
+    x = x_last + DF_last @ (q - q_last)
     n_e = kmt.tab[7]
     De = np.zeros((n_e, x.shape[0]))
     r = np.empty((kmt.sel.shape[0], 1))
     dx = np.empty((kmt.c.shape[0], 1))
     status, it, res, worst, de_ok = _kin_newton(x, q, kmt, fac, have_lu, True, e, De, r, dx)
-    return status, it, res, worst
+    if status == KIN_OK:
+        unwrap_angles(e, q, e_ref, ang_k, ang_from)
+    return status, it, res, worst, x
 
 
 @kernel

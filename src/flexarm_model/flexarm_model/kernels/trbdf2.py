@@ -52,7 +52,7 @@ def plant_newton(t, y, b, dh, Minv, eta0, newton, u, ws, plant, mb):
 
 @kernel
 def plant_trbdf2(t, y, f0, have_f0, h, coef, Minv, eta_io, f_prev, use_prev, newton, u, ws,
-                 plant, f1, mb):
+                 plant, f1, mb, carry, y_end, u_end, mb_end):
     """One TR-BDF2 step from time t of ``integrators.TRBDF2`` (both stages) in one call.
 
     Same predictors, iterations and stopping rules as ``TRBDF2._step_plant``: the
@@ -71,19 +71,47 @@ def plant_trbdf2(t, y, f0, have_f0, h, coef, Minv, eta_io, f_prev, use_prev, new
     input map d q_dd / d u of the last evaluation (:func:`.plant.plant_rhs_map`), which
     carries f1 over to a new held input.
 
+    With ``carry`` (the step starts at the end time of the last one), ``f0`` is that step's
+    f1 and ``y_end``, ``u_end``, ``mb_end`` its y1, input and input map: where y equals
+    y_end (but at the prescribed entries, which f does not depend on), f0 is
+    f1 + [0; mb_end (u - u_end)] without an evaluation; else f0 is evaluated here.
+
     Returns
     -------
     status (0, PLANT_SLOW, or a :func:`plant_rhs` status), y1, f0, right-hand sides
-    evaluated, Newton iterations of stage 1 and of stage 2 (0 if not reached)
+    evaluated, Newton iterations of stage 1 and of stage 2 (0 if not reached), and whether
+    f0 was carried over (not evaluated at (t, y))
     """
     co = TRBDF2Coefficients(*coef)
     gamma, d, c1, c0 = co.gamma, co.d, co.c1, co.c0
     n_rhs = 0
+    n = y.shape[0] // 2
+    idx_p = Plant(*plant).idx_p
+    carried = False
+    if carry:
+        same = True
+        for i in range(2 * n):
+            if y[i] != y_end[i]:
+                same = False
+                for k in range(idx_p.shape[0]):
+                    if i == idx_p[k] or i == n + idx_p[k]:
+                        same = True
+                if not same:
+                    break
+        if same:
+            f0 = f0.copy()
+            for i in range(n):
+                acc = 0.0
+                for j in range(u.shape[0]):
+                    acc += mb_end[i, j] * (u[j] - u_end[j])
+                f0[n + i] += acc
+            carried = True
+        have_f0 = same
     if not have_f0:
         st, f0 = plant_rhs(t, y, u, ws, plant)
         n_rhs += 1
         if st != 0:
-            return st, y, f0, n_rhs, 0, 0
+            return st, y, f0, n_rhs, 0, 0, carried
     dh = d * h
     yg0 = y + gamma * h * f0
     if use_prev:
@@ -93,7 +121,7 @@ def plant_trbdf2(t, y, f0, have_f0, h, coef, Minv, eta_io, f_prev, use_prev, new
         t + gamma * h, yg0, b1, dh, Minv, eta_io[0], newton, u, ws, plant, mb)
     n_rhs += its1
     if st != 0:
-        return st, y, f0, n_rhs, its1, 0
+        return st, y, f0, n_rhs, its1, 0, carried
     eta_io[0] = eta
     b2 = c1 * yg - c0 * y
     y1 = yg + Minv @ (b2 - b1)
@@ -101,14 +129,12 @@ def plant_trbdf2(t, y, f0, have_f0, h, coef, Minv, eta_io, f_prev, use_prev, new
         t + h, y1, b2, dh, Minv, eta_io[0], newton, u, ws, plant, mb)
     n_rhs += its2
     if st != 0:
-        return st, y, f0, n_rhs, its1, its2
+        return st, y, f0, n_rhs, its1, its2, carried
     eta_io[0] = eta
-    n = y.shape[0] // 2
     for i in range(n):
         f1[i] = y1[n + i]
         f1[n + i] = (y1[n + i] - b2[n + i]) / dh
-    idx_p = Plant(*plant).idx_p
     for k in range(idx_p.shape[0]):
         f1[idx_p[k]] = 0.0
         f1[n + idx_p[k]] = 0.0
-    return 0, y1, f0, n_rhs, its1, its2
+    return 0, y1, f0, n_rhs, its1, its2, carried
