@@ -187,8 +187,8 @@ class TRBDF2:
         else:
             if h != self._h:
                 self._factor(h)
-            if fs is not None and abs(t - fs[0]) <= 1e-9 * h:
-                carry = fs
+            if fs is not None and fs[4] is not None and abs(t - fs[0]) <= 1e-9 * h:
+                carry = fs            # the end of a compiled step (a Python one has no map)
         f_prev = self._f_prev if (self._f_prev is not None and self._h_prev == h) else None
         eta = np.array([self._eta])
         for attempt in range(2):
