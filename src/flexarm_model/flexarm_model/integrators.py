@@ -144,8 +144,8 @@ class TRBDF2:
 
     def _fsal_f0(self, t, y, h, u_now):
         """The remembered end derivative as f0 of a Python step from (t, y), or None where it
-        does not apply (another time, state, step size or input value, or the end of a
-        compiled step, whose f1 is the compiled plant's)."""
+        does not apply (another time, state or input value, or the end of a compiled step,
+        whose f1 is the compiled plant's)."""
         fs = self._fsal
         if fs is None:
             return None
