@@ -122,3 +122,28 @@ def test_compiled_stages_follow_the_python_iteration():
         runs.append((y, dyn._steppers["trbdf2"].n_rhs))
     assert runs[0][1] == runs[1][1]
     assert_allclose(runs[0][0], runs[1][0], rtol=1e-9, atol=1e-14)
+
+
+def test_f0_carries_over_to_a_new_held_input():
+    """A compiled TR-BDF2 step starts from the last step's end derivative (first same as
+    last), carried over to the new held input by d q_dd / d u: the steps agree with steps
+    that evaluate f0 afresh to far below the Newton tolerance, with one right-hand side
+    less per step. Without the input map's correction they would differ by millimetres."""
+    from flexarm_model import static_equilibrium
+    mech = load_model("paper_manipulator")
+    st = static_equilibrium(mech, e_m=np.array([0.1, 0.1, 0.1]))
+    rng = np.random.default_rng(3)
+    us = [st.u * (1.0 + 0.05 * rng.standard_normal(mech.n_m)) for _ in range(40)]
+    runs = []
+    for carry in (True, False):
+        dyn = Dynamics(mech)
+        y = st.state()
+        for k, u in enumerate(us):
+            if not carry:
+                dyn._stepper("trbdf2")._fsal = None      # f0 evaluated at (t, y)
+            y = dyn.step(y, u, 2e-3, t=k * 2e-3)
+        runs.append((y, dyn._steppers["trbdf2"].n_rhs))
+    (y_c, n_c), (y_f, n_f) = runs
+    assert np.abs(y_f - st.state()).max() > 1e-3          # the input moved the arm
+    assert_allclose(y_c, y_f, rtol=0, atol=1e-9)
+    assert n_c <= n_f - 35
