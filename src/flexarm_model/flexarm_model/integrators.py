@@ -8,8 +8,13 @@ one-element links have stiff high modes, and stiffness-proportional damping
 turns them into large negative real eigenvalues that an explicit method must
 resolve with tiny steps. The Jacobian J of the state equation is formed by
 forward differences and frozen; it is refreshed only when Newton converges
-slowly, so a step costs a handful of right-hand-side evaluations. The rules
-depend only on the computed numbers, so the same inputs give the same bits.
+slowly, so a step costs a handful of right-hand-side evaluations: none for f0 at
+the start of a step that continues the last one (first same as last: the
+derivative at y1 from the BDF2 stage's own equation, (y1 - b2) / (d h), carried
+over to a new held input by d q_dd / d u on the compiled plant), and the BDF2
+stage starts from one linearly implicit step about the converged first stage,
+yg + (I - d h J)^-1 (b2 - b1). The rules depend only on the computed numbers, so
+the same inputs give the same bits.
 
 :class:`RK4` is the classical explicit method with substeps sized from the
 spectral radius of the linearized system (for non-stiff models and checks).
@@ -73,20 +78,41 @@ class TRBDF2:
         self._h = None
         self.n_jacobians = 0
         self.n_rhs = 0
+        #: State rows the right-hand side depends on (None: all); the owner sets it
+        #: (:class:`flexarm_model.dynamics.Dynamics`: the rows that are not prescribed).
+        self.free_rows = None
+        #: fix_f(t, f): the prescribed rows of the Python right-hand side at t, written into f
+        #: (None: no prescribed rows).
+        self.fix_f = None
+        # first same as last: (t_end, y_end, f_end, u_end, input map or None) of the last
+        # step (the map from the compiled plant, None after a Python step)
+        self._fsal = None
 
-    def step(self, fun, t, y, h, plant=None):
+    def step(self, fun, t, y, h, plant=None, u=None):
         """One step of size h from (t, y); fun(t, y) is the state derivative (u held).
 
         ``plant`` (optional, :class:`flexarm_model.dynamics.CompiledPlant`) runs the
         Newton stages in compiled code with the same iteration; where it cannot (a large
         jump in q, a KIN failure) the step is redone here, which reports the error.
+
+        ``u`` is the input inside ``fun``: an array held over the step, a callable
+        ``u(t, y)``, or None (none). The derivative at the end of a step (from the BDF2
+        stage's own equation) serves as the next step's f0 when that step starts at the
+        same time and state with the same input value (first same as last; with the
+        compiled plant also for a new held input, carried over by d q_dd / d u), so a step
+        usually costs the Newton iterations only.
         """
         if plant is not None:
             try:
                 return self._step_plant(fun, t, y, h, plant)
             except _Fallback:
-                pass
-        f0 = self._f(fun, t, y)
+                self._fsal = None
+        u_now = _input_value(u, t, y)
+        f0 = self._fsal_f0(t, y, h, u_now)
+        self._fsal = None
+        exact = f0 is None or self.J is None or self._stale
+        if exact:
+            f0 = self._f(fun, t, y)
         if self.J is None or self._stale:
             self._refresh(fun, t, y, f0, h)
             self._stale = False
@@ -95,27 +121,62 @@ class TRBDF2:
         for attempt in range(2):
             try:
                 # stage predictors: quadratic Taylor with y_dd ~ df/dt from the last step,
-                # then quadratic through f(t) and f(t + gamma h)
+                # then one linearly implicit step about the converged first stage
                 yg0 = y + GAMMA * h * f0
                 if self._f_prev is not None and self._h_prev == h:
                     yg0 += (0.5 * GAMMA * GAMMA * h) * (f0 - self._f_prev)
-                yg = self._newton(fun, t + GAMMA * h, yg0, y + D * h * f0, h)
-                fg = self._f_last
+                b1 = y + D * h * f0
+                yg = self._newton(fun, t + GAMMA * h, yg0, b1, h)
                 rhs2 = C1 * yg - C0 * y
-                y1 = y + h * (f0 + (fg - f0) / (2 * GAMMA))
+                y1 = yg + self._Minv @ (rhs2 - b1)
                 y1 = self._newton(fun, t + h, y1, rhs2, h)
                 self._f_prev, self._h_prev = f0, h
+                self._remember(t + h, y1, rhs2, h, _input_value(u, t + h, y1))
                 return y1
             except _SlowNewton:
                 if attempt:
                     break
+                if not exact:
+                    f0 = self._f(fun, t, y)   # the Jacobian's base point must be f(t, y)
+                    exact = True
                 self._refresh(fun, t, y, f0, h)
         raise _not_converged(t, h)
 
+    def _fsal_f0(self, t, y, h, u_now):
+        """The remembered end derivative as f0 of a Python step from (t, y), or None where it
+        does not apply (another time, state or input value, or the end of a compiled step,
+        whose f1 is the compiled plant's)."""
+        fs = self._fsal
+        if fs is None:
+            return None
+        t_end, y_end, f_end, u_end, mb = fs
+        if mb is not None or not abs(t - t_end) <= 1e-9 * h:
+            return None
+        rows = self.free_rows
+        if not (_same(y, y_end) if rows is None else _same(y[rows], y_end[rows])):
+            return None
+        if u_now is None or u_end is None:
+            return f_end if (u_now is None and u_end is None) else None
+        return f_end if _same(u_now, u_end) else None
+
+    def _remember(self, t_end, y1, rhs2, h, u_end):
+        """Keep the end of a Python step for the next one's f0 (see :meth:`step`)."""
+        n = y1.size // 2
+        f1 = np.empty(y1.size)
+        f1[:n] = y1[n:]
+        f1[n:] = (y1[n:] - rhs2[n:]) / (D * h)
+        if self.fix_f is not None:
+            self.fix_f(t_end, f1)
+        self._fsal = (t_end, y1.copy(), f1, None if u_end is None else u_end.copy(), None)
+
     def _step_plant(self, fun, t, y, h, plant):
-        """The step with both stages in one compiled call (same iteration as :meth:`step`)."""
-        f0 = None
+        """The step with both stages in one compiled call (same iteration as :meth:`step`;
+        the kernel itself decides whether f0 carries over from the last step)."""
         pfun = _plant_fun(plant)   # the Jacobian of the plant's own f (zero at prescribed rows)
+        fs = self._fsal
+        self._fsal = None
+        f0 = None
+        carry = None
         if self.J is None or self._stale:
             st, f0 = plant.f(t, y)
             self.n_rhs += 1
@@ -123,14 +184,17 @@ class TRBDF2:
                 raise _Fallback()
             self._refresh(pfun, t, y, f0, h)
             self._stale = False
-        elif h != self._h:
-            self._factor(h)
+        else:
+            if h != self._h:
+                self._factor(h)
+            if fs is not None and fs[4] is not None and abs(t - fs[0]) <= 1e-9 * h:
+                carry = fs            # the end of a compiled step (a Python one has no map)
         f_prev = self._f_prev if (self._f_prev is not None and self._h_prev == h) else None
         eta = np.array([self._eta])
         for attempt in range(2):
-            st, y1, f0, n_rhs, its1, its2 = plant.trbdf2(
+            st, y1, f0, n_rhs, its1, its2, carried = plant.trbdf2(
                 t, y, f0, h, (GAMMA, D, C1, C0), self._Minv, eta, f_prev, self.atol, self.rtol,
-                self.max_iter)
+                self.max_iter, carry)
             self.n_rhs += n_rhs
             self._eta = float(eta[0])
             # as in _newton: a stage that converged slowly asks for a new J next step
@@ -140,11 +204,19 @@ class TRBDF2:
                 self._stale = True
             if st == 0:
                 self._f_prev, self._h_prev = f0, h
+                self._fsal = (t + h, y1.copy(), plant.f1.copy(), plant.u.copy(),
+                              plant.mb.copy())
                 return y1
             if st != plant.SLOW:
                 raise _Fallback()
             if attempt:
                 break
+            carry = None
+            if carried:
+                st, f0 = plant.f(t, y)     # the Jacobian's base point must be f(t, y) itself
+                self.n_rhs += 1
+                if st:
+                    raise _Fallback()
             self._refresh(pfun, t, y, f0, h)
         raise _not_converged(t, h)
 
@@ -203,6 +275,20 @@ def _not_converged(t, h):
                             f"use more substeps")
 
 
+def _same(a, b):
+    """a and b (arrays) have the same shape and entries."""
+    return a.shape == b.shape and bool((a == b).all())
+
+
+def _input_value(u, t, y):
+    """The input value of :meth:`TRBDF2.step`'s ``u`` at (t, y): the held array, u(t, y), or None."""
+    if u is None:
+        return None
+    if callable(u):
+        return np.array(u(t, y), dtype=float)
+    return u
+
+
 def _plant_fun(plant):
     """fun(t, y) of the compiled plant; a plant failure falls back to the Python step."""
     def fun(t, y):
@@ -229,7 +315,8 @@ class RK4:
     def __init__(self):
         self.n_rhs = 0
 
-    def step(self, fun, t, y, h):
+    def step(self, fun, t, y, h, u=None):
+        """One step of size h from (t, y) (``u``, the input inside fun, is not needed)."""
         k1 = fun(t, y)
         k2 = fun(t + h / 2, y + h / 2 * k1)
         k3 = fun(t + h / 2, y + h / 2 * k2)

@@ -83,6 +83,9 @@ class Kinematics:
         rigid = set(int(k) for k in mech.idx_o)
         self._ang_src = [(int(k), qpos.get(int(k), -1 if int(k) in rigid else -2))
                          for k in mech.idx_angular]
+        # the same as arrays, for kernels.unwrap_angles
+        self._ang_k = np.array([k for k, _ in self._ang_src], dtype=np.int64)
+        self._ang_from = np.array([src for _, src in self._ang_src], dtype=np.int64)
         self._zero = np.zeros(mech.n_x)
         self.reset()
         n_sel = len(mech.idx_sel)
@@ -211,14 +214,16 @@ class Kinematics:
         built again only when one of its parts was replaced, e.g. ``tol``); ``plain``: its
         plain-tuple twin (:func:`flexarm_model.kernels.plain`), what the kernels are passed."""
         m = self.mech
-        key = (self.compiled_elements, m.idx_sel, m.idx_c, m.n_o, self.angular_mask, self.tol,
-               self.max_iter)
+        # identities of the parts (the cache holds the parts, so their ids stay theirs)
+        key = (id(self.compiled_elements), id(m.idx_sel), id(m.idx_c), id(m.n_o),
+               id(self.angular_mask), id(self.tol), id(self.max_iter))
         cached = getattr(self, "_kin_model", None)
-        if cached is None or len(cached[0]) != len(key) or any(
-                a is not b for a, b in zip(cached[0], key)):
+        if cached is None or cached[0] != key:
             km = kernels.KinModel(m.dim, self.compiled_elements.table, m.idx_sel, m.idx_c,
                                   m.n_o, self.angular_mask, self.tol, self.max_iter)
-            self._kin_model = cached = (key, km, kernels.plain(km))
+            self._kin_model = cached = (key, km, kernels.plain(km),
+                                        (self.compiled_elements, m.idx_sel, m.idx_c, m.n_o,
+                                         self.angular_mask, self.tol, self.max_iter))
         return cached[2] if plain else cached[1]
 
     def restore(self, state):
@@ -304,10 +309,42 @@ class Kinematics:
         return r
 
     def unwrap(self, e, q):
-        """Keep angular deformations continuous: inputs at their target turn, others near the last value."""
-        for k, src in self._ang_src:
-            ref = q[src] if src >= 0 else (0.0 if src == -1 else self.e_last[k])
-            e[k] += TWO_PI * round((ref - e[k]) / TWO_PI)
+        """Keep angular deformations continuous: inputs at their target turn, others near the
+        last value (:func:`flexarm_model.kernels.unwrap_angles`, in place)."""
+        if self._ang_k.size:
+            kernels.unwrap_angles(e, np.asarray(q, float), self.e_last, self._ang_k,
+                                  self._ang_from)
+
+    def positions_from(self, other, q):
+        """x = F(q) (positions only) predicted from another workspace's last solution, which
+        is read, never changed: what ``seed_from(other)`` and ``solve(q, second=False,
+        positions_only=True).x`` give, bit for bit, in one compiled call
+        (:func:`flexarm_model.kernels.kinematics_positions`) without the intermediate copies.
+        This workspace keeps the solution as its own last one (its predictor's slope stays
+        ``other``'s DF). Returns x (n_x,)."""
+        q = np.asarray(q, float)
+        if (self.compiled_elements is None or other.DF_last is None
+                or q.shape != other.q_last.shape):
+            self.seed_from(other)
+            return self.solve(q, second=False, positions_only=True).x
+        have = self.lu_valid
+        self.lu_valid = False
+        e = np.empty(self.mech.n_e)
+        status, it, res, worst, x = kernels.kinematics_positions(
+            other.x_last, other.q_last, other.DF_last, self.max_jump, q,
+            self.kin_model(plain=True), self.lu_factors, have, e, other.e_last, self._ang_k,
+            self._ang_from)
+        if status == -1:                 # far from the last solution: continuation steps
+            self.lu_valid = have
+            self.seed_from(other)
+            return self.solve(q, second=False, positions_only=True).x
+        if status != kernels.KIN_OK:
+            self.seed_from(other)
+            self.raise_failure(status, it, res, worst, q, x)
+        self.lu_valid = have or it > 0
+        self.DF_last = other.DF_last
+        self.x_last, self.q_last, self.e_last = x, q.copy(), e
+        return x
 
     def _factor(self, A, q, x):
         with warnings.catch_warnings():
