@@ -83,7 +83,7 @@ TABLEAU = radau_iia_tableau()
 
 def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=None, t0=0.0,
                       max_step=np.inf, first_step=None, max_steps=200000, thet=THET,
-                      newton_tol=None):
+                      newton_tol=None, error_norm="state"):
     """Integrate eq. 13 from ``state0`` over [t0, t_end] with the compiled RADAU5.
 
     Parameters
@@ -124,6 +124,13 @@ def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=
         default, which RADAU5 applies to its internally rescaled rtol). Larger values
         (0.1) save iterations; on the paper arm 10-30 % fewer right-hand sides for a
         global error at most 1.3 times larger.
+    error_norm : {'state', 'positions'}
+        What the local error estimate (and the Newton increments) are measured on.
+        'state': the components of [q, q_dot] as above. 'positions' (banded path only):
+        the displacements of the point nodes they cause, dx = DF dq and h DF dq_dot,
+        each against atol + rtol |x| with atol a scalar in m: a finely meshed link's mesh
+        modes then count by the displacement they make, not by their deformations (see
+        :func:`flexarm_model.kernels.radau5_banded`, docs/formulation.md).
 
     Returns
     -------
@@ -157,6 +164,16 @@ def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=
     rtol = float(rtol)
     if not rtol >= 100 * np.finfo(float).eps:
         raise ValueError(f"rtol must be >= {100 * np.finfo(float).eps:.3g}, got {rtol!r}")
+    if error_norm not in ("state", "positions"):
+        raise ValueError(f"error_norm must be 'state' or 'positions', got {error_norm!r}")
+    atol_x = None
+    if error_norm == "positions":
+        if dyn.banded is None:
+            raise ValueError("error_norm='positions' needs the banded path "
+                             "(Dynamics(mech, structure='banded'))")
+        if np.ndim(atol) != 0:
+            raise ValueError("error_norm='positions' takes a scalar atol (m), got an array")
+        atol_x = float(atol)
     atol_v = np.array(atol, dtype=float)
     if atol_v.ndim == 0:
         atol_v = np.full(2 * n, float(atol_v))
@@ -208,7 +225,7 @@ def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=
         # the banded path: its own KIN workspace and Newton matrices (flexarm_model.sparse)
         status, t, Y, stats, t_stop, y_fail, pst = dyn.banded.radau(
             state0, t0, t_end, te, dense, rtol, atol_v, h1, max_step, int(max_steps), frozen,
-            thet, kappa, uu, TABLEAU)
+            thet, kappa, uu, TABLEAU, atol_x=atol_x)
     else:
         # seat the KIN predictor at q0 (continuation for a far start is done here, in Python)
         dyn.kin.solve(state0[:n].copy(), second=False)

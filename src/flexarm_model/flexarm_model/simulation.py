@@ -8,7 +8,8 @@ from .results import SimulationResult
 
 
 def simulate(dyn, t_end, state0, u=None, method="Radau", rtol=1e-8, atol=1e-10,
-             t_eval=None, max_step=np.inf, t0=0.0, compiled=None, newton_tol=None):
+             t_eval=None, max_step=np.inf, t0=0.0, compiled=None, newton_tol=None,
+             error_norm="state"):
     """Integrate eq. 13 from ``state0`` over [t0, t_end] with error control.
 
     Parameters
@@ -32,6 +33,10 @@ def simulate(dyn, t_end, state0, u=None, method="Radau", rtol=1e-8, atol=1e-10,
     newton_tol : float, optional
         Compiled Radau only: the Newton stopping tolerance (see
         :func:`~flexarm_model.radau.simulate_compiled`).
+    error_norm : {'state', 'positions'}
+        Compiled Radau only: what the error estimate is measured on (see
+        :func:`~flexarm_model.radau.simulate_compiled`); 'positions' (banded path): the node
+        displacements, for finely meshed links.
 
     Returns
     -------
@@ -47,9 +52,12 @@ def simulate(dyn, t_end, state0, u=None, method="Radau", rtol=1e-8, atol=1e-10,
     if compiled or (compiled is None and method == "Radau" and dyn.compiled_plant_ok
                     and not callable(u)):
         return simulate_compiled(dyn, t_end, state0, u=u, rtol=rtol, atol=atol, t_eval=t_eval,
-                                 t0=t0, max_step=max_step, newton_tol=newton_tol)
+                                 t0=t0, max_step=max_step, newton_tol=newton_tol,
+                                 error_norm=error_norm)
     if newton_tol is not None:
         raise ValueError("newton_tol applies to the compiled Radau integrator only")
+    if error_norm != "state":
+        raise ValueError("error_norm='positions' applies to the compiled Radau integrator only")
     state0 = np.asarray(state0, float).copy()
     n = dyn.n_q
     if state0.shape != (2 * n,):

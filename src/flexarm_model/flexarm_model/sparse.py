@@ -217,11 +217,23 @@ class SparsePath:
         self._seen = x
         return qdd
 
+    def position_coordinates(self):
+        """The positions norm's coordinates (:func:`flexarm_model.kernels.radau5_banded`):
+        x indices of the point nodes' free coordinates and their columns in A."""
+        from .elements import POINT
+        m = self.dyn.mech
+        acol = self.structure.constants.acol
+        xs = [j for nd in m.nodes.values() if nd.kind == POINT for j in nd.index
+              if acol[j] >= 0]
+        pos_x = np.array(sorted(xs), dtype=np.int64)
+        return pos_x, acol[pos_x].astype(np.int64)
+
     def radau(self, state0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, max_steps,
-              frozen, thet, kappa, u, tableau):
+              frozen, thet, kappa, u, tableau, atol_x=None):
         """:func:`flexarm_model.kernels.radau5_banded` from state0 (the arguments and
         results of :func:`flexarm_model.kernels.radau5_plant`); the last successful
-        evaluation becomes the predictor's base."""
+        evaluation becomes the predictor's base. ``atol_x`` (m): the positions norm with
+        this absolute tolerance; None: the state norm."""
         from . import kernels as sk
         dyn, kin = self.dyn, self.dyn.kin
         n = dyn.n_q
@@ -232,9 +244,13 @@ class SparsePath:
                                    self.AB, self.apiv, np.array([self.have])))
         plant = plain(BandedPlant(float(kin.max_jump), dyn.idx_p, dyn.profile_table(),
                                   self.consts))
+        if atol_x is None:
+            pos_x = pos_a = np.zeros(0, dtype=np.int64)
+        else:
+            pos_x, pos_a = self.position_coordinates()
         out = sk.radau5_banded(state0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step,
                                max_steps, frozen, thet, kappa, np.asarray(u, float), tableau,
-                               ws, plant)
+                               ws, plant, pos_x, pos_a, 0.0 if atol_x is None else float(atol_x))
         x, q, e, _, _, have = ws
         self.have = bool(have[0])
         self.x_last, self.q_last = x, q

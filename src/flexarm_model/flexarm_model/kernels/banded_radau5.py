@@ -6,9 +6,11 @@ integrator once, but a single driver for both structures slowed the dense one.
 import numpy as np
 
 from .banded_eom import banded_plant_rhs
+from .banded_lu import band_solve
 from .banded_newton import banded_factor, banded_keep_blocks, banded_newton_storage, banded_solve
 from .codes import kernel
 from .plant import PLANT_JUMP
+from .structs import BandedModel, BandedPlant
 from .radau5 import (NEWTON_MAX_ITER, RADAU_MAX_STEPS, RADAU_OK, RADAU_PLANT_FAILED,
                      RADAU_STEP_TOO_SMALL, _radau_dense, _radau_rms)
 
@@ -96,8 +98,43 @@ def _banded_initial_step(y, f0, t_ok, y_ok, t0, t_end, rtol, atol, max_step, u, 
 
 
 @kernel
+def _dx_sumsq(v, off, n_q, fac, scale_x, pos_a, r, b, AB, apiv, kla, kua, arow_sel, n_o):
+    """Sum over the positions norm's nodal coordinates of ((DF fac v[off:off + n_q])_k /
+    scale_x_k)^2: DF dq = A^-1 [0; dq] (eq. 6-7) by the banded LU of A in the KIN workspace
+    (r, b: scratch of n_sel entries, r zero on the rigid rows 0..n_o-1)."""
+    for i in range(n_q):
+        r[n_o + i] = fac * v[off + i]
+    for i in range(r.shape[0]):
+        b[arow_sel[i]] = r[i]
+    band_solve(AB, kla, kua, apiv, b)
+    acc = 0.0
+    for k in range(pos_a.shape[0]):
+        z = b[pos_a[k]] / scale_x[k]
+        acc += z * z
+    return acc
+
+
+@kernel
+def _pos_norm(err, nq, h, m_pos, scale_x, pos_a, r_sel, b_sel, AB, apiv, bm):
+    """The positions norm of a local error estimate err = [dq, dq_dot] (:func:`_dx_sumsq`)."""
+    acc = (_dx_sumsq(err, 0, nq, 1.0, scale_x, pos_a, r_sel, b_sel, AB, apiv, bm.kla, bm.kua,
+                     bm.arow_sel, bm.n_o)
+           + _dx_sumsq(err, nq, nq, h, scale_x, pos_a, r_sel, b_sel, AB, apiv, bm.kla, bm.kua,
+                       bm.arow_sel, bm.n_o))
+    return np.sqrt(acc / (2 * m_pos))
+
+
+@kernel
+def _scale_x(x_start, x_now, pos_x, atol_x, rtol, scale_x):
+    """atol_x + rtol max(|x|, |x_now|) on the positions norm's nodal coordinates."""
+    for k in range(pos_x.shape[0]):
+        j = pos_x[k]
+        scale_x[k] = atol_x + rtol * max(abs(x_start[j]), abs(x_now[j]))
+
+
+@kernel
 def radau5_banded(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, max_steps, frozen,
-                 thet, newton_tol, u, tableau, ws, plant):
+                 thet, newton_tol, u, tableau, ws, plant, pos_x, pos_a, atol_x):
     """RADAU5 of :func:`.radau5.radau5_plant` on the banded path: d/dt y =
     :func:`.banded_eom.banded_plant_rhs`, the Newton systems by the banded augmented matrix.
 
@@ -149,6 +186,18 @@ def radau5_banded(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, m
         The plant's data (:class:`.structs.BandedPlant`, built by
         :class:`flexarm_model.sparse.SparsePath`). Its "Jacobian" is the element blocks at
         a state (one right-hand side, :func:`banded_jacobian`), so ``njev`` counts those.
+    pos_x, pos_a : ndarray (m,) of int
+        The positions norm (m > 0; m = 0: the state norm above): the point nodes' free
+        coordinates x_k (m) it measures and their columns in A. The local error estimate
+        and the Newton increments are measured by the node displacements they cause,
+        dx = DF dq of the q part and h DF dq_dot of the rate part (the displacement a rate
+        error makes over the step): RMS of dx_k / (atol_x + rtol max(|x_k|, |x_k,new|))
+        over both parts. A finely meshed beam's deformations weight its mesh modes about
+        like its lowest ones; its node displacements weight each mode by the displacement
+        it makes, so modes below the tolerance are left to the method's damping
+        (docs/formulation.md, the error norm).
+    atol_x : float
+        Absolute tolerance (m) of the positions norm.
 
     Returns
     -------
@@ -252,6 +301,18 @@ def radau5_banded(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, m
     ynew = np.empty(n)
     ys = np.empty(n)
     status = RADAU_OK
+    # the positions norm (pos_x.shape[0] > 0)
+    bm = BandedModel(*BandedPlant(*plant).model)
+    m_pos = pos_x.shape[0]
+    posn = m_pos > 0
+    n_sel = bm.arow_sel.shape[0]
+    r_sel = np.zeros(n_sel)
+    b_sel = np.empty(n_sel)
+    scale_x = np.empty(m_pos)
+    x_start = ws[0].copy()
+    vre = np.empty(n)
+    vim = np.empty(n)
+    AB, apiv = ws[3], ws[4]
 
     while t < t_end:
         if nstep >= max_steps:
@@ -296,6 +357,8 @@ def radau5_banded(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, m
                 W[a, j] = TI[a, 0] * Z[0, j] + TI[a, 1] * Z[1, j] + TI[a, 2] * Z[2, j]
         for j in range(n):
             scale[j] = atol[j] + rtol * abs(y[j])
+        if posn:
+            _scale_x(x_start, x_start, pos_x, atol_x, rtol, scale_x)
 
         # simplified Newton (HW eq. 8.15-8.17, stopping rule 8.10-8.13)
         faccon = max(faccon, eps) ** 0.8
@@ -333,13 +396,25 @@ def radau5_banded(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, m
                                 a2 - (br * W[1, j] + ar * W[2, j]))
             banded_solve(Sr, pr, J, mur, free_q, plant, g1)
             banded_solve(Sc, pc, J, muc, free_q, plant, gc)
-            acc = 0.0
-            for j in range(n):
-                r0 = g1[j] / scale[j]
-                r1 = gc[j].real / scale[j]
-                r2 = gc[j].imag / scale[j]
-                acc += r0 * r0 + r1 * r1 + r2 * r2
-            dyno = np.sqrt(acc / (3 * n))
+            if posn:
+                for j in range(n):
+                    vre[j] = gc[j].real
+                    vim[j] = gc[j].imag
+                acc = 0.0
+                for v in (g1, vre, vim):
+                    acc += _dx_sumsq(v, 0, nq, 1.0, scale_x, pos_a, r_sel, b_sel, AB, apiv,
+                                     bm.kla, bm.kua, bm.arow_sel, bm.n_o)
+                    acc += _dx_sumsq(v, nq, nq, h, scale_x, pos_a, r_sel, b_sel, AB, apiv,
+                                     bm.kla, bm.kua, bm.arow_sel, bm.n_o)
+                dyno = np.sqrt(acc / (6 * m_pos))
+            else:
+                acc = 0.0
+                for j in range(n):
+                    r0 = g1[j] / scale[j]
+                    r1 = gc[j].real / scale[j]
+                    r2 = gc[j].imag / scale[j]
+                    acc += r0 * r0 + r1 * r1 + r2 * r2
+                dyno = np.sqrt(acc / (3 * n))
             if not np.isfinite(dyno):
                 break
             if newt > 1 and newt < nit:
@@ -394,7 +469,11 @@ def radau5_banded(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, m
             err[j] = f0[j] + ze[j]
             scale[j] = atol[j] + rtol * max(abs(y[j]), abs(ynew[j]))
         banded_solve(Sr, pr, J, mur, free_q, plant, err)
-        err_norm = _radau_rms(err, scale)
+        if posn:
+            _scale_x(x_start, ws[0], pos_x, atol_x, rtol, scale_x)
+            err_norm = _pos_norm(err, nq, h, m_pos, scale_x, pos_a, r_sel, b_sel, AB, apiv, bm)
+        else:
+            err_norm = _radau_rms(err, scale)
         if err_norm >= 1.0 and (first or reject):
             for j in range(n):
                 ys[j] = y[j] + err[j]
@@ -406,7 +485,11 @@ def radau5_banded(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, m
                 for j in range(n):
                     err[j] = fe[j] + ze[j]
                 banded_solve(Sr, pr, J, mur, free_q, plant, err)
-                err_norm = _radau_rms(err, scale)
+                if posn:
+                    err_norm = _pos_norm(err, nq, h, m_pos, scale_x, pos_a, r_sel, b_sel, AB,
+                                         apiv, bm)
+                else:
+                    err_norm = _radau_rms(err, scale)
         if not np.isfinite(err_norm):
             err_norm = 1e10
 
@@ -465,6 +548,7 @@ def radau5_banded(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, m
             t = t_new
             y[:] = ynew
             f0 = fnew
+            x_start[:] = ws[0]   # KIN at ynew (the evaluation of fnew)
             if reject:
                 hnew = min(hnew, h)
             reject = False
