@@ -142,16 +142,47 @@ def test_release_n8_follows_the_modal_reference():
     assert np.abs(tip[1:] - ref[1:]).max() < 1e-5
 
 
-@pytest.mark.slow
-@pytest.mark.skip(reason="issue 13 open: at N = 64 the compiled Radau needs thousands of steps "
-                         "for the undamped release (banded path: 3.3 s CPU, 5.8e-5 m off at "
-                         "rtol 1e-3; tighter tolerances cost 20k+ steps); needs an integrator "
-                         "with controlled high-frequency damping")
-def test_release_n64_follows_the_modal_reference():
-    # rtol 1e-4, atol 1e-7 (enough at N = 8, 16) misses by 2.9e-4 m at t = 1 s here
-    # (488 steps, 56 s CPU on the dense path), so tighter tolerances, which cost more
-    # steps than the suite's 300 s timeout allows today
-    tip, ref, cpu = run_release(64, 1e-5, 1e-8)
-    print(f"N = 64: 1 s simulated in {cpu:.1f} s CPU")
+def run_release_positions(n, rtol, atol):
+    """The compiled Radau on the banded path with the positions error norm (atol in m on
+    the node displacements): tip y (m) at t = 0, 0.5, 1 s, the modal reference, the stats."""
+    mech, st = released(n)
+    dyn = Dynamics(mech, structure="banded")
+    t = np.array([0.0, 0.5, 1.0])
+    res = simulate(dyn, 1.0, st.state(), rtol=rtol, atol=atol, t_eval=t,
+                   error_norm="positions")
+    assert res.success
+    tip = np.array([mech.output_position(dyn.kin.solve(q, second=False).x, "tip")[1]
+                    for q in res.q])
+    return tip, modal_tip(t), res.stats
+
+
+@pytest.mark.parametrize("n", [8, 64])
+def test_release_positions_norm_follows_the_modal_reference(n):
+    # The state norm weights every mesh mode by its deformations (curvature-like), so RADAU5
+    # resolved the undamped mesh modes of the initial static shape: 3732 steps at N = 64
+    # (rtol 1e-3, bench tolerances), and a tip 6.2e-5 m off the reference at t = 1 s. The
+    # positions norm weights them by the node displacements they make (mode n of the
+    # cantilever: about (beta_1 / beta_n)^4 of the first), so modes 3 and up (tip
+    # amplitudes 1.1e-5, 2.7e-6, ... m) are left to the method's damping and the step count
+    # does not grow with the mesh. Measured at rtol 2e-4, atol 2e-7 m: 301 steps at N = 64
+    # (310 at 256), tip 5.9e-6 m off at 0.5 s (mostly mode 3, damped), 3.5e-6 m at 1 s.
+    tip, ref, stats = run_release_positions(n, 2e-4, 2e-7)
     assert abs(tip[0] - ref[0]) < 1e-7
     assert np.abs(tip[1:] - ref[1:]).max() < 1e-5
+    # the step count is the fix (a count, not a time): the state norm needed 3732 at N = 64
+    assert stats["n_steps"] < 600, stats
+
+
+def test_positions_norm_errors_are_one_line():
+    mech, st = released(4)
+    dense = Dynamics(mech, structure="dense")
+    with pytest.raises(ValueError, match=r"^error_norm='positions' needs the banded path"):
+        simulate(dense, 0.01, st.state(), atol=1e-7, error_norm="positions")
+    banded = Dynamics(mech, structure="banded")
+    with pytest.raises(ValueError, match=r"^error_norm='positions' takes a scalar atol"):
+        simulate(banded, 0.01, st.state(), atol=np.full(2 * mech.n_q, 1e-7),
+                 error_norm="positions")
+    with pytest.raises(ValueError, match=r"^error_norm must be 'state' or 'positions', got 'x'"):
+        simulate(banded, 0.01, st.state(), error_norm="x")
+    with pytest.raises(ValueError, match=r"applies to the compiled Radau integrator only"):
+        simulate(banded, 0.01, st.state(), method="BDF", error_norm="positions")

@@ -157,10 +157,18 @@ def assemble_G(GB, kg, scale, MB, mtab, M_w, gx, DB, tab, def_el, def_loc, sel, 
     mtypes, mcols, mncols, mrows, mnrows, mpar, mbases, n_w = mtab
     types, cols, ncols, rows, nrows, par, bases, n_e = tab
     GB[:, :] = 0.0
+    Tm = np.empty((MB.shape[1], MB.shape[2]))
     for k in range(mtypes.shape[0]):
         r0 = mrows[k]
         nr = mnrows[k]
         nc = mncols[k]
+        # W_x^T M_w W_x of the element as W_x^T (M_w W_x): nr nc (nr + nc) products
+        for i1 in range(nr):
+            for j2 in range(nc):
+                acc = 0.0
+                for i2 in range(nr):
+                    acc += M_w[r0 + i1, r0 + i2] * MB[k, i2, j2]
+                Tm[i1, j2] = acc
         for j1 in range(nc):
             p1 = gx[mcols[k, j1]]
             if p1 < 0:
@@ -171,11 +179,7 @@ def assemble_G(GB, kg, scale, MB, mtab, M_w, gx, DB, tab, def_el, def_loc, sel, 
                     continue
                 acc = 0.0
                 for i1 in range(nr):
-                    d1 = MB[k, i1, j1]
-                    if d1 == 0.0:
-                        continue
-                    for i2 in range(nr):
-                        acc += d1 * M_w[r0 + i1, r0 + i2] * MB[k, i2, j2]
+                    acc += MB[k, i1, j1] * Tm[i1, j2]
                 GB[p1, p2 - p1 + kg] += scale * acc
     n_sel = sel.shape[0]
     for p in range(n_sel):
