@@ -10,9 +10,11 @@ meshed into N beam elements with ``elements: N``), for N = 4 ... 256:
 2. CPU cost per implicit step: the released cantilever (static deflection under a tip
    force Fy = -1 N, no gravity, no damping, the load removed at t = 0), 1 s simulated by
    the compiled Radau with the structure Dynamics chooses (``auto``) and with the dense one
-   (up to ``--dense-max``), CPU time / steps, its right-hand sides, Jacobians and LU
+   (up to ``--dense-released-max``), CPU time / steps, its right-hand sides, Jacobians and LU
    factorizations, and the tip deflection at t = 0.5 and 1 s against the Euler-Bernoulli
    modal reference of the issue (30 modes): v(0.5) = -8.897648e-4 m, v(1) = 2.588827e-3 m;
+   the banded runs with the positions error norm (``--error-norm``, default rtol 2e-4,
+   atol 2e-7 m), the dense ones (small N) with the state norm at rtol 1e-3;
 3. the ratios cost(64) / cost(16) (target at most 4: linear in N) and the targets of the
    released cantilever (0.15 s CPU at N = 64, 0.6 s at N = 256, tip within 1e-5 m).
 
@@ -65,20 +67,28 @@ def static_deflection(n):
     return static_equilibrium(cantilever(n, gravity=False)).q
 
 
-def released(n, structure, rtol, atol, repeats=3):
-    """The released cantilever: CPU per 1 s simulated and per step, tip errors."""
+def released(n, structure, rtol, atol, repeats=3, error_norm="positions"):
+    """The released cantilever: CPU per 1 s simulated and per step, tip errors.
+
+    ``error_norm="positions"`` (banded structure only): atol in m on the node displacements;
+    "state": atol / N on the bending coordinates, 100 atol / N on their rates, 1e-3 and 1 on
+    the elongations and their rates (the tolerances before the positions norm)."""
     from flexarm_model import Dynamics
     from flexarm_model.simulation import simulate
     M = cantilever(n, gravity=False)
     y0 = np.concatenate((static_deflection(n), np.zeros(M.n_q)))
     tip = M.nodes["tip"].index[1]
-    el = np.array(["elongation" in s for s in M.q_names])
-    atol = np.r_[np.where(el, 1e-3, atol / n), np.where(el, 1.0, 100 * atol / n)]
+    if error_norm == "state":
+        el = np.array(["elongation" in s for s in M.q_names])
+        atol = np.r_[np.where(el, 1e-3, atol / n), np.where(el, 1.0, 100 * atol / n)]
     cpu = []
     for _ in range(repeats):
         dyn = Dynamics(M, structure=structure)
+        if dyn.banded is None and error_norm == "positions":
+            return None
         t0 = time.process_time()
-        res = simulate(dyn, 1.0, y0, rtol=rtol, atol=atol, t_eval=[0.0, 0.5, 1.0])
+        res = simulate(dyn, 1.0, y0, rtol=rtol, atol=atol, t_eval=[0.0, 0.5, 1.0],
+                       error_norm=error_norm)
         cpu.append(time.process_time() - t0)
     v = [float(dyn.kin.solve(res.q[k].copy(), positions_only=True).x[tip]) for k in range(3)]
     err = max(abs(v[1] - REF[0.5]), abs(v[2] - REF[1.0]))
@@ -88,7 +98,8 @@ def released(n, structure, rtol, atol, repeats=3):
             "cpu_s": c, "cpu_s_runs": cpu, "n_steps": s["n_steps"], "nfev": int(res.nfev),
             "njev": s["njev"], "nlu": s["nlu"], "cpu_per_step_us": c / s["n_steps"] * 1e6,
             "tip_v0": v[0], "tip_v05": v[1], "tip_v1": v[2], "tip_error_m": err,
-            "integrator": s.get("integrator"), "success": bool(res.success)}
+            "integrator": s.get("integrator"), "error_norm": error_norm,
+            "success": bool(res.success)}
 
 
 def main():
@@ -98,16 +109,20 @@ def main():
                     help="largest N of the dense right-hand side timings")
     ap.add_argument("--dense-released-max", type=int, default=16,
                     help="largest N of the dense released-cantilever simulations")
-    ap.add_argument("--rtol", type=float, default=1e-3)
-    ap.add_argument("--atol", type=float, default=1e-6,
-                    help="absolute tolerance c of the released cantilever: c / N on the bending "
-                         "coordinates, 100 c / N on their rates (the per-element coordinates "
-                         "scale with 1 / N), 1e-3 and 1 on the elongations and their rates "
-                         "(axial vibration, not the deflection the reference describes)")
+    ap.add_argument("--rtol", type=float, default=2e-4)
+    ap.add_argument("--atol", type=float, default=2e-7,
+                    help="absolute tolerance of the released cantilever: with the positions "
+                         "norm in m on the node displacements; with --error-norm state c / N "
+                         "on the bending coordinates, 100 c / N on their rates, 1e-3 and 1 on "
+                         "the elongations and their rates (before: --rtol 1e-3 --atol 1e-6)")
+    ap.add_argument("--error-norm", choices=("positions", "state"), default="positions",
+                    help="the compiled Radau's error norm for the released cantilever "
+                         "(positions: banded structure only; the dense runs use state)")
     a = ap.parse_args()
     Ns = [4, 8, 16, 32, 64] if a.quick else [4, 8, 16, 32, 64, 128, 256]
     out = {"machine": platform.node(), "python": sys.version.split()[0],
            "cpu_count": os.cpu_count(), "Ns": Ns, "rtol": a.rtol, "atol": a.atol,
+           "error_norm": a.error_norm,
            "rhs_us": {"banded": {}, "dense": {}, "auto": {}}, "released": {"auto": {}, "dense": {}}}
     for n in Ns:
         for st in ("banded", "dense", "auto"):
@@ -121,10 +136,19 @@ def main():
         for st in ("auto", "dense"):
             if st == "dense" and n > a.dense_released_max:
                 continue
-            r = released(n, st, a.rtol, a.atol, repeats=1 if a.quick else 3)
+            if st == "dense":   # the dense path has the state norm only (tolerances as before)
+                r = released(n, st, 1e-3, 1e-6, repeats=1 if a.quick else 3, error_norm="state")
+            else:
+                r = released(n, st, a.rtol, a.atol, repeats=1 if a.quick else 3,
+                             error_norm=a.error_norm)
+                if r is None:   # auto chose the dense path (small N)
+                    r = released(n, st, 1e-3, 1e-6, repeats=1 if a.quick else 3,
+                                 error_norm="state")
             out["released"][st][n] = r
-            print(f"N={n} {st}: {r['structure']} {r['cpu_s']:.3f} s CPU, {r['n_steps']} steps, "
-                  f"{r['cpu_per_step_us']:.0f} us/step, tip error {r['tip_error_m']:.2e} m",
+            print(f"N={n} {st}: {r['structure']} ({r['error_norm']} norm) {r['cpu_s']:.3f} s CPU, "
+                  f"{r['n_steps']} steps, "
+                  f"{r['cpu_per_step_us']:.0f} us/step, tip errors "
+                  f"{r['tip_v05'] - REF[0.5]:.2e}, {r['tip_v1'] - REF[1.0]:.2e} m",
                   flush=True)
     ratios = {}
     for key, d in (("rhs_banded", out["rhs_us"]["banded"]), ("rhs_auto", out["rhs_us"]["auto"]),
