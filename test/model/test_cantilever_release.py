@@ -186,3 +186,21 @@ def test_positions_norm_errors_are_one_line():
         simulate(banded, 0.01, st.state(), error_norm="x")
     with pytest.raises(ValueError, match=r"applies to the compiled Radau integrator only"):
         simulate(banded, 0.01, st.state(), method="BDF", error_norm="positions")
+
+
+def test_positions_norm_from_the_command_line(capsys):
+    import json
+    assert main(["simulate", "cantilever_release", "--set", "elements.beam.elements=24",
+                 "--t-end", "1", "--error-norm", "positions", "--rtol", "2e-4",
+                 "--atol", "2e-7", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["error_norm"] == "positions" and out["atol_rate"] is None
+    assert out["integrator"] == "compiled Radau (banded)"
+    # measured 3.8e-6 m at N = 64
+    assert abs(out["outputs_final"]["tip"][1] - QUOTED[1.0]) < 1e-5
+    # the default mesh (N = 8, 24 coordinates) takes the dense path: a one-line refusal
+    assert main(["simulate", "cantilever_release", "--t-end", "0.1", "--error-norm",
+                 "positions"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "error norm 'positions' needs the compiled Radau on the banded path" in err
+    assert "\n" not in err and "Traceback" not in err

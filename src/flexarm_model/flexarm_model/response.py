@@ -55,7 +55,7 @@ def _named(names, values):
 def simulate_model(mech, t_end, *, from_rigid=False, drive_mode="locked", drives=None,
                    e_m=None, method="Radau", use_scipy=False, rtol=RTOL, atol=ATOL,
                    rate_scale=RATE_SCALE, newton_tol=NEWTON_TOL, samples=201, warm_up=True,
-                   compile_lock=None):
+                   compile_lock=None, error_norm="state"):
     """Simulate ``mech`` from t = 0 to ``t_end`` and evaluate its outputs.
 
     Parameters
@@ -79,6 +79,10 @@ def simulate_model(mech, t_end, *, from_rigid=False, drive_mode="locked", drives
         scipy's solve_ivp also where the compiled Radau applies.
     rtol, atol, rate_scale, newton_tol : float
         Tolerances (:data:`RTOL`, ...): atol on q, ``atol * rate_scale`` on q_dot.
+    error_norm : {'state', 'positions'}
+        'positions': the compiled Radau's error measured on the node displacements, atol
+        in m, rate_scale unused (:func:`flexarm_model.radau.simulate_compiled`; the banded
+        path only: finely meshed links).
     samples : int
         Output samples, evenly spaced, >= 2.
     warm_up : bool
@@ -99,6 +103,7 @@ def simulate_model(mech, t_end, *, from_rigid=False, drive_mode="locked", drives
         The integration failed.
     """
     from .dynamics import Dynamics, Hold
+    from .sparse import AUTO_MIN_NQ
     from .errors import ConvergenceError
     from .outputs import all_outputs, extrema, time_series
     from .simulation import simulate
@@ -148,6 +153,16 @@ def simulate_model(mech, t_end, *, from_rigid=False, drive_mode="locked", drives
     compiled = method == "Radau" and not use_scipy and dyn.compiled_plant_ok
     opts = dict(u=u, method=method, rtol=rtol, atol=atol_v, compiled=compiled,
                 newton_tol=newton_tol if compiled else None)
+    if error_norm not in ("state", "positions"):
+        raise ModelError(f"error_norm: expected 'state' or 'positions', got {error_norm!r}")
+    if error_norm == "positions":
+        if not compiled or dyn.banded is None:
+            raise ModelError(
+                f"error norm 'positions' needs the compiled Radau on the banded path "
+                f"(models of {AUTO_MIN_NQ} or more coordinates with narrow bands); "
+                f"{mech.name!r} ({n_q} coordinates) runs "
+                + ("the dense one" if compiled else "scipy's solve_ivp"))
+        opts.update(atol=float(atol), error_norm="positions")
     warmup = 0.0
     if warm_up:
         import contextlib
@@ -178,7 +193,8 @@ def simulate_model(mech, t_end, *, from_rigid=False, drive_mode="locked", drives
         "integrator": res.stats.get("integrator", method),
         "rtol": rtol,
         "atol": atol,
-        "atol_rate": atol * rate_scale,
+        "atol_rate": None if error_norm == "positions" else atol * rate_scale,
+        "error_norm": error_norm,
         "newton_tol": newton_tol if compiled else None,
         "t_final": float(res.t[-1]),
         "q_final": _named(mech.q_names, res.q[-1]),

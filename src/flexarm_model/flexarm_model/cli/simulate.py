@@ -84,6 +84,11 @@ def register(subparsers):
     p.add_argument("--newton-tol", type=_positive, default=NEWTON_TOL, metavar="K",
                    help=f"compiled Radau: stop Newton when its estimated error is below K "
                         f"times the tolerance ({NEWTON_TOL:g})")
+    p.add_argument("--error-norm", choices=("state", "positions"), default="state",
+                   help="compiled Radau: measure the error on q and q_dot (state, default) or "
+                        "on the node displacements it causes (positions: atol in m, "
+                        "--rate-scale unused; for finely meshed links on the banded path, "
+                        "whose step count then does not grow with the mesh)")
     p.add_argument("--samples", type=int, default=201,
                    help="output samples for deflection and --out (default 201)")
     p.add_argument("--out", metavar="FILE.npz",
@@ -114,7 +119,7 @@ def run(args):
                          drives=drives, e_m=e_m, method=args.method, use_scipy=args.scipy,
                          rtol=args.rtol, atol=args.atol, rate_scale=args.rate_scale,
                          newton_tol=args.newton_tol, samples=args.samples,
-                         compile_lock=compile_lock)
+                         compile_lock=compile_lock, error_norm=args.error_norm)
     res, specs, series, defl = run.res, run.specs, run.series, run.deflection
     payload = run.summary
     outs = {k: series[k] for k in mech.outputs}
@@ -131,9 +136,10 @@ def run(args):
         print_json(payload)
         return 0
     driven = "".join(f", {n} {d.mode} {d.profile.kind}" for n, d in drives.items())
+    tols = (f"atol {args.atol:g} m on the node displacements" if args.error_norm == "positions"
+            else f"atol {args.atol:g} on q, {args.atol * args.rate_scale:g} on q_dot")
     print(f"simulated {mech.name!r} from {start}, actuators {mode}{driven}, "
-          f"{payload['integrator']} (rtol {args.rtol:g}, atol {args.atol:g} on q, "
-          f"{args.atol * args.rate_scale:g} on q_dot)")
+          f"{payload['integrator']} (rtol {args.rtol:g}, {tols})")
     print(f"  final time:          {payload['t_final']:.6g} s")
     if tip:
         print(f"  final {tip} position: {fmt_vec(payload['tip_final'])}")
