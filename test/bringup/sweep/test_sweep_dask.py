@@ -108,10 +108,14 @@ def _wait_for(pred, timeout, what):
 
 def test_interrupted_sweep_resumes_without_running_a_row_twice(client, tmp_path):
     spec_file = tmp_path / "spec.yaml"
+    # rows 0-7 are short (a 1.5 s tail, about 0.15 s each), rows 8-15 long (a 30 s tail,
+    # about 2 s each, sent after the short ones): when two rows are written, the sweep
+    # has at least four long rows of work left, so the interrupt finds it running
+    # however fast or loaded the machine is
     spec_file.write_text(yaml.safe_dump({
-        "model": FLEX2, "base": {"loop.tail_s": 1.5},
-        "grid": {"controller.beta": [0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0, 1.05],
-                 "controller.n_points": [1, 2]}}))
+        "model": FLEX2,
+        "grid": {"loop.tail_s": [1.5, 30.0],
+                 "controller.beta": [0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0, 1.05]}}))
     out = tmp_path / "out"
     cmd = [str(Path(sys.executable).parent / "flexarm"), "sweep", str(spec_file), "--out",
            str(out), "--workers", "2", "--dashboard", ":0", "--no-progress"]
