@@ -18,8 +18,8 @@ from .errors import ConvergenceError, fmt_array
 from .results import SimulationResult
 
 #: Jacobian reuse threshold (RADAU5's THET): J is recomputed after an accepted step only
-#: when its Newton contraction exceeded this. A finite-difference Jacobian costs 2 n_q
-#: right-hand sides (more than two steps on the paper's arm), so it is kept longer than
+#: when its Newton contraction exceeded this. A Jacobian costs n_q right-hand sides (the
+#: position columns; more than a step on the paper's arm), so it is kept longer than
 #: RADAU5's default 0.001 (its documentation: "increase THET, to 0.1 say, when Jacobian
 #: evaluations are costly").
 THET = 0.1
@@ -129,7 +129,8 @@ def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=
     -------
     SimulationResult
         ``t, q, q_dot, nfev, message, success``, and ``stats``: njev, nlu, n_steps,
-        n_accepted, n_rejected, n_newton (iterations).
+        n_accepted, n_rejected, n_newton (iterations), and on the dense path nfev_jacobian
+        and nfev_newton (right-hand sides in the Jacobians and in the Newton iterations).
 
     Raises
     ------
@@ -240,6 +241,9 @@ def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=
                  "njev": int(stats[1]), "nlu": int(stats[2]),
                  "n_steps": int(stats[3]), "n_accepted": int(stats[4]),
                  "n_rejected": int(stats[5]), "n_newton": int(stats[6])}
+    if len(stats) > 8:   # the dense path counts the right-hand sides by purpose
+        res.stats["nfev_jacobian"] = int(stats[7])
+        res.stats["nfev_newton"] = int(stats[8])
     return res
 
 

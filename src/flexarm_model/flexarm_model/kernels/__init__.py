@@ -15,6 +15,7 @@ One module per job:
 :mod:`.drive_profiles` the actuators' prescribed motions and forces as functions of t
 :mod:`.plant`          the plant's state derivative, KIN warm-started (TR-BDF2 and RADAU5)
 :mod:`.trbdf2`         one TR-BDF2 step of the plant (both stages)
+:mod:`.rate_jacobian`  d q_dd / d q_dot of the plant at a KIN solution (RADAU5's J_v)
 :mod:`.dense_lu`       dense LU, real and complex (RADAU5's Newton systems)
 :mod:`.banded_lu`      banded LU, real and complex (the banded path's systems)
 :mod:`.banded_eom`     KIN and eq. 13 through the banded augmented nodal system, its plant
@@ -62,7 +63,7 @@ from .sparse_lu import (  # noqa: E402,F401
 from .kin import (  # noqa: E402,F401
     KIN_NOT_CONVERGED, KIN_OK, KIN_SINGULAR, kinematics_solve)
 from .eom import (  # noqa: E402,F401
-    eom_terms, rhs_accelerations, spd_solve)
+    eom_terms, rhs_accelerations, spd_factor, spd_factored_solve, spd_solve)
 from .drive_profiles import (  # noqa: E402,F401
     PROFILE_CONST, PROFILE_CYCLOIDAL, PROFILE_NPAR, PROFILE_RAMP, PROFILE_SPIN_UP,
     PROFILE_TABLE, PROFILE_TRAPEZOIDAL, _hermite5_scalar, profile_eval, profile_values)
@@ -79,6 +80,8 @@ from .banded_eom import (  # noqa: E402,F401
     kinematics_banded, mass_blocks, predict_banded)
 from .banded_newton import (  # noqa: E402,F401
     banded_factor, banded_keep_blocks, banded_newton_storage, banded_solve)
+from .rate_jacobian import (  # noqa: E402,F401
+    curvature_gradients, plant_rate_jacobian)
 from .radau5 import (  # noqa: E402,F401
     NEWTON_MAX_ITER, RADAU_MAX_STEPS, RADAU_OK, RADAU_PLANT_FAILED, RADAU_STEP_TOO_SMALL,
     _radau_dense, _radau_f, _radau_factor, _radau_initial_step, _radau_jacobian, _radau_rms,

@@ -80,8 +80,8 @@ def eom_terms(x, xd, DF, z, q, q_dot, mm):
 
 
 @kernel
-def spd_solve(M, f):
-    """Solve M y = f for symmetric positive definite M by Cholesky; (ok, y)."""
+def spd_factor(M):
+    """Cholesky factor L (lower, M = L L^T) of a symmetric positive definite M; (ok, L)."""
     n = M.shape[0]
     L = np.zeros((n, n))
     for j in range(n):
@@ -89,13 +89,20 @@ def spd_solve(M, f):
         for k in range(j):
             d -= L[j, k] * L[j, k]
         if not d > 1e-14 * max(abs(M[j, j]), 1e-300):
-            return False, np.zeros(n)
+            return False, L
         L[j, j] = np.sqrt(d)
         for i in range(j + 1, n):
             v = M[i, j]
             for k in range(j):
                 v -= L[i, k] * L[j, k]
             L[i, j] = v / L[j, j]
+    return True, L
+
+
+@kernel
+def spd_factored_solve(L, f):
+    """Solve L L^T y = f with the factor of :func:`spd_factor`; y (a new array)."""
+    n = L.shape[0]
     y = f.copy()
     for i in range(n):
         for k in range(i):
@@ -105,7 +112,16 @@ def spd_solve(M, f):
         for k in range(i + 1, n):
             y[i] -= L[k, i] * y[k]
         y[i] /= L[i, i]
-    return True, y
+    return y
+
+
+@kernel
+def spd_solve(M, f):
+    """Solve M y = f for symmetric positive definite M by Cholesky; (ok, y)."""
+    ok, L = spd_factor(M)
+    if not ok:
+        return False, np.zeros(M.shape[0])
+    return True, spd_factored_solve(L, f)
 
 
 @kernel

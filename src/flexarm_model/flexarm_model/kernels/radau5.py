@@ -4,6 +4,7 @@ import numpy as np
 from .codes import kernel
 from .dense_lu import _radau_lu_factor, _radau_lu_solve
 from .plant import PLANT_JUMP, plant_rhs
+from .rate_jacobian import plant_rate_jacobian
 
 
 # ---------------------------------------------------------------- compiled Radau IIA (RADAU5)
@@ -26,6 +27,9 @@ from .plant import PLANT_JUMP, plant_rhs
 #   observed contraction theta, the last step's eta to the power 0.8 on the first
 #   iteration), and the early exit when the iteration is predicted not to converge
 #   within the allowed iterations (HW IV.8, eq. 8.10-8.13);
+# * J = [[0, P], [J_q, J_v]]: J_q by forward differences of the plant (n_q right-hand
+#   sides), J_v = d q_dd / d q_dot exactly from the KIN solution and Mbar at y, without a
+#   right-hand side (:mod:`.rate_jacobian`);
 # * the Jacobian J reused across steps while the contraction stays fast, and the LU
 #   factors kept while the step size changes by less than 20 % (HW IV.8, "Step size
 #   selection" and the RADAU5 code's parameters THET, QUOT1, QUOT2);
@@ -103,17 +107,24 @@ def _radau_f(t, y, t_ok, y_ok, u, ws, plant):
 
 @kernel
 def _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, plant):
-    """Forward-difference Jacobian of plant_rhs at (t, y) into J; frozen rows and columns zero.
+    """Jacobian of plant_rhs at (t, y) into J; frozen rows and columns zero.
 
-    Column j uses the step 1e-7 max(|y_j|, 1) (as :func:`flexarm_model.integrators.
-    jacobian_fd`), rounded so that y_j + d is exact. Frozen components (locked actuator
-    coordinates and their rates) have f = 0 identically: their columns are set to zero,
-    which decouples them in the Newton systems, so they stay exactly constant. When
-    the KIN predictor was last used away from y (y_ok != y), f(y) is evaluated again
-    first, so that every difference is taken from one KIN predictor base. Returns
-    (status of the first failing plant_rhs or 0, evaluations).
+    The state is y = [q, q_dot] with f_q = P q_dot (P = diag(not frozen)), so
+    J = [[0, P], [J_q, J_v]]: the top half is set, not evaluated. J_v = d q_dd / d q_dot
+    comes from :func:`.rate_jacobian.plant_rate_jacobian` at the KIN solution of f(t, y)
+    (exact: q_dd is quadratic in q_dot; no plant_rhs call). J_q is a forward difference
+    of plant_rhs, column j with the step 1e-7 max(|y_j|, 1) (as
+    :func:`flexarm_model.integrators.jacobian_fd`), rounded so that y_j + d is exact; if
+    the rate Jacobian is not available (Mbar_dd not positive definite at y), J_v is
+    differenced the same way. Frozen components (locked actuator coordinates and their
+    rates) have f = 0 identically: their columns are set to zero, which decouples them in
+    the Newton systems, so they stay exactly constant. When the KIN predictor was last
+    used away from y (y_ok != y), f(y) is evaluated again first, so that the rate
+    Jacobian and every difference are taken from the KIN solution at y. Returns (status
+    of the first failing plant_rhs or 0, evaluations).
     """
     n = y.shape[0]
+    nq = n // 2
     nfev = 0
     same = t_ok[0] == t
     for j in range(n):
@@ -123,8 +134,11 @@ def _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, plant):
         st, f0, nfev = _radau_f(t, y, t_ok, y_ok, u, ws, plant)
         if st != 0:
             return st, nfev
+    Jv = np.empty((nq, nq))
+    rate_ok = plant_rate_jacobian(t, y, ws, plant, Jv)   # before the columns move ws
+    n_fd = nq if rate_ok else n
     yj = y.copy()
-    for j in range(n):
+    for j in range(n_fd):
         if frozen[j]:
             for i in range(n):
                 J[i, j] = 0.0
@@ -138,6 +152,11 @@ def _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, plant):
             return st, nfev
         for i in range(n):
             J[i, j] = (fj[i] - f0[i]) / d
+    if rate_ok:
+        for i in range(nq):
+            for j in range(nq):
+                J[i, nq + j] = 1.0 if i == j and not frozen[nq + j] else 0.0
+                J[nq + i, nq + j] = 0.0 if frozen[nq + j] else Jv[i, j]
     for i in range(n):
         if frozen[i]:
             for j in range(n):
@@ -279,8 +298,9 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
     t_out : ndarray (k,)
     y_out : ndarray (k, n)
         Outputs reached (all of t_eval on success).
-    stats : ndarray (7,) of int64
-        nfev, njev, nlu, steps (accepted + rejected), accepted, rejected, Newton iterations.
+    stats : ndarray (9,) of int64
+        nfev, njev, nlu, steps (accepted + rejected), accepted, rejected, Newton
+        iterations, right-hand sides in Jacobians, right-hand sides in Newton iterations.
     t_fail : float
         Time where the integration stopped (t_end on success).
     y_fail : ndarray (n,)
@@ -297,8 +317,9 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
     quot1, quot2 = 1.0, 1.2  # keep h and the LU factors when hnew/h is in [quot1, quot2]
     fnewt = newton_tol if newton_tol > 0.0 else max(10.0 * eps / rtol, min(0.03, np.sqrt(rtol)))
     span = t_end - t0
-    stats = np.zeros(7, dtype=np.int64)
+    stats = np.zeros(9, dtype=np.int64)
     nfev, njev, nlu, nstep, naccpt, nrejct, nnewt = 0, 0, 0, 0, 0, 0, 0
+    njfev, nnfev = 0, 0    # right-hand sides in Jacobians and in Newton iterations
     plant_status = 0
 
     # outputs
@@ -349,9 +370,10 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
     muc = complex(1.0, 0.0)
     st, ne = _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, plant)
     nfev += ne
+    njfev += ne
     njev += 1
     if st != 0:
-        stats[0], stats[1] = nfev, njev
+        stats[0], stats[1], stats[7] = nfev, njev, njfev
         return RADAU_PLANT_FAILED, t_out[:k_out], y_out[:k_out], stats, t, y_fail, st
     caljac = True          # J is evaluated at the current (t, y)
     need_lu = True
@@ -438,6 +460,7 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
                     ys[j] = y[j] + Z[i, j]
                 st, fi, ne = _radau_f(t + c[i] * h, ys, t_ok, y_ok, u, ws, plant)
                 nfev += ne
+                nnfev += ne
                 if st != 0:
                     plant_bad = True
                     plant_status = st
@@ -503,6 +526,7 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
             if not caljac and not plant_bad:
                 st, ne = _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, plant)
                 nfev += ne
+                njfev += ne
                 njev += 1
                 caljac = True
                 if st != 0:
@@ -598,6 +622,7 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
             if theta > thet:
                 st, ne = _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, plant)
                 nfev += ne
+                njfev += ne
                 njev += 1
                 caljac = True
                 if st != 0:
@@ -626,6 +651,7 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
 
     stats[0], stats[1], stats[2], stats[3] = nfev, njev, nlu, nstep
     stats[4], stats[5], stats[6] = naccpt, nrejct, nnewt
+    stats[7], stats[8] = njfev, nnfev
     if status != RADAU_PLANT_FAILED:
         y_fail[:] = y
     return status, t_out[:k_out], y_out[:k_out], stats, t, y_fail, plant_status
