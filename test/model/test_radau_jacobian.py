@@ -55,9 +55,10 @@ def _kernel_jacobian(dyn, t, y):
     frozen[dyn.idx_p] = True
     frozen[n // 2 + dyn.idx_p] = True
     J = np.full((n, n), np.nan)
-    st, nfev = kernels._radau_jacobian(t, y, f0, np.array([t]), y.copy(), plant.u, frozen, J,
-                                       ws, plant.constants)
-    assert st == 0
+    MJ = np.full((n // 2, n), np.nan)
+    st, nfev, have_mj = kernels._radau_jacobian(t, y, f0, np.array([t]), y.copy(), plant.u,
+                                                frozen, J, MJ, ws, plant.constants)
+    assert st == 0 and have_mj
     return J, nfev, frozen, plant
 
 
@@ -116,9 +117,12 @@ def test_rate_jacobian_includes_the_damping():
     st, _ = kernels.plant_rhs(t, y, plant.u, ws, plant.constants)
     assert st == 0
     Jv = np.full((n, n), np.nan)
-    assert kernels.plant_rate_jacobian(t, y, ws, plant.constants, Jv)
+    ok, Mdd, L = kernels.plant_rate_jacobian(t, y, ws, plant.constants, Jv)
+    assert ok
     d = dyn.idx_d
     T = dyn.terms(y[:n], y[n:])
+    assert np.allclose(Mdd, T.Mbar[np.ix_(d, d)], rtol=1e-12, atol=0)
+    assert np.allclose(L @ L.T, Mdd, rtol=1e-12, atol=1e-12 * np.abs(Mdd).max())
     C = np.zeros((n, n))
     C[mech.n_m:, mech.n_m:] = mech.C_eps
     expect = -np.linalg.solve(T.Mbar[np.ix_(d, d)], C[np.ix_(d, d)])
@@ -140,5 +144,85 @@ def test_rate_jacobian_refuses_a_workspace_at_another_configuration():
     y2 = y.copy()
     y2[n - 1] += 1e-6
     Jv = np.zeros((n, n))
-    assert not kernels.plant_rate_jacobian(t, y2, ws, plant.constants, Jv)
-    assert kernels.plant_rate_jacobian(t, y, ws, plant.constants, Jv)
+    assert not kernels.plant_rate_jacobian(t, y2, ws, plant.constants, Jv)[0]
+    assert kernels.plant_rate_jacobian(t, y, ws, plant.constants, Jv)[0]
+
+
+def _refresh(dyn, t, y, J0, MJ, frozen):
+    """kernels._radau_refresh of J0 (with its MJ) at (t, y)."""
+    n = y.shape[0]
+    dyn.kin.solve(y[:n // 2].copy(), second=False)
+    plant = CompiledPlant(dyn)
+    ws = plant.workspace()
+    assert kernels.plant_rhs(t, y, plant.u, ws, plant.constants)[0] == 0
+    J = J0.copy()
+    assert kernels._radau_refresh(t, y, frozen, J, MJ, ws, plant.constants)
+    return J
+
+
+def _jacobian_and_mj(dyn, t, y):
+    n = y.shape[0]
+    dyn.kin.solve(y[:n // 2].copy(), second=False)
+    plant = CompiledPlant(dyn)
+    ws = plant.workspace()
+    st, f0 = kernels.plant_rhs(t, y, plant.u, ws, plant.constants)
+    frozen = np.zeros(n, dtype=np.bool_)
+    frozen[dyn.idx_p] = True
+    frozen[n // 2 + dyn.idx_p] = True
+    J = np.zeros((n, n))
+    MJ = np.zeros((n // 2, n))
+    st, _, ok = kernels._radau_jacobian(t, y, f0, np.array([t]), y.copy(), plant.u, frozen, J,
+                                        MJ, ws, plant.constants)
+    assert st == 0 and ok
+    return J, MJ, frozen
+
+
+def test_refresh_carries_the_jacobian_to_a_new_configuration():
+    """_radau_refresh at the Jacobian's own state gives it back (to rounding); on the
+    two-link arm 0.1 s later in the motion (the joints turned by 0.3 rad each, the
+    Jacobian changed by 38 % of its largest entry) the refreshed [J_q, J_v],
+    Mbar(q)^-1 (Mbar [J_q, J_v])_old, is at least 4 times closer to the new Jacobian than
+    the old one is (6.8 here): the change of J is mostly the change of Mbar."""
+    mech, dyn, _ = _two_link()
+    n = mech.n_q
+    y0 = _state(mech, dyn, 0.4, seed=3)
+    J0, MJ, frozen = _jacobian_and_mj(dyn, 0.4, y0)
+    same = _refresh(dyn, 0.4, y0, J0, MJ, frozen)
+    assert np.abs(same - J0).max() < 1e-9 * np.abs(J0).max()
+    y1 = y0.copy()
+    dyn.fix_prescribed(0.5, y1)
+    assert np.all(np.abs(y1[:mech.n_m] - y0[:mech.n_m]) > 0.1)
+    J1 = _jacobian_and_mj(dyn, 0.5, y1)[0]
+    Jr = _refresh(dyn, 0.5, y1, J0, MJ, frozen)
+    stale = np.abs(J0[n:] - J1[n:]).max()
+    assert stale > 1e-3 * np.abs(J1[n:]).max()       # the Jacobian did change
+    assert np.abs(Jr[n:] - J1[n:]).max() < stale / 4
+    assert np.array_equal(Jr[:n], J0[:n])             # the top half [0, P] is kept
+
+
+def test_refresh_changes_the_iterations_not_the_solution(monkeypatch):
+    """The two-link arm (1 s, the whole motion) with and without refreshes
+    (radau.THET_REFRESH >= 1: never), rtol 1e-5: the refreshes replace most Jacobians
+    (1 instead of 19 here) and the results agree to the tolerance (both are converged
+    collocation solutions)."""
+    import flexarm_model.radau as radau
+    mech, _, _ = _two_link()
+    n = mech.n_q
+    rtol = 1e-5
+    atol = np.concatenate((np.full(n, 1e-8), np.full(n, 6e-7)))
+    t_eval = np.linspace(0.0, 1.0, 11)
+    runs = {}
+    default = radau.THET_REFRESH
+    for thr in (default, 1.0):
+        monkeypatch.setattr(radau, "THET_REFRESH", thr)
+        dyn = _two_link()[1]
+        y0 = np.zeros(2 * n)
+        dyn.fix_prescribed(0.0, y0)
+        runs[thr] = radau.simulate_compiled(dyn, 1.0, y0, rtol=rtol, atol=atol, t_eval=t_eval)
+    with_r, without = runs[default], runs[1.0]
+    assert with_r.success and without.success
+    assert without.stats["n_jac_refresh"] == 0 and with_r.stats["n_jac_refresh"] > 0
+    assert with_r.stats["njev"] < without.stats["njev"]
+    defl = np.abs(without.q[:, mech.n_m:]).max()
+    assert defl > 1e-3
+    assert np.abs(with_r.q - without.q).max() < 1e-4 * defl    # 1e-6 here

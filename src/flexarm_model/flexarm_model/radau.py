@@ -24,6 +24,18 @@ from .results import SimulationResult
 #: evaluations are costly").
 THET = 0.1
 
+#: Jacobian refresh threshold: after an accepted step whose Newton contraction exceeded
+#: this (at least two iterations), J is carried to the new configuration with that
+#: configuration's mass matrix, [J_q, J_v] = Mbar_dd(q)^-1 (Mbar_dd [J_q, J_v])_old
+#: (kernels.radau5._radau_refresh: less than one right-hand side, against n_q for a new
+#: Jacobian); a new Jacobian follows when the step after a refresh still converged slower
+#: than THET. Only the Newton iteration matrix changes, not what it converges to. On the
+#: two-link arm, whose joints turn the links' modal coupling by 90 degrees in a second,
+#: it replaces 19 of 26 Jacobians and the steps converge faster (148 steps instead of
+#: 163, 1222 right-hand sides instead of 1794, rtol 1e-4); on the paper arm, whose
+#: configuration hardly changes, it is neutral.
+THET_REFRESH = 0.01
+
 
 def radau_iia_tableau():
     """Constants of the three-stage Radau IIA method, computed from its definition.
@@ -130,7 +142,9 @@ def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=
     SimulationResult
         ``t, q, q_dot, nfev, message, success``, and ``stats``: njev, nlu, n_steps,
         n_accepted, n_rejected, n_newton (iterations), and on the dense path nfev_jacobian
-        and nfev_newton (right-hand sides in the Jacobians and in the Newton iterations).
+        and nfev_newton (right-hand sides in the Jacobians and in the Newton iterations)
+        and n_jac_refresh (Jacobians carried to a new configuration with its mass matrix,
+        :func:`flexarm_model.kernels.radau5._radau_refresh`).
 
     Raises
     ------
@@ -218,7 +232,7 @@ def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=
         ws = plant.workspace()
         status, t, Y, stats, t_stop, y_fail, pst = kernels.radau5_plant(
             state0, t0, t_end, te, dense, rtol, atol_v, h1, max_step, int(max_steps), frozen,
-            thet, kappa, plant.u, TABLEAU, ws, plant.constants)
+            thet, THET_REFRESH, kappa, plant.u, TABLEAU, ws, plant.constants)
         plant.commit(ws)  # the last successful plant evaluation: the next predictor
     if status == kernels.RADAU_OK:
         message, success = "The solver successfully reached the end of the integration interval.", True
@@ -241,9 +255,10 @@ def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=
                  "njev": int(stats[1]), "nlu": int(stats[2]),
                  "n_steps": int(stats[3]), "n_accepted": int(stats[4]),
                  "n_rejected": int(stats[5]), "n_newton": int(stats[6])}
-    if len(stats) > 8:   # the dense path counts the right-hand sides by purpose
+    if len(stats) > 9:   # the dense path counts the right-hand sides by purpose
         res.stats["nfev_jacobian"] = int(stats[7])
         res.stats["nfev_newton"] = int(stats[8])
+        res.stats["n_jac_refresh"] = int(stats[9])
     return res
 
 

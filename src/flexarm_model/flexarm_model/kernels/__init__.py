@@ -84,7 +84,8 @@ from .rate_jacobian import (  # noqa: E402,F401
     curvature_gradients, plant_rate_jacobian)
 from .radau5 import (  # noqa: E402,F401
     NEWTON_MAX_ITER, RADAU_MAX_STEPS, RADAU_OK, RADAU_PLANT_FAILED, RADAU_STEP_TOO_SMALL,
-    _radau_dense, _radau_f, _radau_factor, _radau_initial_step, _radau_jacobian, _radau_rms,
+    _radau_dense, _radau_f, _radau_factor, _radau_initial_step, _radau_jacobian, _radau_refresh,
+    _radau_rms,
     _radau_solve, radau5_plant)
 from .banded_radau5 import (  # noqa: E402,F401
     _banded_f, _banded_initial_step, banded_jacobian, radau5_banded)

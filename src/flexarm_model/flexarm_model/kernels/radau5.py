@@ -3,6 +3,7 @@ import numpy as np
 
 from .codes import kernel
 from .dense_lu import _radau_lu_factor, _radau_lu_solve
+from .eom import spd_factored_solve
 from .plant import PLANT_JUMP, plant_rhs
 from .rate_jacobian import plant_rate_jacobian
 
@@ -30,6 +31,9 @@ from .rate_jacobian import plant_rate_jacobian
 # * J = [[0, P], [J_q, J_v]]: J_q by forward differences of the plant (n_q right-hand
 #   sides), J_v = d q_dd / d q_dot exactly from the KIN solution and Mbar at y, without a
 #   right-hand side (:mod:`.rate_jacobian`);
+# * after a step that needed a second Newton iteration, J carried to the new configuration
+#   with its mass matrix (:func:`_radau_refresh`, Mbar_dd^-1 (Mbar_dd [J_q, J_v])_old;
+#   less than one right-hand side), a new J when that did not restore fast convergence;
 # * the Jacobian J reused across steps while the contraction stays fast, and the LU
 #   factors kept while the step size changes by less than 20 % (HW IV.8, "Step size
 #   selection" and the RADAU5 code's parameters THET, QUOT1, QUOT2);
@@ -106,7 +110,7 @@ def _radau_f(t, y, t_ok, y_ok, u, ws, plant):
 
 
 @kernel
-def _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, plant):
+def _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, MJ, ws, plant):
     """Jacobian of plant_rhs at (t, y) into J; frozen rows and columns zero.
 
     The state is y = [q, q_dot] with f_q = P q_dot (P = diag(not frozen)), so
@@ -120,8 +124,11 @@ def _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, plant):
     rates) have f = 0 identically: their columns are set to zero, which decouples them in
     the Newton systems, so they stay exactly constant. When the KIN predictor was last
     used away from y (y_ok != y), f(y) is evaluated again first, so that the rate
-    Jacobian and every difference are taken from the KIN solution at y. Returns (status
-    of the first failing plant_rhs or 0, evaluations).
+    Jacobian and every difference are taken from the KIN solution at y.
+
+    MJ (n_q, 2 n_q) receives Mbar_dd [J_q, J_v] in the free rows (the generalized
+    stiffness and damping that :func:`_radau_refresh` carries to a new configuration).
+    Returns (status of the first failing plant_rhs or 0, evaluations, whether MJ was set).
     """
     n = y.shape[0]
     nq = n // 2
@@ -133,9 +140,15 @@ def _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, plant):
     if not same:
         st, f0, nfev = _radau_f(t, y, t_ok, y_ok, u, ws, plant)
         if st != 0:
-            return st, nfev
+            return st, nfev, False
     Jv = np.empty((nq, nq))
-    rate_ok = plant_rate_jacobian(t, y, ws, plant, Jv)   # before the columns move ws
+    rate_ok, Mdd, L = plant_rate_jacobian(t, y, ws, plant, Jv)  # before the columns move ws
+    n_free = 0
+    for i in range(nq):
+        if not frozen[nq + i]:
+            n_free += 1
+    if n_free != Mdd.shape[0]:   # frozen is not the prescribed set: difference it all
+        rate_ok = False
     n_fd = nq if rate_ok else n
     yj = y.copy()
     for j in range(n_fd):
@@ -149,19 +162,73 @@ def _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, plant):
         nfev += ne
         yj[j] = y[j]
         if st != 0:
-            return st, nfev
+            return st, nfev, False
         for i in range(n):
             J[i, j] = (fj[i] - f0[i]) / d
+    for i in range(n):
+        if frozen[i]:
+            for j in range(n):
+                J[i, j] = 0.0
     if rate_ok:
         for i in range(nq):
             for j in range(nq):
                 J[i, nq + j] = 1.0 if i == j and not frozen[nq + j] else 0.0
                 J[nq + i, nq + j] = 0.0 if frozen[nq + j] else Jv[i, j]
-    for i in range(n):
-        if frozen[i]:
+        # MJ = Mbar_dd [J_q, J_v] over the free rows (Mdd's order: increasing free index)
+        MJ[:, :] = 0.0
+        a = 0
+        for i in range(nq):
+            if frozen[nq + i]:
+                continue
             for j in range(n):
-                J[i, j] = 0.0
-    return 0, nfev
+                acc = 0.0
+                a2 = 0
+                for i2 in range(nq):
+                    if frozen[nq + i2]:
+                        continue
+                    acc += Mdd[a, a2] * J[nq + i2, j]
+                    a2 += 1
+                MJ[i, j] = acc
+            a += 1
+    return 0, nfev, rate_ok
+
+
+@kernel
+def _radau_refresh(t, y, frozen, J, MJ, ws, plant):
+    """J carried to (t, y) from the last full Jacobian with the mass matrix at y.
+
+    [J_q, J_v] = Mbar_dd(q)^-1 MJ with MJ = Mbar_dd [J_q, J_v] of the last
+    :func:`_radau_jacobian`: the new configuration's mass matrix with the old generalized
+    stiffness and damping. For a flexible arm MJ is dominated by the constant structural
+    stiffness (-K), while Mbar changes with the configuration (a joint turning by 0.1 rad
+    changes the coupling of the links' modes by several per cent): this keeps the
+    simplified Newton contracting at the cost of eq. 13's Mbar (less than one right-hand
+    side) instead of n_q right-hand sides. Only the iteration matrix changes, not the
+    solution the Newton iteration converges to. ws must hold the KIN solution at (t, y).
+    Returns False (J unchanged) when Mbar_dd is not available there.
+    """
+    n = y.shape[0]
+    nq = n // 2
+    ok, Mdd, L = plant_rate_jacobian(t, y, ws, plant, J, False)
+    if not ok:
+        return False
+    nd = Mdd.shape[0]
+    rhs = np.empty(nd)
+    for j in range(n):
+        if frozen[j]:
+            continue
+        a = 0
+        for i in range(nq):
+            if not frozen[nq + i]:
+                rhs[a] = MJ[i, j]
+                a += 1
+        col = spd_factored_solve(L, rhs)
+        a = 0
+        for i in range(nq):
+            if not frozen[nq + i]:
+                J[nq + i, j] = col[a]
+                a += 1
+    return True
 
 
 @kernel
@@ -246,7 +313,7 @@ def _radau_initial_step(y, f0, t_ok, y_ok, t0, t_end, rtol, atol, max_step, u, w
 # ---------------------------------------------------------------- the integrator
 @kernel
 def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, max_steps, frozen,
-                 thet, newton_tol, u, tableau, ws, plant):
+                 thet, thet_refresh, newton_tol, u, tableau, ws, plant):
     """Integrate d/dt y = plant_rhs(y) from (t0, y0) to t_end with RADAU5 (HW IV.8).
 
     Parameters
@@ -276,6 +343,12 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
     thet : float
         Jacobian reuse threshold: after an accepted step whose Newton contraction
         theta exceeded thet, J is recomputed (RADAU5's THET).
+    thet_refresh : float
+        After an accepted step whose Newton contraction exceeded thet_refresh (measured:
+        at least two iterations), J is carried to the new configuration with its mass
+        matrix (:func:`_radau_refresh`, less than one right-hand side instead of n_q);
+        < 0: after every accepted step; >= 1: never. A full Jacobian follows when the
+        step after a refresh still converged slower than thet, or failed.
     newton_tol : float
         kappa of the Newton stopping rule eta ||dW|| <= kappa (RADAU5's FNEWT; the
         norm is the error norm, so kappa is a fraction of the tolerance); <= 0 selects
@@ -298,9 +371,10 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
     t_out : ndarray (k,)
     y_out : ndarray (k, n)
         Outputs reached (all of t_eval on success).
-    stats : ndarray (9,) of int64
+    stats : ndarray (10,) of int64
         nfev, njev, nlu, steps (accepted + rejected), accepted, rejected, Newton
-        iterations, right-hand sides in Jacobians, right-hand sides in Newton iterations.
+        iterations, right-hand sides in Jacobians, right-hand sides in Newton iterations,
+        Jacobian refreshes (:func:`_radau_refresh`).
     t_fail : float
         Time where the integration stopped (t_end on success).
     y_fail : ndarray (n,)
@@ -317,7 +391,7 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
     quot1, quot2 = 1.0, 1.2  # keep h and the LU factors when hnew/h is in [quot1, quot2]
     fnewt = newton_tol if newton_tol > 0.0 else max(10.0 * eps / rtol, min(0.03, np.sqrt(rtol)))
     span = t_end - t0
-    stats = np.zeros(9, dtype=np.int64)
+    stats = np.zeros(10, dtype=np.int64)
     nfev, njev, nlu, nstep, naccpt, nrejct, nnewt = 0, 0, 0, 0, 0, 0, 0
     njfev, nnfev = 0, 0    # right-hand sides in Jacobians and in Newton iterations
     plant_status = 0
@@ -368,7 +442,8 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
     pc = np.empty(nq, dtype=np.int64)
     mur = 1.0
     muc = complex(1.0, 0.0)
-    st, ne = _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, plant)
+    MJ = np.zeros((n // 2, n))   # Mbar_dd [J_q, J_v] of the last full Jacobian
+    st, ne, have_mj = _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, MJ, ws, plant)
     nfev += ne
     njfev += ne
     njev += 1
@@ -376,6 +451,9 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
         stats[0], stats[1], stats[7] = nfev, njev, njfev
         return RADAU_PLANT_FAILED, t_out[:k_out], y_out[:k_out], stats, t, y_fail, st
     caljac = True          # J is evaluated at the current (t, y)
+    refreshed = False      # J is a refresh (_radau_refresh), not a full Jacobian
+    since_jac = 0          # accepted steps since J was last evaluated or refreshed
+    nref = 0
     need_lu = True
     first = True
     reject = False
@@ -524,11 +602,13 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
             last = False
             need_lu = True
             if not caljac and not plant_bad:
-                st, ne = _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, plant)
+                st, ne, have_mj = _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, MJ, ws,
+                                                  plant)
                 nfev += ne
                 njfev += ne
                 njev += 1
                 caljac = True
+                refreshed = False
                 if st != 0:
                     status, plant_status = RADAU_PLANT_FAILED, st
                     y_fail[:] = y
@@ -619,12 +699,30 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
             hnew = min(hnew, max_step)
             if last:
                 break
+            since_jac += 1
+            stale = theta > thet
+            want = thet_refresh < 0.0 or (thet_refresh < 1.0 and newt >= 2
+                                           and theta > thet_refresh)
+            if want and have_mj and not (stale and refreshed and since_jac == 1):
+                # carry J to y with Mbar(y) (when stale, a refresh that did not make the
+                # next step converge fast is followed by a full Jacobian)
+                if _radau_refresh(t, y, frozen, J, MJ, ws, plant):
+                    nref += 1
+                    refreshed = True
+                    caljac = False
+                    since_jac = 0
+                    h = hnew
+                    need_lu = True
+                    continue
             if theta > thet:
-                st, ne = _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, plant)
+                since_jac = 0
+                st, ne, have_mj = _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, MJ, ws,
+                                                  plant)
                 nfev += ne
                 njfev += ne
                 njev += 1
                 caljac = True
+                refreshed = False
                 if st != 0:
                     status, plant_status = RADAU_PLANT_FAILED, st
                     y_fail[:] = y
@@ -651,7 +749,7 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
 
     stats[0], stats[1], stats[2], stats[3] = nfev, njev, nlu, nstep
     stats[4], stats[5], stats[6] = naccpt, nrejct, nnewt
-    stats[7], stats[8] = njfev, nnfev
+    stats[7], stats[8], stats[9] = njfev, nnfev, nref
     if status != RADAU_PLANT_FAILED:
         y_fail[:] = y
     return status, t_out[:k_out], y_out[:k_out], stats, t, y_fail, plant_status

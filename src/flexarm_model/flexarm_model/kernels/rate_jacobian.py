@@ -93,7 +93,7 @@ def curvature_gradients(x, a, dim, types, cols, ncols, rows, nrows, par, bases, 
 
 
 @kernel
-def plant_rate_jacobian(t, y, ws, plant, Jv):
+def plant_rate_jacobian(t, y, ws, plant, Jv, rates=True):
     """Jv = d q_dd / d q_dot of :func:`.plant.plant_rhs` at (t, y), from the KIN solution in ws.
 
     Parameters
@@ -111,12 +111,18 @@ def plant_rate_jacobian(t, y, ws, plant, Jv):
     Jv : ndarray (n_q, n_q)
         Output: the rate Jacobian, zero in the prescribed rows and columns (their
         coordinates and rates are profiles).
+    rates : bool
+        False: only Mdd and L (Jv is left as it is).
 
     Returns
     -------
-    bool
-        False (Jv undefined) when ws does not hold the solution at (t, q) or its LU, or
-        Mbar_dd is not positive definite; the caller then differentiates plant_rhs.
+    ok : bool
+        False (Jv, Mdd, L undefined) when ws does not hold the solution at (t, q) or its
+        LU, or Mbar_dd is not positive definite; the caller then differentiates plant_rhs.
+    Mdd : ndarray (n_d, n_d)
+        Mbar_dd at q (rows and columns idx_d of eq. 13's reduced mass matrix).
+    L : ndarray (n_d, n_d)
+        Its Cholesky factor (:func:`.eom.spd_factor`).
     """
     x, q_last, DF, e_last, fac, have = KinWorkspace(*ws)
     p = Plant(*plant)
@@ -130,18 +136,19 @@ def plant_rate_jacobian(t, y, ws, plant, Jv):
     for k in range(idx_p.shape[0]):
         i = idx_p[k]
         q[i], qd[i], _ = profile_eval(kinds_m[k], par_m[k], knots, t)
+    nd = idx_d.shape[0]
+    Mdd = np.zeros((nd, nd))
     if not have[0]:
-        return False
+        return False, Mdd, Mdd
     for i in range(n):
         if q[i] != q_last[i]:
-            return False
+            return False, Mdd, Mdd
     dim, sel, c = km.dim, km.sel, km.c
     types, cols, ncols, rows, nrows, par, bases, n_e = km.tab
     mtypes, mcols, mncols, mrows, mnrows, mpar, mbases, n_w = mm.mtab
     n_x = x.shape[0]
     n_sel = sel.shape[0]
     n_c = c.shape[0]
-    nd = idx_d.shape[0]
     n_m = mm.n_m
     # x_dot = DF q_dot (DF is zero outside the calculable rows)
     xd = np.zeros(n_x)
@@ -152,13 +159,12 @@ def plant_rate_jacobian(t, y, ws, plant, Jv):
         xd[i] = acc
     # DW and Mbar at q (z only enters h and b, which are not used)
     Mbar, h, DW, b = eom_terms(x, xd, DF, np.zeros(n_x), q, qd, p.mass)
-    Mdd = np.empty((nd, nd))
     for a in range(nd):
         for a2 in range(nd):
             Mdd[a, a2] = Mbar[idx_d[a], idx_d[a2]]
     ok, L = spd_factor(Mdd)
-    if not ok:
-        return False
+    if not ok or not rates:
+        return ok, Mdd, L
     # gradients of both second rates in x_dot (element by element), times DF
     Ge = np.zeros((n_e, n_x))
     curvature_gradients(x, xd, dim, types, cols, ncols, rows, nrows, par, bases, False, Ge)
@@ -229,4 +235,4 @@ def plant_rate_jacobian(t, y, ws, plant, Jv):
         col = spd_factored_solve(L, hd)
         for a2 in range(nd):
             Jv[idx_d[a2], j] = col[a2]
-    return True
+    return True, Mdd, L
