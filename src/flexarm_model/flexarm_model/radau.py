@@ -31,10 +31,11 @@ THET = 0.1
 #: Jacobian); a new Jacobian follows when the step after a refresh still converged slower
 #: than THET. Only the Newton iteration matrix changes, not what it converges to. On the
 #: two-link arm, whose joints turn the links' modal coupling by 90 degrees in a second,
-#: it replaces 19 of 26 Jacobians and the steps converge faster (148 steps instead of
-#: 163, 1222 right-hand sides instead of 1794, rtol 1e-4); on the paper arm, whose
-#: configuration hardly changes, it is neutral.
-THET_REFRESH = 0.01
+#: 40 refreshes replace 17 of its 26 Jacobians at rtol 1e-4 (153 steps instead of 163,
+#: 1284 right-hand sides instead of 1794); on the spin-up beam and the paper arm, whose
+#: reduced mass matrices hardly change, it is neutral. A lower threshold (0.01) refreshes
+#: after nearly every step: as fast on the two-link arm, 12 % slower on the spin-up beam.
+THET_REFRESH = 0.05
 
 
 def radau_iia_tableau():
