@@ -18,11 +18,24 @@ from .errors import ConvergenceError, fmt_array
 from .results import SimulationResult
 
 #: Jacobian reuse threshold (RADAU5's THET): J is recomputed after an accepted step only
-#: when its Newton contraction exceeded this. A finite-difference Jacobian costs 2 n_q
-#: right-hand sides (more than two steps on the paper's arm), so it is kept longer than
+#: when its Newton contraction exceeded this. A Jacobian costs n_q right-hand sides (the
+#: position columns; more than a step on the paper's arm), so it is kept longer than
 #: RADAU5's default 0.001 (its documentation: "increase THET, to 0.1 say, when Jacobian
 #: evaluations are costly").
 THET = 0.1
+
+#: Jacobian refresh threshold: after an accepted step whose Newton contraction exceeded
+#: this (at least two iterations), J is carried to the new configuration with that
+#: configuration's mass matrix, [J_q, J_v] = Mbar_dd(q)^-1 (Mbar_dd [J_q, J_v])_old
+#: (kernels.radau5._radau_refresh: less than one right-hand side, against n_q for a new
+#: Jacobian); a new Jacobian follows when the step after a refresh still converged slower
+#: than THET. Only the Newton iteration matrix changes, not what it converges to. On the
+#: two-link arm, whose joints turn the links' modal coupling by 90 degrees in a second,
+#: 40 refreshes replace 17 of its 26 Jacobians at rtol 1e-4 (153 steps instead of 163,
+#: 1284 right-hand sides instead of 1794); on the spin-up beam and the paper arm, whose
+#: reduced mass matrices hardly change, it is neutral. A lower threshold (0.01) refreshes
+#: after nearly every step: as fast on the two-link arm, 12 % slower on the spin-up beam.
+THET_REFRESH = 0.05
 
 
 def radau_iia_tableau():
@@ -136,7 +149,10 @@ def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=
     -------
     SimulationResult
         ``t, q, q_dot, nfev, message, success``, and ``stats``: njev, nlu, n_steps,
-        n_accepted, n_rejected, n_newton (iterations).
+        n_accepted, n_rejected, n_newton (iterations), and on the dense path nfev_jacobian
+        and nfev_newton (right-hand sides in the Jacobians and in the Newton iterations)
+        and n_jac_refresh (Jacobians carried to a new configuration with its mass matrix,
+        :func:`flexarm_model.kernels.radau5._radau_refresh`).
 
     Raises
     ------
@@ -234,7 +250,7 @@ def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=
         ws = plant.workspace()
         status, t, Y, stats, t_stop, y_fail, pst = kernels.radau5_plant(
             state0, t0, t_end, te, dense, rtol, atol_v, h1, max_step, int(max_steps), frozen,
-            thet, kappa, plant.u, TABLEAU, ws, plant.constants)
+            thet, THET_REFRESH, kappa, plant.u, TABLEAU, ws, plant.constants)
         plant.commit(ws)  # the last successful plant evaluation: the next predictor
     if status == kernels.RADAU_OK:
         message, success = "The solver successfully reached the end of the integration interval.", True
@@ -257,6 +273,10 @@ def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=
                  "njev": int(stats[1]), "nlu": int(stats[2]),
                  "n_steps": int(stats[3]), "n_accepted": int(stats[4]),
                  "n_rejected": int(stats[5]), "n_newton": int(stats[6])}
+    if len(stats) > 9:   # the dense path counts the right-hand sides by purpose
+        res.stats["nfev_jacobian"] = int(stats[7])
+        res.stats["nfev_newton"] = int(stats[8])
+        res.stats["n_jac_refresh"] = int(stats[9])
     return res
 
 
