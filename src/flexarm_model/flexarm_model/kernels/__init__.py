@@ -15,6 +15,7 @@ One module per job:
 :mod:`.drive_profiles` the actuators' prescribed motions and forces as functions of t
 :mod:`.plant`          the plant's state derivative, KIN warm-started (TR-BDF2 and RADAU5)
 :mod:`.trbdf2`         one TR-BDF2 step of the plant (both stages)
+:mod:`.rate_jacobian`  d q_dd / d q_dot of the plant at a KIN solution (RADAU5's J_v)
 :mod:`.dense_lu`       dense LU, real and complex (RADAU5's Newton systems)
 :mod:`.banded_lu`      banded LU, real and complex (the banded path's systems)
 :mod:`.banded_eom`     KIN and eq. 13 through the banded augmented nodal system, its plant
@@ -80,9 +81,11 @@ from .banded_eom import (  # noqa: E402,F401
     kinematics_banded, mass_blocks, predict_banded)
 from .banded_newton import (  # noqa: E402,F401
     banded_factor, banded_keep_blocks, banded_newton_storage, banded_solve)
+from .rate_jacobian import (  # noqa: E402,F401
+    curvature_gradients, plant_rate_jacobian)
 from .radau5 import (  # noqa: E402,F401
     NEWTON_MAX_ITER, RADAU_MAX_STEPS, RADAU_OK, RADAU_PLANT_FAILED, RADAU_STEP_TOO_SMALL,
-    _radau_dense, _radau_f, _radau_factor, _radau_initial_step, _radau_jacobian, _radau_rms,
-    _radau_solve, radau5_plant)
+    _radau_dense, _radau_f, _radau_factor, _radau_initial_step, _radau_jacobian, _radau_refresh,
+    _radau_rms, _radau_solve, radau5_plant)
 from .banded_radau5 import (  # noqa: E402,F401
     _banded_f, _banded_initial_step, banded_jacobian, radau5_banded)
