@@ -52,7 +52,7 @@ from .jet_rows import (  # noqa: E402,F401
 from .jet_elements import (  # noqa: E402,F401
     _e_element, _e_mass, _e_planar_beam, _e_spatial_beam, _e_spatial_hinge, _e_truss)
 from .element_formulas import (  # noqa: E402,F401
-    _c_chord, _c_dir3, _c_dot, _c_element, _hdot, _inl, _j_dir3, _j_dot_dir, _j_element,
+    _c_chord, _c_dir3, _c_dot, _c_element, _hdot, _j_dir3, _j_dot_dir, _j_element,
     _m_dir3, _m_element, _m_point, _v_dir3, _v_element, _vdot)
 from .assembly import (  # noqa: E402,F401
     evaluate_all, evaluate_curvature, evaluate_jacobian, evaluate_values)

@@ -9,6 +9,14 @@ otherwise compiles a separate specialization for every combination of constant i
 or booleans a caller passes (the jet helpers were compiled 65 times for 10 functions, the
 element evaluations twice for ``full`` True and False); LLVM inlines the small helpers and
 folds the constants all the same, so only the compile time changes.
+
+``@kernel(inline=True)`` inlines a kernel into its callers in numba's IR instead. numba
+compiles every kernel to a library of its own that holds an optimised copy of its whole
+callee tree (LLVM optimises and emits machine code for each copy): a helper of an
+integrator that calls :func:`.plant.plant_rhs` would add a copy of KIN and eq. 13 (about
+3 s of the cold compile). IR inlining re-types and re-lowers the helper at every call
+site, so it pays only for such helpers with few call sites; small formulas called from
+many places stay ordinary kernels (LLVM inlines or calls them).
 """
 from numba import njit
 from numba.core import types
@@ -22,10 +30,13 @@ DRIVE_BASE = 20
 _opts = dict(cache=True, nogil=True, fastmath=False)
 
 
-def kernel(fn):
+def kernel(fn=None, *, inline=False):
     """``njit(**_opts)(fn)``, typed for plain (not literal) argument types when called from
-    compiled code; omitted defaults stay as they are."""
-    disp = njit(**_opts)(fn)
+    compiled code; omitted defaults stay as they are. ``@kernel(inline=True)``: inlined
+    into its callers in numba's IR, no compiled function of its own."""
+    if fn is None:
+        return lambda f: kernel(f, inline=inline)
+    disp = njit(**(dict(_opts, inline="always") if inline else _opts))(fn)
     resolve = disp.get_call_template
 
     def get_call_template(args, kws):

@@ -6,10 +6,9 @@ and second rate. Each ``_x_element`` returns False (or -1) for an element it doe
 handle, and the caller falls back to :func:`.jet_elements._e_element`.
 """
 import numpy as np
-from numba import njit
 
 from .codes import (BEAM_MASS, DRIVE_BASE, EULER_NORM, NODE_INERTIA, PLANAR_HINGE, POINT_MASS,
-                    SPATIAL_BEAM, SPATIAL_HINGE, TRUSS, _opts)
+                    SPATIAL_BEAM, SPATIAL_HINGE, TRUSS, kernel)
 
 
 # ---------------------------------------------------------------- scalar element formulas
@@ -17,13 +16,16 @@ from .codes import (BEAM_MASS, DRIVE_BASE, EULER_NORM, NODE_INERTIA, PLANAR_HING
 # ((D^2 e) a) a (convective term), and eq. 13 needs the mass coordinates with their
 # gradient and second rate. For the spatial elements and trusses these are written
 # here as plain scalar formulas, which skip the jet arithmetic above. They index the
-# element tables directly and are inlined (no array views: numba reference-counts
-# every view, which cost more than the arithmetic). test_compiled_backend checks
-# every one against the reference jets; the jets remain for the other elements.
-_inl = dict(_opts, inline="always")
+# element tables directly (no array views: numba reference-counts every view, which
+# cost more than the arithmetic). test_compiled_backend checks every one against the
+# reference jets; the jets remain for the other elements.
+# They are ordinary kernels, compiled once each and linked into their callers, not
+# inlined in numba's IR (inline="always"): IR inlining re-typed and re-lowered every
+# helper at every call site, 19 s of the cold compile for the four evaluate_* of
+# assembly.py against 5 s now; the paper arm's simulate costs about 5 % more CPU.
 
 
-@njit(**_inl)
+@kernel
 def _v_dir3(xe, o, bases, k, b, V, r):
     """V[r] = R(lam) b with lam = xe[o:o+4], as the quadratic forms lam^T H_i lam."""
     l0, l1, l2, l3 = xe[o], xe[o + 1], xe[o + 2], xe[o + 3]
@@ -35,12 +37,12 @@ def _v_dir3(xe, o, bases, k, b, V, r):
                             + bases[k, b, i, 1, 3] * l1 * l3 + bases[k, b, i, 2, 3] * l2 * l3))
 
 
-@njit(**_inl)
+@kernel
 def _vdot(V, a, b):
     return V[a, 0] * V[b, 0] + V[a, 1] * V[b, 1] + V[a, 2] * V[b, 2]
 
 
-@njit(**_inl)
+@kernel
 def _v_element(V, t, xe, dim, par, bases, k, out, r0):
     """Deformation values of element k into out[r0:]; False if not handled here
     (the caller then uses the jets)."""
@@ -96,14 +98,14 @@ def _v_element(V, t, xe, dim, par, bases, k, out, r0):
     return False
 
 
-@njit(**_inl)
+@kernel
 def _hdot(bases, k, b, i, j, v, o):
     """Row j of director b's quadratic form H_i times v[o:o+4]: (H_i v)_j."""
     return (bases[k, b, i, j, 0] * v[o] + bases[k, b, i, j, 1] * v[o + 1]
             + bases[k, b, i, j, 2] * v[o + 2] + bases[k, b, i, j, 3] * v[o + 3])
 
 
-@njit(**_inl)
+@kernel
 def _c_dir3(xe, ad, o, bases, k, b, V, D, C, r):
     """Director R(lam) b (V[r]), its rate along a (D[r]) and second rate (C[r]):
     lam^T H lam, 2 a^T H lam, 2 a^T H a with lam = xe[o:o+4], a = ad[o:o+4]."""
@@ -122,7 +124,7 @@ def _c_dir3(xe, ad, o, bases, k, b, V, D, C, r):
         C[r, i] = 2.0 * c
 
 
-@njit(**_inl)
+@kernel
 def _c_dot(V, D, C, a, b, scale):
     """Value, rate and second rate of scale * (u_a . u_b) from the triples of u_a, u_b."""
     v = V[a, 0] * V[b, 0] + V[a, 1] * V[b, 1] + V[a, 2] * V[b, 2]
@@ -134,7 +136,7 @@ def _c_dot(V, D, C, a, b, scale):
     return scale * v, scale * d, scale * c
 
 
-@njit(**_inl)
+@kernel
 def _c_chord(xe, ad, op, oq, V, D, C, r):
     """Unit chord from the points at xe[op:op+3], xe[oq:oq+3] into row r of (V, D, C);
     returns its length l with rate and second rate."""
@@ -159,7 +161,7 @@ def _c_chord(xe, ad, op, oq, V, D, C, r):
     return ln, dl, cl
 
 
-@njit(**_inl)
+@kernel
 def _c_element(V, D, C, t, xe, ad, dim, par, bases, k, out, r0):
     """((D^2 e) a) a of element k into out[r0:] from scalar value-rate-curvature
     triples; False if not handled here (the caller then uses the jets)."""
@@ -229,7 +231,7 @@ def _c_element(V, D, C, t, xe, ad, dim, par, bases, k, out, r0):
     return False
 
 
-@njit(**_inl)
+@kernel
 def _j_dir3(xe, o, bases, k, b, V, G, r):
     """Director R(lam) b (V[r]) and its gradient over lam = xe[o:o+4] (G[r], 3 x 4 = 2 H lam)."""
     for i in range(3):
@@ -241,7 +243,7 @@ def _j_dir3(xe, o, bases, k, b, V, G, r):
         V[r, i] = v
 
 
-@njit(**_inl)
+@kernel
 def _j_dot_dir(g, row, off, V, G, a, b, scale):
     """g[row, off:off+4] += scale * d(u_a . u_b)/d lam_a (u_b held)."""
     for j in range(4):
@@ -249,7 +251,7 @@ def _j_dot_dir(g, row, off, V, G, a, b, scale):
                                     + V[b, 2] * G[a, 2, j])
 
 
-@njit(**_inl)
+@kernel
 def _j_element(V, G, E, g, t, xe, dim, par, bases, k, out):
     """Values (out) and gradients (g, rows x element coordinates) of element k from
     scalar formulas; returns the number of rows, or -1 if not handled here (the caller
@@ -354,7 +356,7 @@ def _j_element(V, G, E, g, t, xe, dim, par, bases, k, out):
 
 
 # ---------------------------------------------------------------- assembly
-@njit(**_inl)
+@kernel
 def _m_dir3(xe, ad, o, bases, k, b, scale, v, g, sv, r):
     """Rows r..r+2: scale R(lam) b with gradient over lam = xe[o:o+4] (columns o..o+3 of g)
     and second rate 2 a^T H a along a = ad[o:o+4]."""
@@ -371,7 +373,7 @@ def _m_dir3(xe, ad, o, bases, k, b, scale, v, g, sv, r):
         sv[r + i] = 2.0 * scale * c
 
 
-@njit(**_inl)
+@kernel
 def _m_point(xe, o, dim, v, g, sv, r):
     for i in range(dim):
         v[r + i] = xe[o + i]
@@ -379,7 +381,7 @@ def _m_point(xe, o, dim, v, g, sv, r):
         sv[r + i] = 0.0
 
 
-@njit(**_inl)
+@kernel
 def _m_element(t, xe, ad, dim, par, bases, k, nr, nc, v, g, sv):
     """Mass coordinates of spatial mass element k (values, gradient, second rate along
     ad) from scalar formulas; False if not handled here (the caller uses the jets)."""

@@ -101,7 +101,7 @@ def _radau_f(t, y, t_ok, y_ok, u, ws, plant):
     return st, f, nfev
 
 
-@kernel
+@kernel(inline=True)
 def _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, ws, plant):
     """Forward-difference Jacobian of plant_rhs at (t, y) into J; frozen rows and columns zero.
 
@@ -194,7 +194,7 @@ def _radau_dense(Q, y_old, s, out):
         out[j] = y_old[j] + s * (Q[0, j] + s * (Q[1, j] + s * Q[2, j]))
 
 
-@kernel
+@kernel(inline=True)
 def _radau_initial_step(y, f0, t_ok, y_ok, t0, t_end, rtol, atol, max_step, u, ws, plant):
     """Starting step of HW I (Solving ODEs I, sec. II.4), for an error of order 3 + 1.
 

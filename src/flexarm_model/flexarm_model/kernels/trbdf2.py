@@ -8,7 +8,7 @@ from .plant import PLANT_SLOW, plant_rhs
 from .structs import NewtonControl, TRBDF2Coefficients
 
 
-@kernel
+@kernel(inline=True)
 def plant_newton(t, y, b, dh, Minv, eta0, newton, u, ws, plant):
     """Simplified Newton on y - dh f(t, y) = b (one TR-BDF2 stage at time t) in one call.
 
