@@ -13,7 +13,9 @@
    ``flexarm simulate spin_up_beam --t-end 1`` end to end; the child checks that it ran
    the copy and that numba compiled nothing (cache misses 0).
 
-Wall and CPU time (the child's user + system time, resource.getrusage) of each; repeated
+Wall and CPU time (the child's user + system time, resource.getrusage) of each, and the
+compile's ``compile_profile`` (bench/compile_events.py: CPU time inside numba's compiles,
+signatures compiled, the largest contributors); repeated
 ``--reps`` times with a new cache each (medians). Targets: compile at most 30 s, second
 start under 5 s.
 
@@ -34,7 +36,10 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "bench" / "out"
-LOAD = "from flexarm_model.warmup import load_kernels; load_kernels()"
+LOAD = ("import json, sys; sys.path.insert(0, sys.argv[1]); import compile_events; "
+        "compile_events.install(); "
+        "from flexarm_model.warmup import load_kernels; load_kernels(); "
+        "print(json.dumps(compile_events.summary()))")
 RUN = """
 import sys
 import flexarm_model
@@ -51,7 +56,7 @@ sys.exit(rc)
 
 
 def timed(code, env, *args):
-    """(wall s, CPU s) of one ``python -c code args`` in ``env``."""
+    """(wall s, CPU s, stdout) of one ``python -c code args`` in ``env``."""
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     w0 = time.perf_counter()
     p = subprocess.run([sys.executable, "-c", code, *args], env=env, capture_output=True,
@@ -61,7 +66,7 @@ def timed(code, env, *args):
     if p.returncode != 0:
         raise SystemExit(f"bench_cold_start: {code!r} failed: {p.stderr.strip()[-500:]}")
     cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
-    return wall, cpu
+    return wall, cpu, p.stdout
 
 
 def main():
@@ -76,7 +81,8 @@ def main():
     for _ in range(args.reps):
         with tempfile.TemporaryDirectory(prefix="flexarm-cold-") as cache:
             env = dict(base, XDG_CACHE_HOME=cache)
-            cw, cc = timed(LOAD, env)
+            cw, cc, out = timed(LOAD, env, str(ROOT / "bench"))
+            profile = json.loads(out.strip().splitlines()[-1])
             print(f"compile: wall {cw:.1f} s, CPU {cc:.1f} s", flush=True)
             with tempfile.TemporaryDirectory(prefix="flexarm-second-") as site:
                 pkg = Path(flexarm_model.__file__).parent
@@ -84,11 +90,13 @@ def main():
                                 ignore=shutil.ignore_patterns("__pycache__"))
                 env2 = dict(env, PYTHONPATH=os.pathsep.join(
                     [site] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p]))
-                sw, sc = timed(RUN, env2, site)
+                sw, sc, _ = timed(RUN, env2, site)
             runs.append({"compile_wall_s": cw, "compile_cpu_s": cc,
+                         "compile_numba_cpu_s": profile["total_cpu_s"],
                          "second_start_wall_s": sw, "second_start_cpu_s": sc})
             print(json.dumps(runs[-1]), flush=True)
-    med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
+            runs[-1]["compile_profile"] = profile
+    med = {k: statistics.median(r[k] for r in runs) for k in runs[0] if k != "compile_profile"}
     results = {"machine": platform.node(), "python": platform.python_version(),
                "load_avg_1min_before": load0, "load_avg_1min_after": os.getloadavg()[0],
                "cpu_count": os.cpu_count(), "runs": runs, "median": med,

@@ -15,6 +15,8 @@
    flexarm_model.warmup.load_kernels (what every node and ``flexarm simulate`` do first)
    and one eq. 13 evaluation of ``paper_manipulator``; CPU time of the child (user +
    system, resource.getrusage) and wall time. ``--compile-reps N`` repeats it (median).
+   Each run's ``profile`` (bench/compile_events.py): the CPU time inside numba's
+   compiles, the signatures compiled and the largest contributors.
 
 Usage: ``.venv/bin/python bench/bench_model.py [--quick] [--compile-reps N] [--only
 eom|compile]`` (from the repo root,
@@ -48,10 +50,13 @@ def median_batch_us(f, n=200, repeats=7):
     return float(np.median(ts)), [float(t) for t in ts]
 
 
-COLD = ("from flexarm_model.warmup import load_kernels; load_kernels(); "
+COLD = ("import json, sys; sys.path.insert(0, sys.argv[1]); import compile_events; "
+        "compile_events.install(); "
+        "from flexarm_model.warmup import load_kernels; load_kernels(); "
         "import numpy as np; from flexarm_model import Dynamics; "
         "from flexarm_model.models import load_model; M = load_model('paper_manipulator'); "
-        "Dynamics(M).rhs(0.0, np.zeros(2 * M.n_q))")
+        "Dynamics(M).rhs(0.0, np.zeros(2 * M.n_q)); "
+        "print(json.dumps(compile_events.summary()))")
 
 
 def bench_compile(reps):
@@ -63,16 +68,21 @@ def bench_compile(reps):
         with tempfile.TemporaryDirectory(prefix="flexarm-cold-") as cache:
             r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
             w0 = time.perf_counter()
-            p = subprocess.run([sys.executable, "-c", COLD], env=dict(env, XDG_CACHE_HOME=cache),
+            p = subprocess.run([sys.executable, "-c", COLD, str(ROOT / "bench")],
+                               env=dict(env, XDG_CACHE_HOME=cache),
                                capture_output=True, text=True)
             wall = time.perf_counter() - w0
             r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
             if p.returncode != 0:
                 raise SystemExit(f"bench_model: the cold compile failed: {p.stderr.strip()[-500:]}")
             runs.append({"cpu_s": (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime),
-                         "wall_s": wall})
+                         "wall_s": wall,
+                         "profile": json.loads(p.stdout.strip().splitlines()[-1])})
     return {"runs": runs, "cpu_s_median": float(np.median([r["cpu_s"] for r in runs])),
-            "wall_s_median": float(np.median([r["wall_s"] for r in runs]))}
+            "wall_s_median": float(np.median([r["wall_s"] for r in runs])),
+            "numba_compile_cpu_s_median": float(np.median(
+                [r["profile"]["total_cpu_s"] for r in runs])),
+            "load_avg_after": os.getloadavg()}
 
 
 def bench_eom():
@@ -173,7 +183,10 @@ def main():
     if "compile" in result:
         c = result["compile"]
         print(f"cold compile of the kernels (empty cache): CPU {c['cpu_s_median']:.1f} s, "
-              f"wall {c['wall_s_median']:.1f} s (median of {len(c['runs'])})")
+              f"wall {c['wall_s_median']:.1f} s (median of {len(c['runs'])}; "
+              f"{c['numba_compile_cpu_s_median']:.1f} s CPU in numba's compiles)")
+        for r in c["runs"][0]["profile"]["per_function_largest"][:6]:
+            print(f"  {r['own_cpu_s']:6.2f} s  {r['function']}")
     if "eom" in result:
         e = result["eom"]
         print(f"eq. 13 evaluation (rhs), paper_manipulator: compiled {e['rhs_us_compiled']:.0f} us, "
