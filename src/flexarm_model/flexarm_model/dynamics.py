@@ -355,14 +355,19 @@ class Dynamics:
 
     def _compiled_plant(self, method):
         """The compiled TR-BDF2 stages, where they apply (compiled backend, prescribed inputs
-        and forces Hold or profiles). The plant, once made, holds the profile tables: the
-        check runs once, not per step."""
+        and forces Hold or profiles): :class:`CompiledPlant`, or on the banded path
+        :class:`flexarm_model.sparse.BandedCompiledPlant` (the banded Newton matrix). The
+        plant, once made, holds the profile tables: the check runs once, not per step."""
         if method != "trbdf2" or not self.use_compiled_stages:
             return None
         if self._plant is None:
             if not self.compiled_plant_ok:
                 return None
-            self._plant = CompiledPlant(self)
+            if self.banded is not None:
+                from .sparse import BandedCompiledPlant
+                self._plant = BandedCompiledPlant(self)   # banded Newton matrix, no dense J
+            else:
+                self._plant = CompiledPlant(self)
         return self._plant
 
     def _stepper(self, method):

@@ -75,6 +75,8 @@ class TRBDF2:
         self._eta = 1.0
         self.J = None
         self._Minv = None
+        #: the iteration matrix is a banded plant's (kept there), not J and _Minv
+        self._J_banded = False
         self._h = None
         self.n_jacobians = 0
         self.n_rhs = 0
@@ -113,7 +115,7 @@ class TRBDF2:
         exact = f0 is None or self.J is None or self._stale
         if exact:
             f0 = self._f(fun, t, y)
-        if self.J is None or self._stale:
+        if self.J is None or self._stale:      # (also after a banded plant's step: J None)
             self._refresh(fun, t, y, f0, h)
             self._stale = False
         elif h != self._h:
@@ -173,20 +175,22 @@ class TRBDF2:
         """The step with both stages in one compiled call (same iteration as :meth:`step`;
         the kernel itself decides whether f0 carries over from the last step)."""
         pfun = _plant_fun(plant)   # the Jacobian of the plant's own f (zero at prescribed rows)
+        banded = getattr(plant, "banded", False)
         fs = self._fsal
         self._fsal = None
         f0 = None
         carry = None
-        if self.J is None or self._stale:
+        have_matrix = self._J_banded if banded else self.J is not None
+        if not have_matrix or self._stale:
             st, f0 = plant.f(t, y)
             self.n_rhs += 1
             if st:
                 raise _Fallback()
-            self._refresh(pfun, t, y, f0, h)
+            self._refresh_plant(plant, pfun, t, y, f0, h)
             self._stale = False
         else:
             if h != self._h:
-                self._factor(h)
+                self._factor_plant(plant, h)
             if fs is not None and fs[4] is not None and abs(t - fs[0]) <= 1e-9 * h:
                 carry = fs            # the end of a compiled step (a Python one has no map)
         f_prev = self._f_prev if (self._f_prev is not None and self._h_prev == h) else None
@@ -212,19 +216,45 @@ class TRBDF2:
             if attempt:
                 break
             carry = None
-            if carried:
-                st, f0 = plant.f(t, y)     # the Jacobian's base point must be f(t, y) itself
+            if carried or banded:
+                # the Jacobian's base point must be f(t, y) itself (banded: its element
+                # blocks are those of the last evaluation)
+                st, f0 = plant.f(t, y)
                 self.n_rhs += 1
                 if st:
                     raise _Fallback()
-            self._refresh(pfun, t, y, f0, h)
+            self._refresh_plant(plant, pfun, t, y, f0, h)
         raise _not_converged(t, h)
+
+    def _refresh_plant(self, plant, pfun, t, y, f0, h):
+        """A new iteration matrix at (t, y), just evaluated by plant.f: the forward-difference
+        J, or on the banded plant the element blocks of that evaluation (no dense matrix)."""
+        if getattr(plant, "banded", False):
+            plant.keep_jacobian()
+            self.J = None
+            self._Minv = None
+            self.n_jacobians += 1
+            self._J_banded = True
+            self._factor_plant(plant, h)
+        else:
+            self._J_banded = False
+            self._refresh(pfun, t, y, f0, h)
+
+    def _factor_plant(self, plant, h):
+        if self._J_banded:
+            if not plant.factor(h):
+                raise ConvergenceError(f"TR-BDF2: the banded Newton matrix is singular with "
+                                       f"h = {h:.3g} s")
+            self._h = h
+        else:
+            self._factor(h)
 
     def _f(self, fun, t, y):
         self.n_rhs += 1
         return fun(t, y)
 
     def _refresh(self, fun, t, y, f0, h):
+        self._J_banded = False
         self.J = jacobian_fd(lambda tt, yy: self._f(fun, tt, yy), t, y, f0)
         self.n_jacobians += 1
         self._factor(h)

@@ -12,7 +12,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
-from .kernels import BandedModel, BandedPlant, BandedWorkspace, plain
+from .kernels import PLANT_SLOW, BandedModel, BandedPlant, BandedWorkspace, plain
 
 #: the banded path is chosen (``structure="auto"``) from this many generalized coordinates on,
 #: when its bandwidths are small; below, the dense path is as fast or faster
@@ -258,4 +258,115 @@ class SparsePath:
         kin.x_last, kin.q_last, kin.e_last, kin.DF_last = x, q.copy(), e, None
         kin.lu_valid = False
         self._seen = x
+        return out
+
+
+class BandedCompiledPlant:
+    """The compiled TR-BDF2 plant on the banded path (the interface of
+    :class:`flexarm_model.dynamics.CompiledPlant`, for
+    :class:`flexarm_model.integrators.TRBDF2`): both stages of a step in one call of
+    :func:`flexarm_model.kernels.banded_trbdf2`, the Newton matrix I - d h J kept as the
+    banded LU of RADAU5's (:func:`flexarm_model.kernels.banded_factor`) from the element
+    blocks at the Jacobian's state, never a dense n_q x n_q matrix.
+
+    The banded right-hand side gives no input map: :attr:`mb` stays zero and a step's end
+    derivative carries over only to the same held input.
+    """
+
+    SLOW = PLANT_SLOW
+    #: the Newton matrix is banded (:meth:`keep_jacobian`, :meth:`factor`)
+    banded = True
+
+    def __init__(self, dyn):
+        from . import kernels as sk
+        path, kin = dyn.banded, dyn.kin
+        self.dyn, self.path, self.kin = dyn, path, kin
+        n_q, n_m = dyn.n_q, dyn.n_m
+        self.u = np.zeros(n_m)
+        self.f1 = np.zeros(2 * n_q)
+        self.mb = np.zeros((n_q, n_m))
+        self._controls = (None, None, None)
+        self.constants = plain(BandedPlant(float(kin.max_jump), dyn.idx_p, dyn.profile_table(),
+                                           path.consts))
+        Jb, S, _, piv, _ = sk.banded_newton_storage(self.constants)
+        free_q = np.ones(n_q, dtype=bool)
+        free_q[dyn.idx_p] = False
+        self._Jb, self._S, self._piv, self._free_q = Jb, S, piv, free_q
+        #: the factors (Jb, S, piv, free_q, mu) the kernel takes; None before :meth:`factor`
+        self.newton_matrix = None
+        #: factorizations of the banded Newton matrix (for reports and tests)
+        self.n_factor = 0
+
+    def set_input(self, u):
+        self.u = self.u * 0.0 if u is None else np.asarray(u, float)
+
+    def workspace(self):
+        """The banded KIN workspace (:class:`flexarm_model.kernels.BandedWorkspace`, plain),
+        from the path's last solution (or KIN's, where a dense call moved it)."""
+        p = self.path
+        p._base()
+        return (p.x_last.copy(), p.q_last.copy(), self.kin.e_last.copy(), p.AB, p.apiv,
+                np.array([p.have]))
+
+    def commit(self, ws):
+        """The kernel's last solution back into the path and KIN (as SparsePath.radau)."""
+        x, q, e, _, _, have = ws
+        p, kin = self.path, self.kin
+        p.have = bool(have[0])
+        p.x_last, p.q_last = x, q
+        kin.unwrap(e, q)
+        kin.x_last, kin.q_last, kin.e_last, kin.DF_last = x, q.copy(), e, None
+        kin.lu_valid = False
+        p._seen = x
+
+    def f(self, t, y):
+        """(status, [q_dot, q_dd]) at (t, y) with the held input (zero at prescribed entries);
+        the element blocks of this evaluation stay in the model's scratch (:meth:`keep_jacobian`)."""
+        from . import kernels as sk
+        ws = self.workspace()
+        st, f = sk.banded_plant_rhs(float(t), y, self.u, ws, self.constants)
+        self.commit(ws)
+        return st, f
+
+    def keep_jacobian(self):
+        """The element blocks of the last :meth:`f` as the Newton matrix's data (J at that
+        state)."""
+        from . import kernels as sk
+        sk.banded_keep_blocks(self._Jb, self.constants)
+
+    def factor(self, h):
+        """Banded LU of mu I - J, mu = 1 / (d h) (I - d h J = d h (mu I - J)); False if
+        singular."""
+        from . import kernels as sk
+        from .integrators import D
+        mu = 1.0 / (D * h)
+        ok = sk.banded_factor(self._Jb, mu, self._S, self._piv, self.constants)
+        self.n_factor += 1
+        self.newton_matrix = (self._Jb, self._S, self._piv, self._free_q, mu) if ok else None
+        return bool(ok)
+
+    def trbdf2(self, t, y, f0, h, consts, Minv, eta_io, f_prev, atol, rtol, max_iter,
+               carry=None):
+        """Both TR-BDF2 stages from time t (:func:`flexarm_model.kernels.banded_trbdf2`) with
+        the factors of :meth:`factor` (``Minv`` is not used); otherwise as
+        :meth:`flexarm_model.dynamics.CompiledPlant.trbdf2`."""
+        from . import kernels as sk
+        ws = self.workspace()
+        key = (consts, atol, rtol, max_iter)
+        if key != self._controls[0]:
+            self._controls = (key, tuple(map(float, consts)),
+                              (float(atol), float(rtol), int(max_iter)))
+        if carry is not None:
+            _, y_end, f_end, u_end, _ = carry
+            f0, have_f0 = f_end, False
+        else:
+            y_end, u_end = y, self.u
+            have_f0 = f0 is not None
+        use_prev = f_prev is not None
+        out = sk.banded_trbdf2(
+            float(t), y, f0 if f0 is not None else y, have_f0, h, self._controls[1],
+            self.newton_matrix, eta_io, f_prev if use_prev else y, use_prev,
+            self._controls[2], self.u, ws, self.constants, self.f1, carry is not None, y_end,
+            u_end)
+        self.commit(ws)
         return out

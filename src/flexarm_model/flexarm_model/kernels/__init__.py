@@ -21,6 +21,7 @@ One module per job:
 :mod:`.banded_newton`  RADAU5's Newton matrices on the banded path
 :mod:`.radau5`         RADAU5 over a whole run of the plant
 :mod:`.banded_radau5`  the same on the banded path (a known duplicate of :mod:`.radau5`)
+:mod:`.banded_trbdf2`  one TR-BDF2 step of the plant on the banded path
 =====================  ==================================================================
 
 The deformation functions are those of :mod:`flexarm_model.elements`, written with
@@ -70,7 +71,7 @@ from .drive_profiles import (  # noqa: E402,F401
 from .plant import (  # noqa: E402,F401
     PLANT_JUMP, PLANT_SLOW, plant_rhs, plant_rhs_map)
 from .trbdf2 import (  # noqa: E402,F401
-    plant_newton, plant_trbdf2)
+    NEWTON_GO_ON, carried_f0, end_derivative, newton_verdict, plant_newton, plant_trbdf2)
 from .dense_lu import (  # noqa: E402,F401
     _radau_lu_factor, _radau_lu_solve)
 from .banded_lu import (  # noqa: E402,F401
@@ -86,3 +87,5 @@ from .radau5 import (  # noqa: E402,F401
     _radau_solve, radau5_plant)
 from .banded_radau5 import (  # noqa: E402,F401
     _banded_f, _banded_initial_step, banded_jacobian, radau5_banded)
+from .banded_trbdf2 import (  # noqa: E402,F401
+    banded_apply, banded_newton_stage, banded_trbdf2)

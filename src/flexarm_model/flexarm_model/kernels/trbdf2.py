@@ -32,22 +32,81 @@ def plant_newton(t, y, b, dh, Minv, eta0, newton, u, ws, plant, mb):
         G = y - dh * f - b
         dy = -(Minv @ G)
         y = y + dy
-        nrm = 0.0
-        for i in range(y.shape[0]):
-            v = abs(dy[i]) / (atol + rtol * abs(y[i]))
-            if not v <= nrm:
-                nrm = v
-        if not np.isfinite(nrm):
-            return PLANT_SLOW, y, f, eta, it + 1
-        if it:
-            theta = nrm / prev
-            if theta >= 0.9:
-                return PLANT_SLOW, y, f, eta, it + 1
-            eta = theta / (1.0 - theta)
-        if eta * nrm <= 1.0 or nrm <= 1e-3:
-            return 0, y, f, eta, it + 1
+        code, nrm, eta = newton_verdict(dy, y, atol, rtol, it, prev, eta)
+        if code != NEWTON_GO_ON:
+            return code, y, f, eta, it + 1
         prev = nrm
     return PLANT_SLOW, y, f, eta, newton_iter
+
+
+#: :func:`newton_verdict`: not converged yet, iterate again
+NEWTON_GO_ON = -1
+
+
+@kernel
+def newton_verdict(dy, y, atol, rtol, it, prev, eta):
+    """The stopping rule of the simplified Newton iteration of a TR-BDF2 stage (shared by
+    :func:`plant_newton` and :func:`.banded_trbdf2.banded_newton_stage`; that of
+    ``integrators.TRBDF2._newton``) after iteration ``it`` (from 0) with update dy, new
+    iterate y, last update norm ``prev`` and contraction estimate ``eta``.
+
+    Returns (code, norm of dy, eta): code 0 converged, PLANT_SLOW diverging or too slow
+    (theta >= 0.9, or not finite), NEWTON_GO_ON iterate again.
+    """
+    nrm = 0.0
+    for i in range(y.shape[0]):
+        v = abs(dy[i]) / (atol + rtol * abs(y[i]))
+        if not v <= nrm:
+            nrm = v
+    if not np.isfinite(nrm):
+        return PLANT_SLOW, nrm, eta
+    if it:
+        theta = nrm / prev
+        if theta >= 0.9:
+            return PLANT_SLOW, nrm, eta
+        eta = theta / (1.0 - theta)
+    if eta * nrm <= 1.0 or nrm <= 1e-3:
+        return 0, nrm, eta
+    return NEWTON_GO_ON, nrm, eta
+
+
+@kernel
+def carried_f0(y, y_end, f0, u, u_end, mb_end, idx_p):
+    """First same as last (shared with :mod:`.banded_trbdf2`): where y equals y_end (but at
+    the prescribed entries idx_p), (True, f0 + [0; mb_end (u - u_end)]) without an
+    evaluation; else (False, f0)."""
+    n = y.shape[0] // 2
+    same = True
+    for i in range(2 * n):
+        if y[i] != y_end[i]:
+            same = False
+            for k in range(idx_p.shape[0]):
+                if i == idx_p[k] or i == n + idx_p[k]:
+                    same = True
+            if not same:
+                break
+    if same:
+        f0 = f0.copy()
+        for i in range(n):
+            acc = 0.0
+            for j in range(u.shape[0]):
+                acc += mb_end[i, j] * (u[j] - u_end[j])
+            f0[n + i] += acc
+    return same, f0
+
+
+@kernel
+def end_derivative(y1, b2, dh, idx_p, f1):
+    """f1 = the derivative at the end y1 of a step (shared with :mod:`.banded_trbdf2`):
+    q_dot of y1, (y1 - b2) / (d h) of the BDF2 stage's own equation in the velocity rows,
+    zero at the prescribed entries idx_p."""
+    n = y1.shape[0] // 2
+    for i in range(n):
+        f1[i] = y1[n + i]
+        f1[n + i] = (y1[n + i] - b2[n + i]) / dh
+    for k in range(idx_p.shape[0]):
+        f1[idx_p[k]] = 0.0
+        f1[n + idx_p[k]] = 0.0
 
 
 @kernel
@@ -85,28 +144,11 @@ def plant_trbdf2(t, y, f0, have_f0, h, coef, Minv, eta_io, f_prev, use_prev, new
     co = TRBDF2Coefficients(*coef)
     gamma, d, c1, c0 = co.gamma, co.d, co.c1, co.c0
     n_rhs = 0
-    n = y.shape[0] // 2
     idx_p = Plant(*plant).idx_p
     carried = False
     if carry:
-        same = True
-        for i in range(2 * n):
-            if y[i] != y_end[i]:
-                same = False
-                for k in range(idx_p.shape[0]):
-                    if i == idx_p[k] or i == n + idx_p[k]:
-                        same = True
-                if not same:
-                    break
-        if same:
-            f0 = f0.copy()
-            for i in range(n):
-                acc = 0.0
-                for j in range(u.shape[0]):
-                    acc += mb_end[i, j] * (u[j] - u_end[j])
-                f0[n + i] += acc
-            carried = True
-        have_f0 = same
+        carried, f0 = carried_f0(y, y_end, f0, u, u_end, mb_end, idx_p)
+        have_f0 = carried
     if not have_f0:
         st, f0 = plant_rhs(t, y, u, ws, plant)
         n_rhs += 1
@@ -131,10 +173,5 @@ def plant_trbdf2(t, y, f0, have_f0, h, coef, Minv, eta_io, f_prev, use_prev, new
     if st != 0:
         return st, y, f0, n_rhs, its1, its2, carried
     eta_io[0] = eta
-    for i in range(n):
-        f1[i] = y1[n + i]
-        f1[n + i] = (y1[n + i] - b2[n + i]) / dh
-    for k in range(idx_p.shape[0]):
-        f1[idx_p[k]] = 0.0
-        f1[n + idx_p[k]] = 0.0
+    end_derivative(y1, b2, dh, idx_p, f1)
     return 0, y1, f0, n_rhs, its1, its2, carried
