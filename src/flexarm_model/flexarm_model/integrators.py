@@ -7,7 +7,8 @@ same iteration matrix I - d h J (d = gamma / 2). L-stability matters here:
 one-element links have stiff high modes, and stiffness-proportional damping
 turns them into large negative real eigenvalues that an explicit method must
 resolve with tiny steps. The Jacobian J of the state equation is formed by
-forward differences and frozen; it is refreshed only when Newton converges
+forward differences (on large models of the banded path: from the element blocks at
+one evaluation, factored banded) and frozen; it is refreshed only when Newton converges
 slowly, so a step costs a handful of right-hand-side evaluations: none for f0 at
 the start of a step that continues the last one (first same as last: the
 derivative at y1 from the BDF2 stage's own equation, (y1 - b2) / (d h), carried
@@ -48,7 +49,11 @@ class TRBDF2:
     Where the compiled plant applies (compiled backend, inputs held or drive profiles:
     :attr:`flexarm_model.dynamics.Dynamics.compiled_plant_ok`), both stages of a step run
     in one compiled call (:func:`flexarm_model.kernels.plant_trbdf2`) and this class only
-    keeps the Jacobian and its factor. The Python stages (:meth:`_newton`) remain for what
+    keeps the Jacobian and its factor. On a model of the banded path (``dyn.banded``) the
+    call is :func:`flexarm_model.kernels.banded_trbdf2` and the iteration matrix the banded
+    LU of the plant's (:class:`flexarm_model.sparse.BandedCompiledPlant`: one evaluation
+    per refresh, no dense 2 n_q x 2 n_q matrix; :attr:`newton_structure` says which).
+    The Python stages (:meth:`_newton`) remain for what
     compiled code cannot call: an arbitrary Python right-hand side ``fun(t, y)`` (an input
     ``u(t, y)`` computed in Python, such as a controller in the loop, callable prescribed
     motions, the reference backend), and the redo of a step whose compiled plant failed,
@@ -77,6 +82,10 @@ class TRBDF2:
         self._Minv = None
         #: the iteration matrix is a banded plant's (kept there), not J and _Minv
         self._J_banded = False
+        #: how the last iteration matrix was formed and factored: None (not yet), 'dense'
+        #: (forward-difference J, explicit inverse) or 'banded' (the banded plant's LU,
+        #: :class:`flexarm_model.sparse.BandedCompiledPlant`)
+        self.newton_structure = None
         self._h = None
         self.n_jacobians = 0
         self.n_rhs = 0
@@ -235,6 +244,7 @@ class TRBDF2:
             self._Minv = None
             self.n_jacobians += 1
             self._J_banded = True
+            self.newton_structure = "banded"
             self._factor_plant(plant, h)
         else:
             self._J_banded = False
@@ -255,6 +265,7 @@ class TRBDF2:
 
     def _refresh(self, fun, t, y, f0, h):
         self._J_banded = False
+        self.newton_structure = "dense"
         self.J = jacobian_fd(lambda tt, yy: self._f(fun, tt, yy), t, y, f0)
         self.n_jacobians += 1
         self._factor(h)
