@@ -15,7 +15,13 @@ meshed into N beam elements with ``elements: N``), for N = 4 ... 256:
    modal reference of the issue (30 modes): v(0.5) = -8.897648e-4 m, v(1) = 2.588827e-3 m;
    the banded runs with the positions error norm (``--error-norm``, default rtol 2e-4,
    atol 2e-7 m), the dense ones (small N) with the state norm at rtol 1e-3;
-3. the ratios cost(64) / cost(16) (target at most 4: linear in N) and the targets of the
+3. CPU cost per fixed TR-BDF2 step (``Dynamics.step``, h = 1 ms, the default Newton
+   tolerances) of the released cantilever for N = 16, 64, 256, with the structure Dynamics
+   chooses (``auto``: the banded Newton matrix from N = 8 on) and the dense one (up to
+   ``--dense-trbdf2-max``): medians of batches of steps after a warm-up, Jacobians
+   included, with the right-hand sides and Jacobians per step (``--trbdf2-only``: this
+   part alone, to bench/out/scaling_trbdf2.json);
+4. the ratios cost(64) / cost(16) (target at most 4: linear in N) and the targets of the
    released cantilever (0.15 s CPU at N = 64, 0.6 s at N = 256, tip within 1e-5 m).
 
 Usage: ``.venv/bin/python bench/bench_scaling.py [--quick]`` (repo root, scripts/env.sh sourced).
@@ -102,6 +108,50 @@ def released(n, structure, rtol, atol, repeats=3, error_norm="positions"):
             "success": bool(res.success)}
 
 
+def trbdf2_cost(n, structure, steps=40, repeats=3, h=1e-3):
+    """The released cantilever on the fixed-step TR-BDF2: CPU per step (median of batches
+    of ``steps`` after a warm-up of 5), right-hand sides and Jacobians per step."""
+    from flexarm_model import Dynamics
+    M = cantilever(n, gravity=False)
+    dyn = Dynamics(M, structure=structure)
+    stepper = dyn._stepper("trbdf2")
+    y = np.concatenate((static_deflection(n), np.zeros(M.n_q)))
+    k = 0
+    for _ in range(5):
+        y = dyn.step(y, None, h, t=k * h)
+        k += 1
+    per, rhs0, jac0 = [], stepper.n_rhs, stepper.n_jacobians
+    for _ in range(repeats):
+        t0 = time.process_time()
+        for _ in range(steps):
+            y = dyn.step(y, None, h, t=k * h)
+            k += 1
+        per.append((time.process_time() - t0) / steps * 1e6)
+    m = steps * repeats
+    return {"N": n, "n_q": M.n_q, "newton_structure": stepper.newton_structure,
+            "cpu_per_step_us": float(np.median(per)), "cpu_per_step_us_batches": per,
+            "rhs_per_step": (stepper.n_rhs - rhs0) / m,
+            "jacobians_per_step": (stepper.n_jacobians - jac0) / m}
+
+
+def trbdf2_section(out, dense_max, quick):
+    out["trbdf2"] = {"auto": {}, "dense": {}}
+    for n in (16, 64, 256):
+        for st in ("auto", "dense"):
+            if st == "dense" and n > dense_max:
+                continue
+            r = trbdf2_cost(n, st, repeats=1 if quick else 3)
+            out["trbdf2"][st][n] = r
+            print(f"N={n} TR-BDF2 {st}: {r['newton_structure']} Newton matrix, "
+                  f"{r['cpu_per_step_us']:.0f} us/step, {r['rhs_per_step']:.2f} rhs/step, "
+                  f"{r['jacobians_per_step']:.3f} Jacobians/step", flush=True)
+    a, d = out["trbdf2"]["auto"], out["trbdf2"]["dense"]
+    out["trbdf2"]["dense_over_auto"] = {n: d[n]["cpu_per_step_us"] / a[n]["cpu_per_step_us"]
+                                        for n in d if n in a}
+    if 16 in a and 64 in a:
+        out["trbdf2"]["auto_64_over_16"] = a[64]["cpu_per_step_us"] / a[16]["cpu_per_step_us"]
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="N up to 64, fewer repeats")
@@ -118,7 +168,21 @@ def main():
     ap.add_argument("--error-norm", choices=("positions", "state"), default="positions",
                     help="the compiled Radau's error norm for the released cantilever "
                          "(positions: banded structure only; the dense runs use state)")
+    ap.add_argument("--dense-trbdf2-max", type=int, default=64,
+                    help="largest N of the dense TR-BDF2 timings (its Jacobian costs 2 n_q "
+                         "right-hand sides)")
+    ap.add_argument("--trbdf2-only", action="store_true",
+                    help="only the TR-BDF2 per-step costs, to bench/out/scaling_trbdf2.json")
     a = ap.parse_args()
+    if a.trbdf2_only:
+        out = {"machine": platform.node(), "python": sys.version.split()[0],
+               "cpu_count": os.cpu_count()}
+        trbdf2_section(out, a.dense_trbdf2_max, a.quick)
+        OUT.mkdir(parents=True, exist_ok=True)
+        path = OUT / "scaling_trbdf2.json"
+        path.write_text(json.dumps(out, indent=2, default=float))
+        print(f"wrote {path}")
+        return
     Ns = [4, 8, 16, 32, 64] if a.quick else [4, 8, 16, 32, 64, 128, 256]
     out = {"machine": platform.node(), "python": sys.version.split()[0],
            "cpu_count": os.cpu_count(), "Ns": Ns, "rtol": a.rtol, "atol": a.atol,
@@ -150,6 +214,7 @@ def main():
                   f"{r['cpu_per_step_us']:.0f} us/step, tip errors "
                   f"{r['tip_v05'] - REF[0.5]:.2e}, {r['tip_v1'] - REF[1.0]:.2e} m",
                   flush=True)
+    trbdf2_section(out, a.dense_trbdf2_max, a.quick)
     ratios = {}
     for key, d in (("rhs_banded", out["rhs_us"]["banded"]), ("rhs_auto", out["rhs_us"]["auto"]),
                    ("step_auto", {n: r["cpu_per_step_us"] for n, r in out["released"]["auto"].items()}),
