@@ -45,3 +45,30 @@ def test_banded_trbdf2_equals_dense_on_the_released_cantilever():
     # 1.5e-14); with the default Newton tolerances the runs differ by 1.5e-8
     assert np.abs(y_b[:n] - y_d[:n]).max() < 1e-13
     assert np.abs(y_b[n:] - y_d[n:]).max() < 2e-10
+
+
+def test_banded_trbdf2_with_a_prescribed_hub_equals_dense():
+    """The spin-up beam (N = 12, n_q = 37: the hub angle prescribed by its drive profile,
+    1.6 rad after 5 s): the prescribed rows of the banded Newton matrix and a large rotation,
+    whose geometric terms that matrix leaves out (more refreshes, the same steps)."""
+    mech = load_model("spin_up_beam", overrides={"elements.beam.elements": 12})
+    pres = {name: d.profile for name, d in mech.drives.items()}
+    out = {}
+    for structure in ("auto", "dense"):
+        dyn = Dynamics(mech, prescribed=pres, structure=structure)
+        stepper = dyn._stepper("trbdf2")
+        stepper.rtol, stepper.atol = 1e-12, 1e-14
+        y = np.zeros(2 * mech.n_q)
+        dyn.fix_prescribed(0.0, y)
+        for k in range(1000):
+            y = dyn.step(y, None, 5e-3, t=k * 5e-3)
+        out[structure] = (dyn, stepper, y)
+    dyn_b, st_b, y_b = out["auto"]
+    _, st_d, y_d = out["dense"]
+    n = mech.n_q
+    assert isinstance(dyn_b._plant, BandedCompiledPlant) and st_b.newton_structure == "banded"
+    assert st_b.J is None and st_d.newton_structure == "dense"
+    assert abs(y_d[0] - 1.5804) < 1e-3 and np.abs(y_d[n:]).max() > 1.0
+    # measured 1.9e-14 (positions, rad and m) and 4.0e-13 (rates)
+    assert np.abs(y_b[:n] - y_d[:n]).max() < 1e-12
+    assert np.abs(y_b[n:] - y_d[n:]).max() < 1e-11
