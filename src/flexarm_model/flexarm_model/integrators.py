@@ -7,7 +7,8 @@ same iteration matrix I - d h J (d = gamma / 2). L-stability matters here:
 one-element links have stiff high modes, and stiffness-proportional damping
 turns them into large negative real eigenvalues that an explicit method must
 resolve with tiny steps. The Jacobian J of the state equation is formed by
-forward differences and frozen; it is refreshed only when Newton converges
+forward differences (on large models of the banded path: from the element blocks at
+one evaluation, factored banded) and frozen; it is refreshed only when Newton converges
 slowly, so a step costs a handful of right-hand-side evaluations: none for f0 at
 the start of a step that continues the last one (first same as last: the
 derivative at y1 from the BDF2 stage's own equation, (y1 - b2) / (d h), carried
@@ -48,7 +49,11 @@ class TRBDF2:
     Where the compiled plant applies (compiled backend, inputs held or drive profiles:
     :attr:`flexarm_model.dynamics.Dynamics.compiled_plant_ok`), both stages of a step run
     in one compiled call (:func:`flexarm_model.kernels.plant_trbdf2`) and this class only
-    keeps the Jacobian and its factor. The Python stages (:meth:`_newton`) remain for what
+    keeps the Jacobian and its factor. On a model of the banded path (``dyn.banded``) the
+    call is :func:`flexarm_model.kernels.banded_trbdf2` and the iteration matrix the banded
+    LU of the plant's (:class:`flexarm_model.sparse.BandedCompiledPlant`: one evaluation
+    per refresh, no dense 2 n_q x 2 n_q matrix; :attr:`newton_structure` says which).
+    The Python stages (:meth:`_newton`) remain for what
     compiled code cannot call: an arbitrary Python right-hand side ``fun(t, y)`` (an input
     ``u(t, y)`` computed in Python, such as a controller in the loop, callable prescribed
     motions, the reference backend), and the redo of a step whose compiled plant failed,
@@ -75,6 +80,12 @@ class TRBDF2:
         self._eta = 1.0
         self.J = None
         self._Minv = None
+        #: the iteration matrix is a banded plant's (kept there), not J and _Minv
+        self._J_banded = False
+        #: how the last iteration matrix was formed and factored: None (not yet), 'dense'
+        #: (forward-difference J, explicit inverse) or 'banded' (the banded plant's LU,
+        #: :class:`flexarm_model.sparse.BandedCompiledPlant`)
+        self.newton_structure = None
         self._h = None
         self.n_jacobians = 0
         self.n_rhs = 0
@@ -113,7 +124,7 @@ class TRBDF2:
         exact = f0 is None or self.J is None or self._stale
         if exact:
             f0 = self._f(fun, t, y)
-        if self.J is None or self._stale:
+        if self.J is None or self._stale:      # (also after a banded plant's step: J None)
             self._refresh(fun, t, y, f0, h)
             self._stale = False
         elif h != self._h:
@@ -173,20 +184,22 @@ class TRBDF2:
         """The step with both stages in one compiled call (same iteration as :meth:`step`;
         the kernel itself decides whether f0 carries over from the last step)."""
         pfun = _plant_fun(plant)   # the Jacobian of the plant's own f (zero at prescribed rows)
+        banded = getattr(plant, "banded", False)
         fs = self._fsal
         self._fsal = None
         f0 = None
         carry = None
-        if self.J is None or self._stale:
+        have_matrix = self._J_banded if banded else self.J is not None
+        if not have_matrix or self._stale:
             st, f0 = plant.f(t, y)
             self.n_rhs += 1
             if st:
                 raise _Fallback()
-            self._refresh(pfun, t, y, f0, h)
+            self._refresh_plant(plant, pfun, t, y, f0, h)
             self._stale = False
         else:
             if h != self._h:
-                self._factor(h)
+                self._factor_plant(plant, h)
             if fs is not None and fs[4] is not None and abs(t - fs[0]) <= 1e-9 * h:
                 carry = fs            # the end of a compiled step (a Python one has no map)
         f_prev = self._f_prev if (self._f_prev is not None and self._h_prev == h) else None
@@ -212,19 +225,47 @@ class TRBDF2:
             if attempt:
                 break
             carry = None
-            if carried:
-                st, f0 = plant.f(t, y)     # the Jacobian's base point must be f(t, y) itself
+            if carried or banded:
+                # the Jacobian's base point must be f(t, y) itself (banded: its element
+                # blocks are those of the last evaluation)
+                st, f0 = plant.f(t, y)
                 self.n_rhs += 1
                 if st:
                     raise _Fallback()
-            self._refresh(pfun, t, y, f0, h)
+            self._refresh_plant(plant, pfun, t, y, f0, h)
         raise _not_converged(t, h)
+
+    def _refresh_plant(self, plant, pfun, t, y, f0, h):
+        """A new iteration matrix at (t, y), just evaluated by plant.f: the forward-difference
+        J, or on the banded plant the element blocks of that evaluation (no dense matrix)."""
+        if getattr(plant, "banded", False):
+            plant.keep_jacobian()
+            self.J = None
+            self._Minv = None
+            self.n_jacobians += 1
+            self._J_banded = True
+            self.newton_structure = "banded"
+            self._factor_plant(plant, h)
+        else:
+            self._J_banded = False
+            self._refresh(pfun, t, y, f0, h)
+
+    def _factor_plant(self, plant, h):
+        if self._J_banded:
+            if not plant.factor(h):
+                raise ConvergenceError(f"TR-BDF2: the banded Newton matrix is singular with "
+                                       f"h = {h:.3g} s")
+            self._h = h
+        else:
+            self._factor(h)
 
     def _f(self, fun, t, y):
         self.n_rhs += 1
         return fun(t, y)
 
     def _refresh(self, fun, t, y, f0, h):
+        self._J_banded = False
+        self.newton_structure = "dense"
         self.J = jacobian_fd(lambda tt, yy: self._f(fun, tt, yy), t, y, f0)
         self.n_jacobians += 1
         self._factor(h)
