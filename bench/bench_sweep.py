@@ -114,7 +114,7 @@ def on_dask(spec, n_workers):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--rows", type=int, default=16)
+    ap.add_argument("--rows", type=int, default=48)
     ap.add_argument("--tail", type=float, default=0.5)
     args = ap.parse_args()
     spec = spec_of(args.rows, args.tail)
