@@ -74,7 +74,7 @@ from flexarm_ros import cdr
 from flexarm_ros.joint_states import JointStateReader, delta_u_msg, servo_arrays, servo_msg
 from flexarm_ros.messages import BadMessage, stamp_ns, table_from_trajectory
 from flexarm_ros.node import FlexarmNode, accept, declare, reject, run_node
-from flexarm_ros.topics import (DELTA_U, JOINT_STATES, NAMESPACE, QOS_LATCHED, QOS_STREAM, SERVO,
+from flexarm_ros.topics import (DELTA_U, JOINT_STATES, NAMESPACE, QOS_PLAN_READER, QOS_STREAM, SERVO,
                                 TIP, TRAJECTORY)
 from . import core, designs
 
@@ -149,7 +149,8 @@ class ControllerNode(FlexarmNode):
         #: Why the last trajectory could not be used (None: no error); flexarm run fails
         #: at once on it instead of waiting for a schedule that will not come.
         self.error = None
-        self.create_subscription(JointTrajectory, TRAJECTORY, self._on_trajectory, QOS_LATCHED)
+        self.create_subscription(JointTrajectory, TRAJECTORY, self._on_trajectory,
+                                 QOS_PLAN_READER)
         self.get_logger().info(f"model {m.name!r}: waiting for the trajectory")
 
     @property

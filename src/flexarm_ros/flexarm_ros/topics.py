@@ -24,6 +24,13 @@ NAMESPACE = "flexarm"
 QOS_LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: The plan's readers (sim, controller): latched like the writer, but a queue of plans,
+#: so that plans arriving faster than the node takes them are each checked (and counted
+#: if dropped or ignored) instead of the newest replacing one not yet taken. A late
+#: joiner still gets only the writer's last plan (its depth is 1).
+QOS_PLAN_READER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=16,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: Status (the sim's publisher): latched with depth 1, so that a late joiner
 #: (``ros2 topic echo --once``) gets the current status and nothing older. Published on
 #: every change of state or counters (at most every STATUS_MIN_S) and once a second.

@@ -124,7 +124,7 @@ from flexarm_ros import cdr
 from flexarm_model import defaults
 from flexarm_model.plan_table import task_disturbance  # noqa: F401  (re-exported)
 from flexarm_model.timebase import period_ns, to_ns, to_s
-from flexarm_ros.topics import (CLOCK, DELTA_U, JOINT_STATES, NAMESPACE, QOS_LATCHED, QOS_STATUS,
+from flexarm_ros.topics import (CLOCK, DELTA_U, JOINT_STATES, NAMESPACE, QOS_PLAN_READER, QOS_STATUS,
                                 QOS_STREAM, SIM_STATUS, TIP, TRAJECTORY)
 from flexarm_ros.messages import BadMessage, point_msg, table_from_trajectory, time_msg
 from flexarm_ros.node import FlexarmNode, accept, declare, reject, run_node
@@ -252,7 +252,8 @@ class SimNode(FlexarmNode):
         self.pub_tip = self.create_publisher(PointStamped, TIP, QOS_STREAM)
         self.pub_clock = self.create_publisher(Clock, CLOCK, QOS_STREAM)
         self.pub_status = self.create_publisher(DiagnosticArray, SIM_STATUS, QOS_STATUS)
-        self.create_subscription(JointTrajectory, TRAJECTORY, self._on_trajectory, QOS_LATCHED)
+        self.create_subscription(JointTrajectory, TRAJECTORY, self._on_trajectory,
+                                 QOS_PLAN_READER)
         # sub_du: the controller's answers, du or (servo drives) the servo commands
         self.sub_du = self.create_subscription(JointState, SERVO if self.servo else DELTA_U,
                                                self._on_delta_u, QOS_STREAM, raw=True)
