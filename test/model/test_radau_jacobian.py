@@ -44,7 +44,9 @@ def _state(mech, dyn, t, seed):
     return y
 
 
-def _kernel_jacobian(dyn, t, y):
+def _kernel_jacobian(dyn, t, y, with_mj=False):
+    """The compiled Jacobian at (t, y): (J, nfev, frozen, plant), and Mbar [J_q, J_v]
+    with ``with_mj``; every entry must be written (they start as NaN)."""
     n = y.shape[0]
     dyn.kin.solve(y[:n // 2].copy(), second=False)
     plant = CompiledPlant(dyn)
@@ -59,7 +61,7 @@ def _kernel_jacobian(dyn, t, y):
     st, nfev, have_mj = kernels._radau_jacobian(t, y, f0, np.array([t]), y.copy(), plant.u,
                                                 frozen, J, MJ, ws, plant.constants)
     assert st == 0 and have_mj
-    return J, nfev, frozen, plant
+    return (J, nfev, frozen, plant, MJ) if with_mj else (J, nfev, frozen, plant)
 
 
 def _plain_jacobian(plant, t, y, frozen):
@@ -161,19 +163,7 @@ def _refresh(dyn, t, y, J0, MJ, frozen):
 
 
 def _jacobian_and_mj(dyn, t, y):
-    n = y.shape[0]
-    dyn.kin.solve(y[:n // 2].copy(), second=False)
-    plant = CompiledPlant(dyn)
-    ws = plant.workspace()
-    st, f0 = kernels.plant_rhs(t, y, plant.u, ws, plant.constants)
-    frozen = np.zeros(n, dtype=np.bool_)
-    frozen[dyn.idx_p] = True
-    frozen[n // 2 + dyn.idx_p] = True
-    J = np.zeros((n, n))
-    MJ = np.zeros((n // 2, n))
-    st, _, ok = kernels._radau_jacobian(t, y, f0, np.array([t]), y.copy(), plant.u, frozen, J,
-                                        MJ, ws, plant.constants)
-    assert st == 0 and ok
+    J, nfev, frozen, plant, MJ = _kernel_jacobian(dyn, t, y, with_mj=True)
     return J, MJ, frozen
 
 

@@ -251,14 +251,20 @@ class SparsePath:
         out = sk.radau5_banded(state0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step,
                                max_steps, frozen, thet, kappa, np.asarray(u, float), tableau,
                                ws, plant, pos_x, pos_a, 0.0 if atol_x is None else float(atol_x))
+        self.commit(ws)
+        return out
+
+    def commit(self, ws):
+        """A banded kernel's last KIN solution (its workspace ``ws``) back into this path
+        and KIN, so that the next call starts from it."""
         x, q, e, _, _, have = ws
+        kin = self.dyn.kin
         self.have = bool(have[0])
         self.x_last, self.q_last = x, q
         kin.unwrap(e, q)
         kin.x_last, kin.q_last, kin.e_last, kin.DF_last = x, q.copy(), e, None
         kin.lu_valid = False
         self._seen = x
-        return out
 
 
 class BandedCompiledPlant:
@@ -309,15 +315,8 @@ class BandedCompiledPlant:
                 np.array([p.have]))
 
     def commit(self, ws):
-        """The kernel's last solution back into the path and KIN (as SparsePath.radau)."""
-        x, q, e, _, _, have = ws
-        p, kin = self.path, self.kin
-        p.have = bool(have[0])
-        p.x_last, p.q_last = x, q
-        kin.unwrap(e, q)
-        kin.x_last, kin.q_last, kin.e_last, kin.DF_last = x, q.copy(), e, None
-        kin.lu_valid = False
-        p._seen = x
+        """The kernel's last solution back into the path and KIN (:meth:`SparsePath.commit`)."""
+        self.path.commit(ws)
 
     def f(self, t, y):
         """(status, [q_dot, q_dd]) at (t, y) with the held input (zero at prescribed entries);
