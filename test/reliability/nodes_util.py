@@ -119,3 +119,23 @@ def counter_line(text):
         return None
     body = lines[-1].split("message counters:", 1)[1].split()
     return {k: int(v) for k, v in (item.split("=") for item in body)}
+
+
+def wait_or_dump(p, timeout, log_path):
+    """``p.wait(timeout)``; past it, the process is asked for the stacks of its threads
+    (SIGUSR1: every flexarm program registers :func:`faulthandler.register` for it), then
+    killed, and an AssertionError carries the end of ``log_path`` with the stacks: a run that
+    hangs says where."""
+    try:
+        return p.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        p.send_signal(signal.SIGUSR1)
+        try:   # the dump is written by the signal handler; give it a moment to land
+            p.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            pass
+        p.kill()
+        p.wait()
+        text = Path(log_path).read_text(errors="replace")
+        raise AssertionError(f"pid {p.pid} still running after {timeout:g} s; killed after "
+                             f"SIGUSR1 (stacks below):\n{text[-12000:]}") from None

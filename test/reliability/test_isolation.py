@@ -16,7 +16,7 @@ from sensor_msgs.msg import JointState  # noqa: E402
 
 from flexarm_bringup.isolation import acquire_domain, try_lock_domain  # noqa: E402
 
-from nodes_util import BIN, FLEX2, REPO, Session  # noqa: E402
+from nodes_util import BIN, FLEX2, REPO, Session, wait_or_dump  # noqa: E402
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 RUN_TIMEOUT_S = 300
@@ -32,7 +32,7 @@ def start_run(out, *extra, env=None, tail="0.3"):
 
 
 def finish(p, out):
-    rc = p.wait(timeout=RUN_TIMEOUT_S)
+    rc = wait_or_dump(p, RUN_TIMEOUT_S, f"{out}.log")
     text = open(f"{out}.log").read()
     summary = json.loads((out / "summary.json").read_text())
     return rc, text, summary

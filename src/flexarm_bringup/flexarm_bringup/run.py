@@ -53,6 +53,7 @@ from .isolation import ForeignWatch, Isolation
 from .outputs import jsonable
 from .outdir import StagedOutput, default_out_dir  # noqa: F401 (default_out_dir re-exported)
 from .recorder import BagRecorder
+from .stall import STALL_S, StallGuard
 from .stop import StopRequest, StopSignals
 
 
@@ -134,6 +135,11 @@ class RunOptions:
         single-threaded: every callback runs in the spinning thread), several times
         less overhead per message than ``single``, rclpy's SingleThreadedExecutor
         (see bench/bench_ros.py and :func:`spin_until_finished`).
+    stall_s : float
+        Hang guard (:class:`~flexarm_bringup.stall.StallGuard`): from the start of the
+        loop to the end of the shutdown, a process whose executor has run no timer for
+        ``stall_s`` of wall time (default 120 s) prints the stacks of its threads and ends
+        with exit status 1, its output left incomplete.
     """
 
     def __init__(self, **kw):
@@ -163,6 +169,7 @@ class RunOptions:
         self.marker_rate_hz = defaults.MARKER_RATE_HZ
         self.deflection_scale = defaults.DEFLECTION_SCALE
         self.animation = True
+        self.stall_s = STALL_S
         for k, v in kw.items():
             if not hasattr(self, k):
                 raise TypeError(f"unknown run option {k!r}")
@@ -308,6 +315,7 @@ def run_task(opts, progress=print, domain_id=None, stop=None):
     node_kw = {"context": ctx, "namespace": iso.namespace.lstrip("/"),
                "cli_args": iso.node_args()}
     nodes, executor, recorder, watch = [], None, None, None
+    guard = StallGuard(opts.stall_s)
     t_begin = time.monotonic()
     state, reason = "error", ""
     collected = None
@@ -350,7 +358,8 @@ def run_task(opts, progress=print, domain_id=None, stop=None):
                 f"{sim.core.substeps} {opts.integrator} substep(s) per step)")
             report = SimTimeProgress(say, sim)
             recorder.stamp_hooks[iso.clock] = report
-            watch_stop(recorder, stop, sim)
+            watch_stop(recorder, stop, sim, beat=guard.beat)
+            guard.arm("the closed loop")
             sim.start()
             spin_until_finished(executor, sim, stop)
             if not sim.finished:
@@ -362,7 +371,8 @@ def run_task(opts, progress=print, domain_id=None, stop=None):
         if stop.requested:
             state, reason = "interrupted", stop.reason + ("" if sim.wall_start is not None
                                                           else " during start-up")
-        drain(executor, planner, controller, sim, recorder, iso)
+        guard.arm("the drain of the last messages")
+        drain(executor, planner, controller, sim, recorder, iso, beat=guard.beat)
         collected = collect(planner, controller, sim, recorder, iso)
         watch.check()
         watch.check_counts(collected["published"], collected["recorded"])
@@ -377,15 +387,19 @@ def run_task(opts, progress=print, domain_id=None, stop=None):
         stop.request(signal.SIGINT)
         state, reason = "interrupted", stop.reason
     finally:
+        if guard.phase is not None:
+            guard.arm("the shutdown of the nodes")
         if recorder is not None:
             recorder.close()
         for n in nodes:
             if executor is not None:
                 executor.remove_node(n)
             n.destroy_node()
+            guard.beat()
         if executor is not None:
             executor.shutdown()
         rclpy.try_shutdown(context=ctx)
+        guard.disarm()
         iso.release()
     if failed is not None:
         staged.discard()
@@ -474,9 +488,12 @@ def wait_until_ready(executor, planner, controller, sim, recorder, timeout_s, st
     return True
 
 
-def drain(executor, planner, controller, sim, recorder, iso=None, timeout_s=10.0):
+def drain(executor, planner, controller, sim, recorder, iso=None, timeout_s=10.0,
+          beat=None):
     """After the loop: planner and controller answer the last tick (unless the loop broke),
-    then spin until the bag holds every message that was published (or ``timeout_s``)."""
+    then spin until the bag holds every message that was published (or ``timeout_s``).
+    ``beat`` (a :meth:`StallGuard.beat`) is called after every spin."""
+    beat = beat or (lambda: None)
     deadline = time.monotonic() + timeout_s
 
     def answered():   # a controller that broke the loop (sim error) may never answer
@@ -489,8 +506,10 @@ def drain(executor, planner, controller, sim, recorder, iso=None, timeout_s=10.0
         return all(recorder.counts[t] >= n for t, n in published.items())
     while not answered() and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.05)
+        beat()
     while not recorded() and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.05)
+        beat()
 
 
 def collect(planner, controller, sim, recorder, iso=None):
@@ -583,16 +602,20 @@ def spin_until_finished(executor, sim, stop=None):
 STOP_CHECK_S = 0.05
 
 
-def watch_stop(node, stop, sim, period_s=STOP_CHECK_S):
+def watch_stop(node, stop, sim, period_s=STOP_CHECK_S, beat=None):
     """A timer on ``node`` that stops ``sim`` (:meth:`SimNode.stop`) once ``stop`` is
-    requested.
+    requested, and calls ``beat`` (a :meth:`~flexarm_bringup.stall.StallGuard.beat`) on
+    every tick: the tick proves that the executor still runs its timers.
 
     The signal handler only sets a flag (:mod:`flexarm_bringup.stop`); the stop itself
     runs here, as an ordinary callback of the executor, between two other callbacks.
     Timers get their turn on both executors even while the lock-step loop keeps them
     busy (rclpy's EventsExecutor supports no guard conditions, which would otherwise do).
     """
+    beat = beat or (lambda: None)
+
     def check():
+        beat()
         if stop.requested and not sim.finished:
             sim.stop(stop.reason)
     return node.create_timer(period_s, check)

@@ -1,4 +1,5 @@
-"""BLAS threads of the programs built on flexarm_model (the CLI and the nodes).
+"""Process set-up of the programs built on flexarm_model (the CLI and the nodes): BLAS
+threads, and a stack dump on SIGUSR1 (:func:`dump_stacks_on_sigusr1`).
 
 flexarm's matrices are small (tens of rows): a multithreaded BLAS only adds
 contention there (measured about 10x slower on a loaded 2-core machine). The
@@ -28,3 +29,15 @@ def single_threaded_blas():
         return False
     threadpool_limits(limits=1, user_api="blas")
     return True
+
+
+def dump_stacks_on_sigusr1():
+    """``kill -USR1 PID`` makes the process print the stacks of all its threads on stderr
+    and go on (:func:`faulthandler.register`: written by the signal handler in C, so it
+    works even while the main thread is stuck in compiled code). Every flexarm program and
+    node calls it at start (docs/ros.md, "A run that hangs"). No-op where the platform has
+    no SIGUSR1."""
+    import faulthandler
+    import signal
+    if hasattr(signal, "SIGUSR1"):
+        faulthandler.register(signal.SIGUSR1, all_threads=True)

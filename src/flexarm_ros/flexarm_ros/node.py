@@ -12,7 +12,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from flexarm_model.threads import single_threaded_blas
+from flexarm_model.threads import dump_stacks_on_sigusr1, single_threaded_blas
 from flexarm_model.warmup import load_kernels
 
 
@@ -199,11 +199,13 @@ def run_node(make_node, args=None, finished=None):
     The executor is rclpy's EventsExecutor, or the SingleThreadedExecutor if
     the environment variable ``FLEXARM_EXECUTOR`` is ``single``. Either way it
     spins with a 0.1 s timeout (never without one, see :func:`make_executor`).
-    BLAS is limited to one thread (:func:`flexarm_model.threads.single_threaded_blas`).
+    BLAS is limited to one thread (:func:`flexarm_model.threads.single_threaded_blas`);
+    SIGUSR1 prints the stacks of every thread (:func:`flexarm_model.threads.dump_stacks_on_sigusr1`).
     The kernels are loaded first (:func:`flexarm_model.warmup.load_kernels`: compiled once
     per machine, under a lock that nodes starting together share).
     """
     single_threaded_blas()
+    dump_stacks_on_sigusr1()
     rclpy.init(args=args)
     node = None
     status = 0

@@ -113,8 +113,9 @@ def main(argv=None):
     argv : list of str, optional
         Arguments without the program name (default ``sys.argv[1:]``).
     """
-    from ..threads import single_threaded_blas
+    from ..threads import dump_stacks_on_sigusr1, single_threaded_blas
     single_threaded_blas()
+    dump_stacks_on_sigusr1()
     if argv is None:
         argv = sys.argv[1:]
     # the library's own subcommands need no other package: leave the plug-ins unloaded
