@@ -139,7 +139,8 @@ class RunOptions:
         Hang guard (:class:`~flexarm_bringup.stall.StallGuard`): from the start of the
         loop to the end of the shutdown, a process whose executor has run no timer for
         ``stall_s`` of wall time (default 120 s) prints the stacks of its threads and ends
-        with exit status 1, its output left incomplete.
+        with exit status 1, its output left incomplete; during the start-up the bound is
+        ``start_timeout_s + stall_s``.
     """
 
     def __init__(self, **kw):
@@ -351,8 +352,11 @@ def run_task(opts, progress=print, domain_id=None, stop=None):
             executor.add_node(n)
         say(f"plan: {len(planner.table.t_ns)} samples over {planner.table.t[-1]:.4g} s; "
             f"computing the gain schedule ({opts.n_points} linearizations) ...")
+        # start-up callbacks can be long (the gain schedule): its own bound is far above
+        # the start timeout, which a spin that never returns could not enforce itself
+        guard.arm("the start-up", opts.start_timeout_s + opts.stall_s)
         if wait_until_ready(executor, planner, controller, sim, recorder, opts.start_timeout_s,
-                            stop, iso):
+                            stop, iso, beat=guard.beat):
             say(f"ready after {time.monotonic() - t_begin:.1f} s; simulating "
                 f"{sim.end_ns / 1e9:.4g} s ({opts.mode}, {opts.rate_hz:g} Hz, "
                 f"{sim.core.substeps} {opts.integrator} substep(s) per step)")
@@ -456,7 +460,8 @@ def run_task(opts, progress=print, domain_id=None, stop=None):
     return RunResult(summary, out_dir, out_dir / "bag", code)
 
 
-def wait_until_ready(executor, planner, controller, sim, recorder, timeout_s, stop, iso=None):
+def wait_until_ready(executor, planner, controller, sim, recorder, timeout_s, stop, iso=None,
+                     beat=None):
     """Spin until the plan is out, the controller has its schedule, the sim is set up and
     every endpoint is matched (True), or a stop is requested (False).
 
@@ -467,6 +472,7 @@ def wait_until_ready(executor, planner, controller, sim, recorder, timeout_s, st
         from the trajectory, the gain schedule fails), or after ``timeout_s``.
     """
     deadline = time.monotonic() + timeout_s
+    beat = beat or (lambda: None)
 
     def ready():
         return (controller.ready and sim.core is not None and sim.controller_present()
@@ -485,6 +491,7 @@ def wait_until_ready(executor, planner, controller, sim, recorder, timeout_s, st
                             f"(schedule: {controller.ready}, sim: {sim.core is not None}, "
                             f"recorder matched: {recorder.matched()})")
         executor.spin_once(timeout_sec=0.05)
+        beat()
     return True
 
 

@@ -72,6 +72,7 @@ class StallGuard:
         self._exit = exit
         self.beats = 0
         self.phase = None
+        self.phase_stall_s = self.stall_s
         self.fired = False
         self._wake = threading.Event()
         self._thread = None
@@ -80,9 +81,11 @@ class StallGuard:
         """Mark progress (any thread)."""
         self.beats += 1
 
-    def arm(self, phase):
-        """Start (or move on to) watching ``phase`` (a phrase for the message)."""
+    def arm(self, phase, stall_s=None):
+        """Start (or move on to) watching ``phase`` (a phrase for the message), with
+        ``stall_s`` for this phase (default: the guard's)."""
         self.phase = phase
+        self.phase_stall_s = self.stall_s if stall_s is None else float(stall_s)
         self.beat()
         if self._thread is None:
             self._thread = threading.Thread(target=self._watch, name="flexarm-stall-guard",
@@ -104,7 +107,7 @@ class StallGuard:
             now = time.monotonic()
             if self.beats != seen:
                 seen, since = self.beats, now
-            elif now - since >= self.stall_s:
+            elif now - since >= self.phase_stall_s:
                 self._fire(now - since)
                 return
 
