@@ -126,15 +126,17 @@ def test_sigusr1_prints_the_stacks_of_a_flexarm_program_and_it_goes_on(tmp_path)
             assert time.monotonic() < deadline, "SIGUSR1 never got a handler"
             time.sleep(0.05)
         p.send_signal(signal.SIGUSR1)
-        while "Thread 0x" not in log.read_text() and "Current thread" not in log.read_text():
+        # the handler writes the dump as the signal comes: wait until the main thread's
+        # stack is out, down to the program's own main()
+        while not ("Current thread" in log.read_text()
+                   and "flexarm_model/cli/__init__.py" in log.read_text()):
             assert p.poll() is None, log.read_text()
-            assert time.monotonic() < deadline, "no stack dump after SIGUSR1"
+            assert time.monotonic() < deadline, f"no stack dump after SIGUSR1:\n{log.read_text()}"
             time.sleep(0.05)
         assert p.poll() is None           # still running after the dump
     finally:
         p.kill()
         p.wait()
-    assert "flexarm_model" in log.read_text()
 
 
 def _catches(pid, sig):

@@ -35,9 +35,17 @@ def dump_stacks_on_sigusr1():
     """``kill -USR1 PID`` makes the process print the stacks of all its threads on stderr
     and go on (:func:`faulthandler.register`: written by the signal handler in C, so it
     works even while the main thread is stuck in compiled code). Every flexarm program and
-    node calls it at start (docs/ros.md, "A run that hangs"). No-op where the platform has
-    no SIGUSR1."""
+    node calls it at start (docs/ros.md, "A run that hangs"). No-op (False) where the
+    platform has no SIGUSR1 or stderr is not a file (``main()`` called under a capture)."""
     import faulthandler
+    import io
     import signal
-    if hasattr(signal, "SIGUSR1"):
-        faulthandler.register(signal.SIGUSR1, all_threads=True)
+    import sys
+    if not hasattr(signal, "SIGUSR1"):
+        return False
+    try:
+        sys.stderr.fileno()
+    except (AttributeError, ValueError, io.UnsupportedOperation):
+        return False
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
+    return True
