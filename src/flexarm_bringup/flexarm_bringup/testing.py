@@ -126,11 +126,15 @@ def _probe_class():
         def listen(self, topic, cls, latched=False, qos=None):
             """Record ``topic``; ``latched``: transient_local with a deep reader history
             (every sample that arrives is kept; a late joiner still gets only what the
-            publisher keeps, e.g. the newest sim_status)."""
+            publisher keeps, e.g. the newest sim_status). A stream is read with a KEEP_ALL
+            history (:func:`~flexarm_bringup.recorder.reader_qos`, as the bag recorder):
+            a test process that spins slower than a lock-step loop publishes, on a loaded
+            machine, loses no sample (a KEEP_LAST 100 reader dropped the oldest)."""
+            from .recorder import reader_qos
             self.msgs[topic] = []
             self._subs[topic] = self.create_subscription(
                 cls, topic, self.msgs[topic].append,
-                qos or (QOS_STATUS_ALL if latched else QOS_STREAM))
+                qos or (QOS_STATUS_ALL if latched else reader_qos(QOS_STREAM)))
             return self._subs[topic]
 
         def publisher(self, topic, cls, latched=False, qos=None):
