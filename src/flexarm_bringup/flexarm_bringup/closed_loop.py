@@ -19,7 +19,9 @@ import numpy as np
 
 from flexarm_control.core import PDCore, build_controller, build_schedule
 from flexarm_model.defaults import BETA, INTEGRATOR, N_POINTS, RATE_HZ, TAIL_S
-from flexarm_model.timebase import period_ns, to_ns
+from flexarm_model.kernels import pd_loop
+from flexarm_model.schedule import GainSchedule
+from flexarm_model.timebase import NS_PER_S, period_ns, to_ns
 from flexarm_model.plan_table import plan_table
 from flexarm_sim.core import SensorNoise, SimCore, initial_state
 
@@ -46,6 +48,15 @@ class LoopHistory:
         self.names, self.n_m = names, n_m
         self._rows = {"t_ns": [], "q": [], "q_dot": [], "effort": [], "p_WT": [], "du": [],
                       "u": [], "q_true": [], "q_dot_true": [], "p_true": []}
+
+    @classmethod
+    def from_arrays(cls, names, t_ns, q, q_dot, effort, p_WT, du, u):
+        """A history from its arrays (no sensor noise: the true values are the measured)."""
+        h = cls(names, du.shape[1])
+        del h._rows
+        h.t_ns, h.q, h.q_dot, h.effort, h.p_WT, h.du, h.u = t_ns, q, q_dot, effort, p_WT, du, u
+        h.q_true, h.q_dot_true, h.p_true = q.copy(), q_dot.copy(), p_WT.copy()
+        return h
 
     def _add(self, key, value):
         self._rows[key].append(value)
@@ -85,6 +96,11 @@ def run_closed_loop(sim, controller, table, end_ns, feedforward=True, on_step=No
     -------
     LoopHistory
     """
+    if (on_step is None and isinstance(controller, PDCore) and controller.table is table
+            and sim.compiled_pd_ok()):
+        pd = _compiled_pd_plan(sim, controller, table, end_ns, feedforward)
+        if pd is not None:
+            return _run_compiled_pd(sim, controller, table, end_ns, feedforward, pd)
     n_m = sim.n_m
     hist = LoopHistory(sim.names, n_m)
     zero = np.zeros(n_m)
@@ -137,6 +153,68 @@ def run_closed_loop(sim, controller, table, end_ns, feedforward=True, on_step=No
             u = (sp if sp is not None else table.sample(meas.t_ns)).u0 + du
         add_u(sim.advance(u))
     return hist.freeze()
+
+
+def _compiled_pd_plan(sim, controller, table, end_ns, feedforward):
+    """The PD loop's plan per period for :meth:`SimCore.run_pd`, computed once (it depends
+    on the plan only), or None when the compiled loop does not apply (a period inside the
+    plan that is not one of its samples, a gain schedule without gain tables)."""
+    sched = controller.schedule
+    if not isinstance(sched, GainSchedule) or end_ns < sim.t_ns:
+        return None
+    dt = sim.dt_ns
+    K = max(sim.k, -(-int(end_ns) // dt))            # the last period: first t_k >= end_ns
+    t_ns = np.arange(K + 1, dtype=np.int64) * dt
+    t_s = t_ns / NS_PER_S                              # to_s of each (exact: an int / 1e9)
+    T = table.t_ns
+    rows = np.clip(np.searchsorted(T, t_ns, side="right") - 1, 0, len(T) - 1)
+    exact = (T[rows] == t_ns) | (t_ns < T[0]) | (rows == len(T) - 1)
+    if not exact[sim.k:].all():
+        return None                                   # table.sample would interpolate
+    gidx = np.clip(np.searchsorted(sched.bounds, t_s, side="right") - 1, 0, sched.n - 1)
+    f = np.ascontiguousarray
+    return (t_s, t_ns, rows.astype(np.int64), gidx.astype(np.int64), f(table.e, float),
+            f(table.e_dot, float), f(table.u0, float), f(sched.Kp, float), f(sched.Kv, float),
+            bool(feedforward))
+
+
+def _run_compiled_pd(sim, controller, table, end_ns, feedforward, pd):
+    """:func:`run_closed_loop` with a PDCore on its own plan, the periods in compiled code
+    (:meth:`SimCore.run_pd`) and those that need Python (a new iteration matrix, a failed
+    compiled attempt, a measurement with KIN continuation) through the cores as there: the
+    same bits."""
+    n_q, n_m = sim.n_q, sim.n_m
+    t_ns = pd[1]
+    N = len(t_ns)
+    H = (np.zeros((N, n_q)), np.zeros((N, n_q)), np.zeros((N, n_q)), np.zeros((N, 3)),
+         np.zeros((N, n_m)), np.zeros((max(N - 1, 0), n_m)))
+    Hq, Hqd, Heff, Hp, Hdu, Hu = H
+    k0 = sim.k
+
+    def record(k, meas):
+        Hq[k], Hqd[k], Heff[k], Hp[k] = meas.q, meas.q_dot, meas.effort, meas.p_WT
+
+    record(k0, sim.measure())
+    while True:
+        res = sim.run_pd(pd, H, end_ns)
+        k = sim.k
+        if res is not None:
+            code, k = res
+            if code == pd_loop.LOOP_DONE:
+                break
+            if code == pd_loop.LOOP_MEASURE:
+                record(k, sim.measure())
+                continue
+        # period k through the cores (its measurement is row k)
+        sp = table.sample(int(t_ns[k]))
+        du = controller.delta_u(int(t_ns[k]), Hq[k, :n_m], Hqd[k, :n_m], setpoint=sp)
+        Hdu[k] = du
+        if t_ns[k] >= end_ns:
+            break
+        Hu[k] = sim.advance(sp.u0 + du if feedforward else du)
+        record(k + 1, sim.measure())
+    return LoopHistory.from_arrays(sim.names, t_ns[k0:].copy(), Hq[k0:], Hqd[k0:], Heff[k0:],
+                                   Hp[k0:], Hdu[k0:], Hu[k0:])
 
 
 class LoopSetup:

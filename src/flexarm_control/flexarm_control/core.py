@@ -17,6 +17,7 @@ import numpy as np
 from scipy.linalg import eigvals, expm
 
 from flexarm_model.defaults import BETA, N_POINTS
+from flexarm_model.kernels.pd_loop import pd_feedback
 from flexarm_model.schedule import gain_schedule
 from flexarm_model.timebase import to_s
 
@@ -78,9 +79,16 @@ class PDCore:
     def delta_u(self, t_ns, e, e_dot, setpoint=None):
         """The feedback correction du (n_m,) for measurements at ``t_ns`` (``setpoint`` as in
         :meth:`errors`)."""
-        de, de_dot = self.errors(t_ns, e, e_dot, setpoint)
+        sp = self.table.sample(t_ns) if setpoint is None else setpoint
         Kp, Kv = self.schedule.gains(to_s(t_ns))
-        return -(np.asarray(Kp) @ de) - (np.asarray(Kv) @ de_dot)
+        e, e_dot = np.asarray(e, float), np.asarray(e_dot, float)
+        if e.shape != (self.n_m,) or e_dot.shape != (self.n_m,):
+            raise ValueError(f"e and e_dot have shapes {e.shape} and {e_dot.shape}, expected "
+                             f"({self.n_m},) = actuators {list(self.table.names)}")
+        du = np.empty(self.n_m)
+        # the one spelling of eq. 19, also the compiled loop's (flexarm_model.kernels.pd_loop)
+        pd_feedback(np.asarray(Kp, float), np.asarray(Kv, float), e, e_dot, sp.e, sp.e_dot, du)
+        return du
 
 
 class ServoCore:

@@ -443,6 +443,15 @@ class CompiledPlant:
         self.commit(ws)
         return st, f
 
+    def controls(self, consts, atol, rtol, max_iter):
+        """(``TRBDF2Coefficients``, ``NewtonControl``) as the kernels take them (plain floats
+        and int, made again only when they change)."""
+        key = (consts, atol, rtol, max_iter)
+        if key != self._controls[0]:
+            self._controls = (key, tuple(map(float, consts)),
+                              (float(atol), float(rtol), int(max_iter)))   # kernels.NewtonControl
+        return self._controls[1], self._controls[2]
+
     def trbdf2(self, t, y, f0, h, consts, Minv, eta_io, f_prev, atol, rtol, max_iter,
                carry=None):
         """Both TR-BDF2 stages from time t (:func:`flexarm_model.kernels.plant_trbdf2`) in one call.
@@ -454,10 +463,7 @@ class CompiledPlant:
         :attr:`f1` and :attr:`mb` hold the end derivative and the input map.
         """
         ws = self.workspace()
-        key = (consts, atol, rtol, max_iter)
-        if key != self._controls[0]:
-            self._controls = (key, tuple(map(float, consts)),
-                              (float(atol), float(rtol), int(max_iter)))   # kernels.NewtonControl
+        coef, newton = self.controls(consts, atol, rtol, max_iter)
         if carry is not None:
             _, y_end, f_end, u_end, mb_end = carry
             f0, have_f0 = f_end, False
@@ -466,8 +472,8 @@ class CompiledPlant:
             have_f0 = f0 is not None
         use_prev = f_prev is not None
         out = kernels.plant_trbdf2(
-            float(t), y, f0 if f0 is not None else y, have_f0, h, self._controls[1], Minv,
-            eta_io, f_prev if use_prev else y, use_prev, self._controls[2],
+            float(t), y, f0 if f0 is not None else y, have_f0, h, coef, Minv,
+            eta_io, f_prev if use_prev else y, use_prev, newton,
             self.u, ws, self.constants, self.f1, self.mb, carry is not None, y_end, u_end,
             mb_end)
         self.commit(ws)

@@ -98,6 +98,8 @@ class TRBDF2:
         # first same as last: (t_end, y_end, f_end, u_end, input map or None) of the last
         # step (the map from the compiled plant, None after a Python step)
         self._fsal = None
+        # the result of the next compiled step's first attempt, already run (resume_with)
+        self._first = None
 
     def step(self, fun, t, y, h, plant=None, u=None):
         """One step of size h from (t, y); fun(t, y) is the state derivative (u held).
@@ -153,6 +155,37 @@ class TRBDF2:
                 self._refresh(fun, t, y, f0, h)
         raise _not_converged(t, h)
 
+    def resume_with(self, out):
+        """The next step's first compiled attempt has already been run, with the arguments
+        this object would pass, by a compiled loop of many steps
+        (:func:`flexarm_model.kernels.pd_loop.pd_loop_block`), and failed: ``out`` is what
+        :meth:`CompiledPlant.trbdf2 <flexarm_model.dynamics.CompiledPlant.trbdf2>` returned
+        (the plant's KIN workspace already holds what it left). The next :meth:`step` goes
+        on from it (a new iteration matrix and the second attempt, or the Python step) as
+        if it had made that call itself."""
+        self._first = out
+
+    def state_for_loop(self, h):
+        """What a compiled loop of steps of size h continues from, or None when its next
+        step must run here (no dense iteration matrix for h, or a stale one): (Minv, eta,
+        f_prev or None, the last step's end ``(t_end, y1, f1, u, input map)`` or None)."""
+        if self.J is None or self._stale or self._J_banded or h != self._h:
+            return None
+        f_prev = self._f_prev if (self._f_prev is not None and self._h_prev == h) else None
+        fs = self._fsal if (self._fsal is not None and self._fsal[4] is not None) else None
+        return self._Minv, self._eta, f_prev, fs
+
+    def continue_from_loop(self, eta, n_rhs, stale=None, f_prev=None, h=None, end=None):
+        """Take back the state after a compiled loop's steps (see :meth:`state_for_loop`):
+        the contraction estimate, the right-hand sides it evaluated, and when it completed
+        steps, the last one's stale verdict, f0, size and end (t_end, y1, f1, u, map)."""
+        self._eta = float(eta)
+        self.n_rhs += int(n_rhs)
+        if end is not None:
+            self._stale = bool(stale)
+            self._f_prev, self._h_prev = f_prev, h
+            self._fsal = end
+
     def _fsal_f0(self, t, y, h, u_now):
         """The remembered end derivative as f0 of a Python step from (t, y), or None where it
         does not apply (another time, state or input value, or the end of a compiled step,
@@ -185,6 +218,7 @@ class TRBDF2:
         the kernel itself decides whether f0 carries over from the last step)."""
         pfun = _plant_fun(plant)   # the Jacobian of the plant's own f (zero at prescribed rows)
         banded = getattr(plant, "banded", False)
+        first, self._first = self._first, None
         fs = self._fsal
         self._fsal = None
         f0 = None
@@ -205,9 +239,12 @@ class TRBDF2:
         f_prev = self._f_prev if (self._f_prev is not None and self._h_prev == h) else None
         eta = np.array([self._eta])
         for attempt in range(2):
-            st, y1, f0, n_rhs, its1, its2, carried = plant.trbdf2(
-                t, y, f0, h, (GAMMA, D, C1, C0), self._Minv, eta, f_prev, self.atol, self.rtol,
-                self.max_iter, carry)
+            if first is not None and not attempt:
+                out = first           # run already (resume_with), with these arguments
+            else:
+                out = plant.trbdf2(t, y, f0, h, (GAMMA, D, C1, C0), self._Minv, eta, f_prev,
+                                   self.atol, self.rtol, self.max_iter, carry)
+            st, y1, f0, n_rhs, its1, its2, carried = out
             self.n_rhs += n_rhs
             self._eta = float(eta[0])
             # as in _newton: a stage that converged slowly asks for a new J next step

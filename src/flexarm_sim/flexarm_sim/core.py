@@ -16,7 +16,9 @@ from scipy.linalg import eigh
 
 from flexarm_model import Dynamics, Kinematics, static_equilibrium
 from flexarm_model.errors import ConvergenceError
-from flexarm_model.integrators import jacobian_fd, rk4_stable_step
+from flexarm_model.integrators import C0, C1, D, GAMMA, jacobian_fd, rk4_stable_step
+from flexarm_model.kernels import pd_loop
+from flexarm_model.kernels.pd_loop import elastic_effort
 from flexarm_model.timebase import to_s
 from flexarm_model.servo import ServoLaw
 
@@ -278,7 +280,7 @@ class SimCore:
         effort = np.empty(self.n_q)
         effort[:self.n_m] = self.u_applied
         if m.n_eps:
-            effort[self.n_m:] = m.K_eps @ q[self.n_m:]
+            elastic_effort(m.K_eps, q, self.n_m, effort)
         p = None
         n_p = 0
         if self.output is not None:
@@ -338,6 +340,12 @@ class SimCore:
             first = "the state is not finite"
         except (ConvergenceError, np.linalg.LinAlgError, FloatingPointError) as exc:
             first = str(exc)
+        return self._split(uc, first)
+
+    def _split(self, uc, first):
+        """The period from the state again in more substeps, after the plain step failed
+        (``first`` says how)."""
+        t = to_s(self.t_ns)
         for f in SPLIT_FACTORS:
             try:
                 y = self.dyn.step(self.state, uc, self.dt, t=t, substeps=self.substeps * f,
@@ -353,6 +361,125 @@ class SimCore:
             f"{self.substeps * SPLIT_FACTORS[-1]} substeps; |u| = "
             f"{float(np.abs(uc).max()):.4g} N or N m, |q_dot| = "
             f"{float(np.abs(self.state[self.n_q:]).max()):.4g}: the plant state diverged")
+
+    # ------------------------------------------------------------ the compiled PD loop
+    def compiled_pd_ok(self):
+        """True when :meth:`run_pd` applies: TR-BDF2 with one substep on the dense compiled
+        plant, no prescribed inputs, a monitored output and no sensor noise."""
+        from flexarm_model.dynamics import CompiledPlant
+        return (self.method == "trbdf2" and self.substeps == 1 and self.noise is None
+                and self.output is not None and not self.dyn.idx_p.size
+                and self._kin_out.compiled_elements is not None
+                and isinstance(self.dyn._compiled_plant("trbdf2"), CompiledPlant))
+
+    def run_pd(self, pd, hist, end_ns):
+        """Periods of the sampled PD loop in compiled code
+        (:func:`flexarm_model.kernels.pd_loop.pd_loop_block`), from the current period k,
+        whose measurement is row k of ``hist``, until one needs Python.
+
+        The same periods as :meth:`measure`, ``advance(u0 + du)`` with du from
+        ``flexarm_control.core.PDCore.delta_u`` (the same formula,
+        :func:`~flexarm_model.kernels.pd_loop.pd_feedback`) give the same bits: every
+        object (this core, its plant, the TR-BDF2 stepper, both KIN workspaces) is left as
+        those calls would leave it.
+
+        Parameters
+        ----------
+        pd : tuple
+            ``(t_s, t_ns, rows, gidx, E0, E0d, U0, Kp, Kv, feedforward)``: per period k its
+            time (s, ns), the plan row and gain index of its setpoint; the plan's e, e_dot,
+            u0 (N, n_m) and the gains (n, n_m, n_m); whether u0 is added.
+        hist : tuple of ndarray
+            ``(q, q_dot, effort, p_WT, du, u)`` with one row per period (u: applied force).
+        end_ns : int
+            The loop ends with the measurement at the first t_k >= end_ns.
+
+        Returns
+        -------
+        (code, k)
+            ``pd_loop.LOOP_*`` and the period k to go on with in Python: for LOOP_DONE the
+            last one (du in its row); LOOP_MEASURE: measure (row k; also after a step whose
+            state was not finite, split here); else the whole period k from its measurement
+            (for LOOP_STEP_FAILED the stepper goes on from the failed attempt). None, when
+            the next step must run in Python (a new iteration matrix).
+        """
+        dyn, kin, kout = self.dyn, self.dyn.kin, self._kin_out
+        stepper, plant = dyn._stepper("trbdf2"), dyn._compiled_plant("trbdf2")
+        h = self.dt
+        loop = stepper.state_for_loop(h)
+        if loop is None:
+            return None
+        Minv, eta, f_prev, fs = loop
+        t_s, t_ns, rows, gidx, E0, E0d, U0, Kp, Kv, feedforward = pd
+        Hq, Hqd, Heff, Hp, Hdu, Hu = hist
+        k0 = self.k
+        n_q, n_m = self.n_q, self.n_m
+        t0 = float(t_s[k0])
+        carry = fs is not None and abs(t0 - fs[0]) <= 1e-9 * h
+        y = self.state.copy()
+        if carry:
+            y_end, f_end, u_end, mb_end = (fs[1].copy(), fs[2].copy(), fs[3].copy(),
+                                           fs[4].copy())
+        else:
+            y_end, f_end, u_end, mb_end = (y.copy(), np.zeros(2 * n_q), np.zeros(n_m),
+                                           np.zeros((n_q, n_m)))
+        use_prev = f_prev is not None
+        f_prev = f_prev.copy() if use_prev else np.zeros(2 * n_q)
+        coef, newton = plant.controls((GAMMA, D, C1, C0), stepper.atol, stepper.rtol,
+                                      stepper.max_iter)
+        eta_io = np.array([eta])
+        u = np.zeros(n_m)
+        ws = plant.workspace()
+        e_ref = kin.e_last.copy()
+        m = self.mech
+        out_idx = np.asarray(m.nodes[m.outputs[self.output]].index, dtype=np.int64)
+        have_out = np.array([kout.lu_valid])
+        e_out, x_out = np.empty(m.n_e), np.empty(m.n_x)
+        counts = np.zeros(4, dtype=np.int64)
+        first = np.zeros(2)
+        code, k, st, y1, f0, its1, its2 = pd_loop.pd_loop_block(
+            k0, t_s, t_ns, int(end_ns), rows, gidx, E0, E0d, U0, Kp, Kv, bool(feedforward),
+            self.force_limit, self._limited, h, coef, Minv, eta_io, newton,
+            stepper.refresh_iter, y, f_prev, use_prev, carry, y_end, f_end, u_end, mb_end, u,
+            plant.f1, plant.mb, ws, e_ref, plant.constants, m.K_eps, out_idx,
+            kout.kin_model(plain=True), kout.max_jump, kout.lu_factors, have_out, e_out,
+            x_out, kin._ang_k, kin._ang_from, Hq, Hqd, Heff, Hp, Hdu, Hu, counts, first)
+        steps = k - k0 + (code == pd_loop.LOOP_NOT_FINITE)
+        measured = k - k0 - (code == pd_loop.LOOP_MEASURE)
+        end = None
+        if steps:
+            t_end = float(t_s[k if code == pd_loop.LOOP_NOT_FINITE else k - 1]) + h
+            end = (t_end, y_end, f_end, u_end, mb_end)
+        stepper.continue_from_loop(eta_io[0], counts[0], bool(counts[2]), f_prev, h, end)
+        if code == pd_loop.LOOP_STEP_FAILED:
+            kin.e_last = e_ref          # the reference of the commit that the step makes
+            plant.commit(ws)
+            stepper.resume_with((st, y1, f0, int(first[1]), its1, its2, bool(first[0])))
+        elif steps:
+            kin.x_last, kin.q_last, kin.DF_last, kin.e_last = ws[0], ws[1], ws[2], ws[3]
+            kin.lu_valid = bool(ws[5][0])
+        if k > k0:
+            self.state = y
+            self.k = k
+            self.u_applied = Hu[k - 1].copy()
+            plant.u = self.u_applied
+            self.saturated_steps += int(counts[1])
+        if measured:
+            self.measured_x = x_out
+            kout.lu_valid = bool(have_out[0])
+            kout.DF_last = kin.DF_last
+            kout.x_last, kout.e_last = x_out, e_out
+            kout.q_last = Hq[k - (code == pd_loop.LOOP_MEASURE)].copy()
+        if code == pd_loop.LOOP_NOT_FINITE:
+            # the rest of advance() after a plain step that left the state not finite
+            uc, sat = self.saturate(U0[rows[k]] + Hdu[k] if feedforward else Hdu[k])
+            self.saturated_steps += sat
+            self.state = self._split(uc, "the state is not finite")
+            self.u_applied = uc
+            self.k += 1
+            Hu[k] = uc
+            return pd_loop.LOOP_MEASURE, k + 1
+        return code, k
 
     def advance_servo(self, cmd, u0_start, u0_end):
         """One period with the servo drives: eq. 19 evaluated inside the integration.
