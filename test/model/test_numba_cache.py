@@ -112,3 +112,50 @@ def numba_cache_is_compiled(env):
     code = "from flexarm_model import numba_cache; print(numba_cache.is_compiled())"
     return subprocess.run([sys.executable, "-c", code], env=env, text=True,
                           capture_output=True, timeout=120).stdout.strip() == "True"
+
+
+def test_compile_lock_says_it_compiles_only_for_a_path_not_in_the_cache(tmp_path, monkeypatch):
+    """The kernels compile lazily, one path at its first use (flexarm_model.warmup): the
+    lock says "compiling" when the kernel marking its path has no cache index yet, and
+    nothing for a path already compiled."""
+    from flexarm_model.warmup import MARKERS
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    path = numba_cache.cache_dir()
+    os.makedirs(path)
+    # what numba writes for a compiled radau5_plant: <module>.<function>-<line>.pyXY.nbi
+    open(os.path.join(path, MARKERS["radau"] + "311.py311.nbi"), "w").close()
+    said = {}
+    for name in ("radau", "node"):
+        out = io.StringIO()
+        with numba_cache.compile_lock(out, kernels=MARKERS[name]):
+            pass
+        said[name] = out.getvalue()
+    assert said["radau"] == ""
+    assert "flexarm: compiling the numba kernels" in said["node"]
+    assert numba_cache.is_compiled(MARKERS["radau"]) and not numba_cache.is_compiled()
+
+
+def test_load_kernels_refuses_an_unknown_path():
+    from flexarm_model.warmup import load_kernels
+    with pytest.raises(ValueError, match="path expected one of node, radau, all, got 'rk4'"):
+        load_kernels(path="rk4")
+
+
+_NODE_PATH = """
+from flexarm_model import kernels
+from flexarm_model.warmup import load_kernels
+load_kernels()
+print(len(kernels.plant_trbdf2.signatures), len(kernels.radau5_plant.signatures))
+"""
+
+
+def test_a_node_start_loads_the_fixed_step_kernels_and_not_radau5():
+    """What every node loads first (load_kernels()) is the TR-BDF2 path: RADAU5, which no
+    node runs, is neither compiled nor loaded (it is about half of the kernels' cold
+    compile). A fresh process on the shared cache (which it fills if cold)."""
+    p = subprocess.run([sys.executable, "-c", _NODE_PATH], text=True, capture_output=True,
+                       timeout=HANG_S)
+    assert p.returncode == 0, p.stderr
+    n_trbdf2, n_radau = map(int, p.stdout.split())
+    assert n_trbdf2 >= 1 and n_radau == 0, p.stdout

@@ -31,8 +31,9 @@ import sys
 
 #: the directory of the compiled subpackage (every ``*.py`` file in it is a kernel module)
 KERNELS_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "kernels")
-#: a kernel whose cache file shows that the integrators were compiled (module.function-)
-_MARKER = "radau5.radau5_plant-"
+#: the kernel whose cache index file shows that the kernels a node loads are compiled
+#: (module.function-; :data:`flexarm_model.warmup.MARKERS`, the ``'node'`` path)
+_MARKER = "trbdf2.plant_trbdf2-"
 
 
 def sources(directory=KERNELS_DIR):
@@ -100,21 +101,26 @@ def register():
     impl._locator_classes.insert(0, FlexarmKernelsLocator)
 
 
-def is_compiled():
-    """True when the shared cache holds the compiled integrators (no compile ahead)."""
+def is_compiled(kernels=None):
+    """True when the shared cache holds the kernel ``kernels`` (the ``module.function-``
+    prefix of its cache index file; default the TR-BDF2 stages every node loads): no compile
+    ahead for the path it marks (:data:`flexarm_model.warmup.MARKERS`)."""
+    marker = _MARKER if kernels is None else kernels
     path = cache_dir()
     if path is None or not os.path.isdir(path):
         return path is None
-    return any(f.startswith(_MARKER) and f.endswith(".nbi") for f in os.listdir(path))
+    return any(f.startswith(marker) and f.endswith(".nbi") for f in os.listdir(path))
 
 
 @contextlib.contextmanager
-def compile_lock(stream=None):
+def compile_lock(stream=None, kernels=None):
     """Hold an exclusive lock on the shared cache while the kernels are first loaded.
 
     A second process waits here (and says so on ``stream``, stderr) and then loads the
     kernels the first compiled. The holder of the lock says that it compiles, and about how
-    long, when the cache is empty: of processes starting together, only one says it.
+    long, when the kernels of the path it loads (``kernels``, :func:`is_compiled`) are not
+    in the cache: of processes starting together, only one says it. The paths are
+    compiled lazily (:mod:`flexarm_model.warmup`), each under this lock at its first use.
     """
     stream = sys.stderr if stream is None else stream
     path = cache_dir()
@@ -135,7 +141,7 @@ def compile_lock(stream=None):
                   f"kernels (cached in {path})", file=stream, flush=True)
             fcntl.flock(fh, fcntl.LOCK_EX)
         try:
-            if not is_compiled():
+            if not is_compiled(kernels):
                 print(f"flexarm: compiling the numba kernels once for this version (about 1-3 "
                       f"minutes; cached in {path}; another flexarm process starting now waits "
                       f"for it)", file=stream, flush=True)

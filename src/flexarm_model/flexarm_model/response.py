@@ -52,6 +52,15 @@ def _named(names, values):
     return {str(n): float(v) for n, v in zip(names, values)}
 
 
+def _warm_up_kernels(dyn, compiled):
+    """The kernel whose cache file shows that the run's path is compiled
+    (:func:`flexarm_model.numba_cache.is_compiled`): the compiled RADAU5 of the dense or
+    the banded plant, or the right-hand side that scipy's integrators call."""
+    if not compiled:
+        return "eom.rhs_accelerations-"
+    return "banded_radau5.radau5_banded-" if dyn.banded is not None else "radau5.radau5_plant-"
+
+
 def simulate_model(mech, t_end, *, from_rigid=False, drive_mode="locked", drives=None,
                    e_m=None, method="Radau", use_scipy=False, rtol=RTOL, atol=ATOL,
                    rate_scale=RATE_SCALE, newton_tol=NEWTON_TOL, samples=201, warm_up=True,
@@ -89,7 +98,8 @@ def simulate_model(mech, t_end, *, from_rigid=False, drive_mode="locked", drives
         Integrate the first 1e-6 of the interval first (on a separate workspace), so that
         the reported wall time excludes loading (or compiling) the numba kernels.
     compile_lock : context manager factory, optional
-        Held around the warm-up (:func:`flexarm_model.numba_cache.compile_lock`).
+        Held around the warm-up (:func:`flexarm_model.numba_cache.compile_lock`), called
+        with ``kernels=``, the kernel that marks the warm-up's path compiled.
 
     Returns
     -------
@@ -167,7 +177,9 @@ def simulate_model(mech, t_end, *, from_rigid=False, drive_mode="locked", drives
     if warm_up:
         import contextlib
         wall0 = time.perf_counter()
-        with (compile_lock or contextlib.nullcontext)():
+        lock = contextlib.nullcontext() if compile_lock is None else compile_lock(
+            kernels=_warm_up_kernels(dyn, compiled))
+        with lock:
             simulate(Dynamics(mech, prescribed=prescribed, forces=forces), 1e-6 * t_end,
                      state0, **opts)
         warmup = time.perf_counter() - wall0

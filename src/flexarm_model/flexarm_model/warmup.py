@@ -1,35 +1,64 @@
 """Load (at the first start: compile) the numba kernels before a node or a run needs them.
 
-:func:`load_kernels` runs a short compiled simulation of a small built-in model under
-:func:`flexarm_model.numba_cache.compile_lock`: the error-controlled Radau plant and the
-fixed-step TR-BDF2 stages, the kinematics and the inverse dynamics all go through the
-kernels, so every kernel a node uses is compiled (first start on this machine) or loaded
-from the shared cache (every later start, any venv or install space). Two processes that
-start together compile once: the second waits for the first and then loads its cache.
+:func:`load_kernels` runs a short compiled run of a small built-in model through one
+*path* of the kernels, under :func:`flexarm_model.numba_cache.compile_lock`, so that every
+kernel of that path is compiled (first start on this machine) or loaded from the shared
+cache (every later start, any venv or install space). Two processes that start together
+compile once: the second waits for the first and then loads its cache.
+
+The paths (:data:`PATHS`) are compiled lazily, each at its first use on the machine, not
+all at every first start: a cold compile costs LLVM time for every kernel's whole callee
+tree, and a node never runs the error-controlled RADAU5 (which is about half of all the
+kernels' compile).
+
+- ``'node'`` (the default; what every node loads first): the fixed-step TR-BDF2 stages of
+  the compiled plant (:meth:`flexarm_model.dynamics.Dynamics.step`), with KIN, eq. 13 and
+  the drive profiles inside them.
+- ``'radau'``: the compiled RADAU5 (:func:`flexarm_model.simulation.simulate`; what
+  ``flexarm simulate`` and the sweep's simulate job run; they warm it up on their own
+  model under the same lock, :func:`flexarm_model.response.simulate_model`).
+- ``'all'``: both.
 """
 import numpy as np
 
-#: the small model whose run loads every kernel (a flexible beam on a prescribed hinge)
+#: the small model whose run loads a path (a flexible beam on a prescribed hinge)
 MODEL = "spin_up_beam"
 
+#: path -> the paths it consists of
+PATHS = {"node": ("node",), "radau": ("radau",), "all": ("node", "radau")}
 
-def load_kernels(stream=None):
-    """Compile or load every kernel once in this process (idempotent, cheap when loaded)."""
-    global _loaded
-    if _loaded:
+#: path -> the kernel (``module.function-`` prefix of its cache index file) whose presence
+#: in the shared cache shows that the path is compiled (:func:`flexarm_model.numba_cache.
+#: is_compiled`)
+MARKERS = {"node": "trbdf2.plant_trbdf2-", "radau": "radau5.radau5_plant-"}
+
+
+def load_kernels(stream=None, path="node"):
+    """Compile or load the kernels of ``path`` (:data:`PATHS`) once in this process.
+
+    Idempotent and cheap when loaded. ``stream`` (default stderr) gets the compile lock's
+    messages (:func:`flexarm_model.numba_cache.compile_lock`).
+    """
+    if path not in PATHS:
+        raise ValueError(f"load_kernels: path expected one of {', '.join(PATHS)}, got {path!r}")
+    todo = [p for p in PATHS[path] if p not in _loaded]
+    if not todo:
         return
     from .numba_cache import compile_lock
-    with compile_lock(stream):
-        from .dynamics import Dynamics
-        from .models import load_model
-        from .simulation import simulate
-        mech = load_model(MODEL)
-        dyn = Dynamics(mech, prescribed={n: d.profile for n, d in mech.drives.items()})
-        s0 = np.zeros(2 * mech.n_q)
-        dyn.fix_prescribed(0.0, s0)
-        simulate(dyn, 1e-4, s0, rtol=1e-6)
-        dyn.step(s0, None, 1e-4, t=0.0)
-    _loaded = True
+    from .dynamics import Dynamics
+    from .models import load_model
+    mech = load_model(MODEL)
+    for p in todo:
+        with compile_lock(stream, kernels=MARKERS[p]):
+            dyn = Dynamics(mech, prescribed={n: d.profile for n, d in mech.drives.items()})
+            s0 = np.zeros(2 * mech.n_q)
+            dyn.fix_prescribed(0.0, s0)
+            if p == "node":
+                dyn.step(s0, None, 1e-4, t=0.0)
+            else:
+                from .simulation import simulate
+                simulate(dyn, 1e-4, s0, rtol=1e-6)
+        _loaded.add(p)
 
 
-_loaded = False
+_loaded = set()

@@ -142,7 +142,7 @@ def rhs_accelerations(x, q, q_dot, u, qdd_p, idx_d, idx_p, km, fac, have_lu, mm)
                                        mm, np.empty((0, 0)))
 
 
-@kernel
+@kernel(inline=True)
 def accelerations_and_input_map(x, q, q_dot, u, qdd_p, idx_d, idx_p, km, fac, have_lu, mm, mb):
     """:func:`rhs_accelerations`, and (when ``mb`` is (n_q, n_m), not (0, 0)) the input map
     mb = d q_dd / d u = Mbar_dd^-1 B_d of the same evaluation written into ``mb`` (zero rows

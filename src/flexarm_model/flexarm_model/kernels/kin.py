@@ -79,7 +79,7 @@ def kinematics_solve(x, q, q_dot, km, fac, have_lu, positions_only=False):
     return status, it, res, worst, e, De, DF, xd, z
 
 
-@kernel
+@kernel(inline=True)
 def _kin_newton(x, q, km, fac, have_lu, positions_only, e, De, r, dx):
     """The Newton loop of :func:`kinematics_solve` on D^(sel)(x) = (0, q): x (the predictor)
     and e, De, r, dx (work) updated in place. Returns status, iterations, residual, worst

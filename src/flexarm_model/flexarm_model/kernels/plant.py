@@ -14,7 +14,7 @@ from .structs import KinWorkspace, Plant
 PLANT_JUMP, PLANT_SLOW = 10, 11
 
 
-@kernel
+@kernel(inline=True)
 def plant_rhs(t, y, u, ws, plant):
     """:func:`plant_rhs_map` without the input map."""
     return plant_rhs_map(t, y, u, ws, plant, np.empty((0, 0)))

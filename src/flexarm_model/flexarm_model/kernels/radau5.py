@@ -69,7 +69,7 @@ def _radau_rms(v, scale):
     return np.sqrt(acc / n)
 
 
-@kernel
+@kernel(inline=True)
 def _radau_f(t, y, t_ok, y_ok, u, ws, plant):
     """plant_rhs at (t, y), with continuation from (t_ok[0], y_ok), the last successful call.
 
@@ -142,7 +142,7 @@ def _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, MJ, ws, plant):
         if st != 0:
             return st, nfev, False
     Jv = np.empty((nq, nq))
-    rate_ok, Mdd, L = plant_rate_jacobian(t, y, ws, plant, Jv)  # before the columns move ws
+    rate_ok, Mdd, L = plant_rate_jacobian(t, y, ws, plant, Jv, True)  # before the columns move ws
     n_free = 0
     for i in range(nq):
         if not frozen[nq + i]:
@@ -193,7 +193,7 @@ def _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, MJ, ws, plant):
     return 0, nfev, rate_ok
 
 
-@kernel
+@kernel(inline=True)
 def _radau_refresh(t, y, frozen, J, MJ, ws, plant):
     """J carried to (t, y) from the last full Jacobian with the mass matrix at y.
 
