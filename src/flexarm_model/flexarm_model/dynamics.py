@@ -399,12 +399,16 @@ class Dynamics:
             y[i], y[n + i] = e, ed
 
 
+#: the input map argument of :func:`flexarm_model.kernels.plant_rhs_map` that asks for none
+_NO_MAP = np.empty((0, 0))
+
+
 class CompiledPlant:
     """A Dynamics workspace exposed to the compiled integrators (prescribed inputs and forces
     :class:`Hold` or :class:`~flexarm_model.profiles.Profile`, evaluated in the compiled
     code from :meth:`Dynamics.profile_table`).
 
-    :meth:`f` and :meth:`trbdf2` call :func:`flexarm_model.kernels.plant_rhs` and
+    :meth:`f` and :meth:`trbdf2` call :func:`flexarm_model.kernels.plant_rhs_map` and
     :func:`~flexarm_model.kernels.plant_trbdf2` with copies of the KIN workspace and write
     the new solution back, so the Python and compiled paths share one predictor.
     """
@@ -439,7 +443,9 @@ class CompiledPlant:
     def f(self, t, y):
         """(status, [q_dot, q_dd]) at (t, y) with the held input (zero at prescribed entries)."""
         ws = self.workspace()
-        st, f = kernels.plant_rhs(float(t), y, self.u, ws, self.constants)
+        # plant_rhs_map without a map, not plant_rhs: the kernel the TR-BDF2 stages call,
+        # already compiled (no second library holding the whole plant, kernels/codes.py)
+        st, f = kernels.plant_rhs_map(float(t), y, self.u, ws, self.constants, _NO_MAP)
         self.commit(ws)
         return st, f
 
