@@ -69,7 +69,7 @@ def _radau_rms(v, scale):
     return np.sqrt(acc / n)
 
 
-@kernel(inline=True)
+@kernel
 def _radau_f(t, y, t_ok, y_ok, u, ws, plant):
     """plant_rhs at (t, y), with continuation from (t_ok[0], y_ok), the last successful call.
 
@@ -193,7 +193,7 @@ def _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, MJ, ws, plant):
     return 0, nfev, rate_ok
 
 
-@kernel(inline=True)
+@kernel
 def _radau_refresh(t, y, frozen, J, MJ, ws, plant):
     """J carried to (t, y) from the last full Jacobian with the mass matrix at y.
 
