@@ -12,7 +12,7 @@
    at least 10x faster than real time, tip error below 1e-6 m.
 3. Cold compile of the numba kernels: a fresh process on an empty shared cache
    (``XDG_CACHE_HOME`` pointed at a new temporary directory) runs
-   flexarm_model.warmup.load_kernels (what every node and ``flexarm simulate`` do first)
+   flexarm_model.warmup.load_kernels (what every node does first: the TR-BDF2 path)
    and one eq. 13 evaluation of ``paper_manipulator``; CPU time of the child (user +
    system, resource.getrusage) and wall time. ``--compile-reps N`` repeats it (median).
    Each run's ``profile`` (bench/compile_events.py): the CPU time inside numba's
