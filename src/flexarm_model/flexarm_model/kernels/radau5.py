@@ -142,7 +142,7 @@ def _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, MJ, ws, plant):
         if st != 0:
             return st, nfev, False
     Jv = np.empty((nq, nq))
-    rate_ok, Mdd, L = plant_rate_jacobian(t, y, ws, plant, Jv)  # before the columns move ws
+    rate_ok, Mdd, L = plant_rate_jacobian(t, y, ws, plant, Jv, True)  # before the columns move ws
     n_free = 0
     for i in range(nq):
         if not frozen[nq + i]:
