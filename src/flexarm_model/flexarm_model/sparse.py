@@ -134,9 +134,15 @@ class SparseStructure:
         cidx = cidx.reshape(-1, 2)
         DB = np.zeros((len(types), max(int(nrows.max()) if len(types) else 1, 1), 14))
         MB = np.zeros((len(mtypes), max(int(mnrows.max()) if len(mtypes) else 1, 1), 14))
+        # M_w is block diagonal, one block per mass element (its own mass coordinates): the
+        # kernels read the blocks, contiguous, not the (n_w, n_w) matrix (33 MB at N = 256)
+        M_wb = np.zeros((len(mtypes), MB.shape[1], MB.shape[1]))
+        for k in range(len(mtypes)):
+            r0, nr = mrows[k], mnrows[k]
+            M_wb[k, :nr, :nr] = m.M_w[r0:r0 + nr, r0:r0 + nr]
         #: :class:`flexarm_model.kernels.BandedModel` without KIN's settings (:meth:`with_kin`)
         self.constants = BandedModel(
-            m.dim, plain(ctab), sel, c, m.n_o, None, None, None, plain(mtab), m.M_w, m.f_w,
+            m.dim, plain(ctab), sel, c, m.n_o, None, None, None, plain(mtab), M_wb, m.f_w,
             m.f_x, kidx, kval, cidx, cval, m.n_m, idx_d, idx_p, self.kla, self.kua, arow, acol,
             arow_sel, acol_c, def_el, def_loc, gx, gcon, self.kg, n_g, eps_sel, DB, MB)
         self.arow_sel, self.acol_c = arow_sel, acol_c

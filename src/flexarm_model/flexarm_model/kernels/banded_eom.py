@@ -19,7 +19,10 @@ matrix is nonsingular exactly when Mbar_dd is positive definite.
 
 Ordered along the chain (reverse Cuthill-McKee, :mod:`flexarm_model.sparse`), A and the
 augmented matrix are banded: each is factored by a banded LU with partial pivoting
-(:func:`.banded_lu.band_factor`, LAPACK's dgbtf2 algorithm) at O(n b^2). The KIN Newton
+(:func:`.banded_lu.band_factor`, LAPACK's dgbtf2 algorithm) at O(n b^2); without constraint
+rows the augmented matrix is M_x alone, symmetric positive definite, and only its lower
+band is assembled and factored by a banded Cholesky (:func:`.banded_lu.band_cholesky`,
+about a quarter of the LU's work). The KIN Newton
 iteration uses the same banded LU of A; the predictor of the next configuration is x + A^-1 [0; dq]
 (the dense path's x + DF dq without DF).
 
@@ -35,7 +38,7 @@ iteration, not its solution).
 import numpy as np
 
 from .assembly import evaluate_curvature, evaluate_values
-from .banded_lu import band_factor, band_solve
+from .banded_lu import band_factor, band_solve, band_cholesky, band_cholesky_solve
 from .codes import kernel
 from .drive_profiles import profile_eval
 from .element_formulas import _j_element, _m_element
@@ -145,6 +148,75 @@ def _a_solve(AB, kl, ku, piv, arow_sel, acol_c, rhs, out):
 
 
 @kernel
+def _add_mass(GB, kg, scale, MB, mtab, M_w, gx, lower):
+    """GB += scale W_x^T M_w W_x (the nodal mass matrix M_x in the augmented positions gx,
+    band storage with kl = kg; ``lower``: only the entries on and below the diagonal), from
+    the mass elements' Jacobian blocks MB, element by element as W_x^T (M_w W_x). The zero
+    entries of the blocks (most of them: a node's position or direction depends on few of
+    its element's coordinates) are skipped, which leaves every sum as it is."""
+    mtypes, mcols, mncols, mrows, mnrows, mpar, mbases, n_w = mtab
+    Tm = np.empty((MB.shape[1], MB.shape[2]))
+    nzr = np.empty((MB.shape[2], MB.shape[1]), dtype=np.int64)
+    nzc = np.empty(MB.shape[2], dtype=np.int64)
+    for k in range(mtypes.shape[0]):
+        r0 = mrows[k]
+        nr = mnrows[k]
+        nc = mncols[k]
+        for i1 in range(nr):
+            for j2 in range(nc):
+                Tm[i1, j2] = 0.0
+        for j2 in range(nc):
+            nzc[j2] = 0
+        for i2 in range(nr):
+            for j2 in range(nc):
+                w = MB[k, i2, j2]
+                if w != 0.0:
+                    nzr[j2, nzc[j2]] = i2
+                    nzc[j2] += 1
+                    for i1 in range(nr):
+                        m = M_w[k, i1, i2]
+                        if m != 0.0:
+                            Tm[i1, j2] += m * w
+        for j1 in range(nc):
+            p1 = gx[mcols[k, j1]]
+            if p1 < 0:
+                continue
+            for j2 in range(nc):
+                p2 = gx[mcols[k, j2]]
+                if p2 < 0 or (lower and p2 > p1):
+                    continue
+                acc = 0.0
+                for t in range(nzc[j1]):
+                    i1 = nzr[j1, t]
+                    acc += MB[k, i1, j1] * Tm[i1, j2]
+                GB[p1, p2 - p1 + kg] += scale * acc
+
+
+@kernel
+def _add_elastic(GB, kg, idx, val, fac, DB, tab, def_el, def_loc, sel, eps_sel, gx):
+    """GB += fac A_e^T V A_e, V the flexible coordinates' stiffness or damping (entries idx,
+    val), A_e their rows of A (the Jacobian blocks DB)."""
+    cols, ncols = tab[1], tab[2]
+    for t in range(val.shape[0]):
+        a, b2, v = idx[t, 0], idx[t, 1], fac * val[t]
+        da = sel[eps_sel[a]]
+        db = sel[eps_sel[b2]]
+        ka, ia = def_el[da], def_loc[da]
+        kb, ib = def_el[db], def_loc[db]
+        for j1 in range(ncols[ka]):
+            p1 = gx[cols[ka, j1]]
+            if p1 < 0:
+                continue
+            f1 = DB[ka, ia, j1] * v
+            if f1 == 0.0:
+                continue
+            for j2 in range(ncols[kb]):
+                p2 = gx[cols[kb, j2]]
+                if p2 >= 0:
+                    GB[p1, p2 - p1 + kg] += f1 * DB[kb, ib, j2]
+
+
+@kernel
 def assemble_G(GB, kg, scale, MB, mtab, M_w, gx, DB, tab, def_el, def_loc, sel, gcon,
                stiff, kc, ks, kidx, kval, cidx, cval, eps_sel):
     """Band (kl = ku = kg) of the augmented matrix [[scale M_x + A_e^T (kc C + ks K) A_e,
@@ -154,33 +226,9 @@ def assemble_G(GB, kg, scale, MB, mtab, M_w, gx, DB, tab, def_el, def_loc, sel, 
     a constrained row (-1 free). kidx (nnz, 2), kval: K_eps in coordinates; the same for C.
     eps_sel: sel position of flexible coordinate a.
     """
-    mtypes, mcols, mncols, mrows, mnrows, mpar, mbases, n_w = mtab
     types, cols, ncols, rows, nrows, par, bases, n_e = tab
     GB[:, :] = 0.0
-    Tm = np.empty((MB.shape[1], MB.shape[2]))
-    for k in range(mtypes.shape[0]):
-        r0 = mrows[k]
-        nr = mnrows[k]
-        nc = mncols[k]
-        # W_x^T M_w W_x of the element as W_x^T (M_w W_x): nr nc (nr + nc) products
-        for i1 in range(nr):
-            for j2 in range(nc):
-                acc = 0.0
-                for i2 in range(nr):
-                    acc += M_w[r0 + i1, r0 + i2] * MB[k, i2, j2]
-                Tm[i1, j2] = acc
-        for j1 in range(nc):
-            p1 = gx[mcols[k, j1]]
-            if p1 < 0:
-                continue
-            for j2 in range(nc):
-                p2 = gx[mcols[k, j2]]
-                if p2 < 0:
-                    continue
-                acc = 0.0
-                for i1 in range(nr):
-                    acc += MB[k, i1, j1] * Tm[i1, j2]
-                GB[p1, p2 - p1 + kg] += scale * acc
+    _add_mass(GB, kg, scale, MB, mtab, M_w, gx, False)
     n_sel = sel.shape[0]
     for p in range(n_sel):
         pc = gcon[p]
@@ -197,27 +245,8 @@ def assemble_G(GB, kg, scale, MB, mtab, M_w, gx, DB, tab, def_el, def_loc, sel, 
             GB[px, pc - px + kg] -= v
             GB[pc, px - pc + kg] += v
     if stiff:
-        for t in range(kval.shape[0] + cval.shape[0]):
-            if t < kval.shape[0]:
-                a, b2, v = kidx[t, 0], kidx[t, 1], ks * kval[t]
-            else:
-                t2 = t - kval.shape[0]
-                a, b2, v = cidx[t2, 0], cidx[t2, 1], kc * cval[t2]
-            da = sel[eps_sel[a]]
-            db = sel[eps_sel[b2]]
-            ka, ia = def_el[da], def_loc[da]
-            kb, ib = def_el[db], def_loc[db]
-            for j1 in range(ncols[ka]):
-                p1 = gx[cols[ka, j1]]
-                if p1 < 0:
-                    continue
-                f1 = DB[ka, ia, j1] * v
-                if f1 == 0.0:
-                    continue
-                for j2 in range(ncols[kb]):
-                    p2 = gx[cols[kb, j2]]
-                    if p2 >= 0:
-                        GB[p1, p2 - p1 + kg] += f1 * DB[kb, ib, j2]
+        _add_elastic(GB, kg, kidx, kval, ks, DB, tab, def_el, def_loc, sel, eps_sel, gx)
+        _add_elastic(GB, kg, cidx, cval, kc, DB, tab, def_el, def_loc, sel, eps_sel, gx)
 
 
 # ---------------------------------------------------------------- KIN with the banded LU
@@ -342,8 +371,13 @@ def banded_accelerations(x, q, q_dot, u, qdd_p, have_lu, AB, apiv, bm):
     sw = np.empty(n_w)
     mass_blocks(x, xd, dim, mtypes, mcols, mncols, mrows, mnrows, mpar, mbases, w, MB, sw)
     GB = np.empty((n_g, 3 * kg + 1))
-    assemble_G(GB, kg, 1.0, MB, mtab, M_w, gx, DB, tab, def_el, def_loc, sel, gcon,
-               False, 0.0, 0.0, kidx, kval, cidx, cval, eps_sel)
+    spd = n_g == c.shape[0]   # no constraint rows: the matrix is M_x, symmetric and PSD
+    if spd:
+        GB[:, :] = 0.0
+        _add_mass(GB, kg, 1.0, MB, mtab, M_w, gx, True)
+    else:
+        assemble_G(GB, kg, 1.0, MB, mtab, M_w, gx, DB, tab, def_el, def_loc, sel, gcon,
+                   False, 0.0, 0.0, kidx, kval, cidx, cval, eps_sel)
     rhs = np.zeros(n_g)
     # nodal forces: W_x^T (f_w - M_w s_w) + f_x
     for k in range(mtypes.shape[0]):
@@ -352,7 +386,7 @@ def banded_accelerations(x, q, q_dot, u, qdd_p, have_lu, AB, apiv, bm):
         for i in range(nr):
             acc = f_w[r0 + i]
             for i2 in range(nr):
-                acc -= M_w[r0 + i, r0 + i2] * sw[r0 + i2]
+                acc -= M_w[k, i, i2] * sw[r0 + i2]
             if acc != 0.0:
                 for j in range(mncols[k]):
                     p = gx[mcols[k, j]]
@@ -386,10 +420,15 @@ def banded_accelerations(x, q, q_dot, u, qdd_p, have_lu, AB, apiv, bm):
     for a in range(idx_p.shape[0]):
         p = n_o + idx_p[a]
         rhs[gcon[p]] = qdd_p[a] - s[sel[p]]
-    piv = np.empty(n_g, dtype=np.int64)
-    if not band_factor(GB, kg, kg, piv):
-        return MASSLESS, it, res, worst, e, qdd
-    band_solve(GB, kg, kg, piv, rhs)
+    if spd:
+        if not band_cholesky(GB, kg):
+            return MASSLESS, it, res, worst, e, qdd
+        band_cholesky_solve(GB, kg, rhs)
+    else:
+        piv = np.empty(n_g, dtype=np.int64)
+        if not band_factor(GB, kg, kg, piv):
+            return MASSLESS, it, res, worst, e, qdd
+        band_solve(GB, kg, kg, piv, rhs)
     for a in range(idx_d.shape[0]):
         iq = idx_d[a]
         d = sel[n_o + iq]

@@ -12,7 +12,7 @@ right-hand side), so RADAU5's ``njev`` counts those.
 """
 import numpy as np
 
-from .banded_eom import assemble_G
+from .banded_eom import _add_elastic, assemble_G
 from .banded_lu import band_factor, band_solve
 from .codes import kernel
 from .structs import BandedModel, BandedPlant
@@ -20,12 +20,15 @@ from .structs import BandedModel, BandedPlant
 
 @kernel
 def banded_newton_storage(plant):
-    """The blocks Jb (deformation and mass-coordinate Jacobian blocks at the Jacobian's
-    state) and the real and complex banded LU storage and pivots of the Newton matrices:
-    (Jb, Sr, Sc, pr, pc)."""
+    """The Jacobian's data Jb and the real and complex banded LU storage and pivots of the
+    Newton matrices: (Jb, Sr, Sc, pr, pc). Jb = (DB, MB, Mb, Cb, Kb): the deformation and
+    mass-coordinate Jacobian blocks at the Jacobian's state and, in the band storage of the
+    augmented matrix, its mass-and-constraint part Mb = [[M_x, -A_k^T], [A_k, 0]] and the
+    elastic parts Cb = A_e^T C A_e and Kb = A_e^T K A_e (:func:`banded_keep_blocks`)."""
     bm = BandedModel(*BandedPlant(*plant).model)
     kg, n_g = bm.kg, bm.n_g
-    Jb = (bm.DB.copy(), bm.MB.copy())
+    Jb = (bm.DB.copy(), bm.MB.copy(), np.zeros((n_g, 3 * kg + 1)), np.zeros((n_g, 3 * kg + 1)),
+          np.zeros((n_g, 3 * kg + 1)))
     Sr = np.empty((n_g, 3 * kg + 1))
     Sc = np.empty((n_g, 3 * kg + 1), dtype=np.complex128)
     pr = np.empty(n_g, dtype=np.int64)
@@ -36,10 +39,21 @@ def banded_newton_storage(plant):
 @kernel
 def banded_keep_blocks(Jb, plant):
     """Copy the element blocks of the last plant evaluation (the model's scratch DB, MB)
-    into Jb: the data of the Newton matrices at that state."""
+    into Jb and assemble from them the bands Mb, Cb, Kb (:func:`banded_newton_storage`):
+    the data of the Newton matrices at that state. Every factorization of a Jacobian (one
+    per step size) then only combines the three bands."""
     bm = BandedModel(*BandedPlant(*plant).model)
     Jb[0][:, :, :] = bm.DB
     Jb[1][:, :, :] = bm.MB
+    DB, MB, Mb, Cb, Kb = Jb
+    assemble_G(Mb, bm.kg, 1.0, MB, bm.mtab, bm.M_w, bm.gx, DB, bm.tab, bm.def_el, bm.def_loc,
+               bm.sel, bm.gcon, False, 0.0, 0.0, bm.kidx, bm.kval, bm.cidx, bm.cval, bm.eps_sel)
+    Cb[:, :] = 0.0
+    _add_elastic(Cb, bm.kg, bm.cidx, bm.cval, 1.0, DB, bm.tab, bm.def_el, bm.def_loc, bm.sel,
+                 bm.eps_sel, bm.gx)
+    Kb[:, :] = 0.0
+    _add_elastic(Kb, bm.kg, bm.kidx, bm.kval, 1.0, DB, bm.tab, bm.def_el, bm.def_loc, bm.sel,
+                 bm.eps_sel, bm.gx)
 
 
 @kernel
@@ -47,11 +61,15 @@ def banded_factor(Jb, mu, S, piv, plant):
     """Banded LU of the augmented Newton matrix [[M_x + A_e^T (C / mu + K / mu^2) A_e,
     -A_k^T], [A_k, 0]] (mu real or complex; the first block row of mu^2 M_x + ... divided by
     mu^2, which keeps the constraint rows on the scale of the mass, as in the evaluation)
-    from the blocks Jb; False if singular."""
+    as Mb + Cb / mu + Kb / mu^2 from the bands of Jb (:func:`banded_keep_blocks`); False if
+    singular."""
     bm = BandedModel(*BandedPlant(*plant).model)
-    assemble_G(S, bm.kg, 1.0, Jb[1], bm.mtab, bm.M_w, bm.gx, Jb[0], bm.tab, bm.def_el,
-               bm.def_loc, bm.sel, bm.gcon, True, 1.0 / mu, 1.0 / (mu * mu), bm.kidx,
-               bm.kval, bm.cidx, bm.cval, bm.eps_sel)
+    Mb, Cb, Kb = Jb[2], Jb[3], Jb[4]
+    a = 1.0 / mu
+    b = a * a
+    for i in range(S.shape[0]):
+        for d in range(S.shape[1]):
+            S[i, d] = Mb[i, d] + a * Cb[i, d] + b * Kb[i, d]
     return band_factor(S, bm.kg, bm.kg, piv)
 
 

@@ -146,7 +146,7 @@ class BandedModel(NamedTuple):
     tol: float          #: KIN's Newton tolerance
     max_iter: int       #: KIN's Newton iterations
     mtab: ElementTable  #: the mass elements
-    M_w: np.ndarray     #: (n_w, n_w) mass matrix of the mass coordinates
+    M_w: np.ndarray     #: (n_mel, r, r) the diagonal blocks of M_w, one per mass element
     f_w: np.ndarray     #: (n_w,) forces on w
     f_x: np.ndarray     #: (n_x,) forces on x
     kidx: np.ndarray    #: (nnz, 2) nonzero entries of K_eps

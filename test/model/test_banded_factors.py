@@ -1,0 +1,96 @@
+"""The banded path's factorizations (kernels.banded_lu, kernels.banded_newton): the banded
+Cholesky of the nodal mass matrix against a dense solve and its refusal of a matrix that is
+not positive definite, and RADAU5's Newton matrices built from the bands kept with the
+Jacobian (Mb + Cb / mu + Kb / mu^2) equal to the augmented matrix assembled at that mu."""
+import numpy as np
+import pytest
+
+from flexarm_model import Dynamics, kernels as sk
+from flexarm_model.kernels import BandedPlant, plain
+from flexarm_model.kernels.banded_lu import band_cholesky, band_cholesky_solve
+from flexarm_model.models import load_model
+
+
+def band_of(A, k):
+    """A (n x n, half-bandwidth k) in band_factor's storage with kl = ku = k."""
+    n = A.shape[0]
+    B = np.zeros((n, 3 * k + 1))
+    for i in range(n):
+        for j in range(max(0, i - k), min(n, i + k + 1)):
+            B[i, j - i + k] = A[i, j]
+    return B
+
+
+def spd_banded(n, k, seed):
+    rng = np.random.default_rng(seed)
+    L = np.tril(rng.standard_normal((n, n)))
+    L[np.abs(np.subtract.outer(np.arange(n), np.arange(n))) > k // 2] = 0.0
+    L[np.diag_indices(n)] = 1.0 + rng.random(n)
+    A = L @ L.T          # half-bandwidth 2 (k // 2) <= k
+    return A
+
+
+@pytest.mark.parametrize("n, k", [(1, 0), (7, 2), (40, 5), (60, 9)])
+def test_band_cholesky_solves_as_a_dense_solve(n, k):
+    A = spd_banded(n, k, seed=n)
+    b = np.random.default_rng(1).standard_normal(n)
+    B = band_of(A, k)
+    assert band_cholesky(B, k)
+    L = np.zeros((n, n))
+    for i in range(n):
+        for j in range(max(0, i - k), i + 1):
+            L[i, j] = B[i, j - i + k]
+    np.testing.assert_allclose(L @ L.T, A, rtol=0, atol=1e-13 * np.abs(A).max())
+    x = b.copy()
+    band_cholesky_solve(B, k, x)
+    x_ref = np.linalg.solve(A, b)
+    assert np.linalg.norm(x - x_ref) <= 1e-12 * np.linalg.cond(A) * np.linalg.norm(x_ref)
+
+
+def test_band_cholesky_refuses_a_singular_or_indefinite_matrix():
+    A = spd_banded(20, 4, seed=3)
+    # singular: a row and column of zeros
+    S = A.copy()
+    S[9, :] = 0.0
+    S[:, 9] = 0.0
+    assert not band_cholesky(band_of(S, 4), 4)
+    # indefinite: a negative diagonal entry on a diagonal matrix
+    D = np.diag(np.r_[np.ones(10), -1.0, np.ones(9)])
+    assert not band_cholesky(band_of(D, 4), 4)
+
+
+@pytest.mark.parametrize("name, overrides", [
+    ("cantilever_release", {"elements.beam.elements": 24}),
+    ("spin_up_beam", {}),
+])
+def test_newton_matrix_from_the_kept_bands_is_the_augmented_matrix(name, overrides):
+    M = load_model(name, overrides=overrides)
+    dyn = Dynamics(M, structure="banded")
+    path = dyn.banded
+    rng = np.random.default_rng(0)
+    q = 1e-4 * rng.standard_normal(M.n_q)
+    qd = 1e-2 * rng.standard_normal(M.n_q)
+    path.accelerations(q, qd, np.zeros(dyn.n_m), np.zeros(len(dyn.idx_p)))
+    plant = plain(BandedPlant(float(dyn.kin.max_jump), dyn.idx_p, dyn.profile_table(),
+                              path.consts))
+    Jb, Sr, Sc, pr, pc = sk.banded_newton_storage(plant)
+    sk.banded_keep_blocks(Jb, plant)
+    bm = sk.BandedModel(*path.consts)
+    for mu in (37.0, complex(21.0, 24.0)):
+        S = np.zeros_like(Sc) if isinstance(mu, complex) else np.zeros_like(Sr)
+        assert sk.banded_factor(Jb, mu, S, pr, plant)
+        ref = np.zeros_like(S)
+        sk.assemble_G(ref, bm.kg, 1.0, Jb[1], bm.mtab, bm.M_w, bm.gx, Jb[0], bm.tab,
+                      bm.def_el, bm.def_loc, bm.sel, bm.gcon, True, 1.0 / mu, 1.0 / mu ** 2,
+                      bm.kidx, bm.kval, bm.cidx, bm.cval, bm.eps_sel)
+        # the factors of the combined bands solve the assembled matrix
+        n = S.shape[0]
+        G = np.zeros((n, n), dtype=S.dtype)
+        for i in range(n):
+            for j in range(max(0, i - bm.kg), min(n, i + bm.kg + 1)):
+                G[i, j] = ref[i, j - i + bm.kg]
+        b = rng.standard_normal(n).astype(S.dtype)
+        x = b.copy()
+        sk.band_solve(S, bm.kg, bm.kg, pr, x)
+        x_ref = np.linalg.solve(G, b)
+        assert np.linalg.norm(x - x_ref) <= 1e-11 * np.linalg.cond(G) * np.linalg.norm(x_ref)
