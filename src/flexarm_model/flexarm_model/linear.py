@@ -372,17 +372,26 @@ def _top_estimate(K, M):
     return float(np.max(np.abs(np.diag(K))[ok] / d[ok])) if np.any(ok) else 0.0
 
 
+def _arpack_start(n):
+    """ARPACK's starting vector: fixed (seeded), so that a mode computation gives the same
+    result every time. ARPACK's own default is a random vector, with which the same
+    problem once stopped with its error 3 ("no shifts could be applied") and passed when
+    run again."""
+    return np.random.default_rng(20261220).standard_normal(n)
+
+
 def _lowest_constrained(K, M, count):
     """The ``count`` lowest eigenpairs of (K, M) by eigsh (eig for a non-symmetric K) with
     shift-invert about a shift just below 0 (:meth:`LinearModel.constrained_modes`)."""
     from scipy.sparse.linalg import eigs, eigsh, ArpackNoConvergence
     top = _top_estimate(K, M)
     sigma = -1e-8 * max(top, 1e-300)
+    v0 = _arpack_start(K.shape[0])
     try:
         if np.allclose(K, K.T, rtol=1e-10, atol=1e-12 * np.abs(K).max()):
-            lam, V = eigsh(0.5 * (K + K.T), k=count, M=M, sigma=sigma, which="LM")
+            lam, V = eigsh(0.5 * (K + K.T), k=count, M=M, sigma=sigma, which="LM", v0=v0)
         else:
-            lam, V = eigs(K, k=count, M=M, sigma=sigma, which="LM")
+            lam, V = eigs(K, k=count, M=M, sigma=sigma, which="LM", v0=v0)
             lam, V = lam.real, V.real
     except ArpackNoConvergence:
         raise ConvergenceError(f"constrained modes: the shift-invert eigensolver did not "
@@ -406,7 +415,7 @@ def _lowest_system(M, C, K, count):
     damped modes): 1e-4 of it first, larger where ARPACK does not converge (a shift much
     closer to the imaginary axis than the spacing of nearly undamped pairs can stall it)."""
     from scipy.linalg import lu_factor, lu_solve
-    from scipy.sparse.linalg import LinearOperator, eigs, ArpackNoConvergence
+    from scipy.sparse.linalg import LinearOperator, eigs, ArpackError, ArpackNoConvergence
     n = M.shape[0]
     scale = np.sqrt(_top_estimate(K, M)) if K.any() else 1.0
     scale = max(scale, 1e-150)
@@ -428,9 +437,10 @@ def _lowest_system(M, C, K, count):
 
         try:
             mu = eigs(LinearOperator((2 * n, 2 * n), matvec=op, dtype=float), k=k,
-                      which="LM", return_eigenvectors=False, maxiter=max(500, 20 * k))
+                      which="LM", return_eigenvectors=False, maxiter=max(500, 20 * k),
+                      v0=_arpack_start(2 * n))
             break
-        except ArpackNoConvergence:
+        except (ArpackNoConvergence, ArpackError):   # error 3 (no shifts): the next shift
             continue
     else:
         raise ConvergenceError(f"system modes: the shift-invert eigensolver did not converge "
