@@ -16,7 +16,7 @@ import pytest
 import flexarm_model
 
 # evaluate_values (kernels/assembly.py) of one planar truss from (0, 0) to (3, 4), reference
-# length 1: the value comes from _v_element in kernels/element_formulas.py
+# length 1: the value comes from truss2_values in kernels/element_kernels.py (generated)
 _PROBE = """
 import json
 import numpy as np
@@ -80,12 +80,13 @@ def test_an_edit_in_a_callee_module_recompiles_its_callers(tmp_path):
     assert again["misses"] == 0 and again["hits"] == 1   # the cache serves an unchanged source
     assert again["dir"] == first["dir"]
 
-    # edit the callee only (element_formulas.py); the caller (assembly.py) is untouched
-    callee = root / "flexarm_model" / "kernels" / "element_formulas.py"
+    # edit the callee only (element_kernels.py); the caller (assembly.py) is untouched
+    callee = root / "flexarm_model" / "kernels" / "element_kernels.py"
     text = callee.read_text()
-    old = "out[r0] = np.sqrt(ss) - par[k, 0]"
+    old = ("sq0 = math.sqrt((-xe_0 + xe_2)**2 + (-xe_1 + xe_3)**2)\n"
+           "    out[r0 + 0] = -par_0 + sq0\n")
     assert text.count(old) == 1, "the truss value formula moved: update this test's edit"
-    callee.write_text(text.replace(old, "out[r0] = np.sqrt(ss) - 2.0 * par[k, 0]"))
+    callee.write_text(text.replace(old, old.replace("-par_0 + sq0", "-2.0 * par_0 + sq0")))
     edited = _run(root, cache)
     assert edited["dir"] != first["dir"]                 # a new cache directory ...
     assert edited["misses"] == 1 and edited["hits"] == 0  # ... where the caller recompiles

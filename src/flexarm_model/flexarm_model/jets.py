@@ -119,7 +119,9 @@ class Jet:
 
 
 def concat(jets):
-    """Stack jets of equal n into one jet."""
+    """Stack jets of equal n into one jet (symbolic jets: :meth:`.SymJet.concat`)."""
+    if not isinstance(jets[0], Jet):
+        return jets[0].concat(jets)
     v = np.concatenate([j.v for j in jets])
     g = np.concatenate([j.g for j in jets])
     H = None if jets[0].H is None else np.concatenate([j.H for j in jets])
@@ -127,7 +129,9 @@ def concat(jets):
 
 
 def atan2(y, x):
-    """Scalar jet of atan2(y, x) (m = 1 each)."""
+    """Scalar jet of atan2(y, x) (m = 1 each; symbolic jets: :meth:`.SymJet.atan2`)."""
+    if not isinstance(y, Jet):
+        return y.atan2(x)
     r2 = x.v * x.v + y.v * y.v
     v = np.arctan2(y.v, x.v)
     # d(atan2) = (x dy - y dx) / r2

@@ -118,16 +118,46 @@ class Element:
         """Jet of the mass coordinates w = W(xe)."""
         raise NotImplementedError
 
+    # -- the compiled tables ---------------------------------------------
+    def kernel_layout(self):
+        """``(code, par, bases)`` of the deformations in the compiled tables: the name of the
+        element type code (:mod:`flexarm_model.kernels.codes`) and the attributes stored in
+        ``par[k, :]`` and ``bases[k, :]`` (``'_b[0]'``: an item of a list attribute). The
+        kernel generator (:mod:`flexarm_model.codegen`) reads the same layout, so the
+        compiled passes index the parameters exactly where :meth:`kernel_data` puts them."""
+        raise NotImplementedError
+
+    def mass_kernel_layout(self):
+        """As :meth:`kernel_layout`, for the mass coordinates."""
+        raise NotImplementedError
+
+    def kernel_data(self):
+        """``(type code, par, bases)`` of this element's deformations (the compiled tables)."""
+        return _data(self, self.kernel_layout())
+
+    def mass_kernel_data(self):
+        """``(type code, par, bases)`` of this element's mass coordinates."""
+        return _data(self, self.mass_kernel_layout())
+
     # -- primitives for subclasses -------------------------------------
+    # The deformation and mass functions are written only with these and the jet algebra
+    # (flexarm_model.jets): called with elements.symbolic.SymbolicCoordinates they give the
+    # symbolic functions the compiled passes are generated from.
     def _slot(self, i):
         return slice(self.offsets[i], self.offsets[i + 1])
 
+    def coordinates(self, xe, i, second):
+        """Jet of the coordinates of slot ``i`` (a position, an angle or Euler parameters)."""
+        s = self._slot(i)
+        if getattr(xe, "symbolic", False):
+            return xe.coordinates(s.start, s.stop - s.start)
+        g = np.zeros((s.stop - s.start, self.n_x))
+        g[:, s] = np.eye(s.stop - s.start)
+        return Jet.linear(xe[s].copy(), g, second)
+
     def point(self, xe, i, second):
         """Jet of the position vector in slot ``i``."""
-        s = self._slot(i)
-        g = np.zeros((self.dim, self.n_x))
-        g[:, s] = np.eye(self.dim)
-        return Jet.linear(xe[s].copy(), g, second)
+        return self.coordinates(xe, i, second)
 
     def direction(self, xe, i, basis, second):
         """Jet of a unit vector fixed in the frame node of slot ``i``.
@@ -137,6 +167,8 @@ class Element:
         Planar: ``(cos(phi + a), sin(phi + a))`` with ``basis`` = a, an angle offset.
         """
         s = self._slot(i)
+        if getattr(xe, "symbolic", False):
+            return xe.direction3(s.start, basis) if self.dim == 3 else xe.direction2(s.start, basis)
         if self.dim == 3:
             Hq = basis
             lam = xe[s]
@@ -162,6 +194,40 @@ class Element:
 
     def __repr__(self):
         return f"{type(self).__name__}({self.name!r}, nodes={self.nodes})"
+
+
+def _resolve(name):
+    """``'_b[2]'`` -> ('_b', 2); ``'l0'`` -> ('l0', None)."""
+    if name.endswith("]"):
+        base, idx = name[:-1].split("[")
+        return base, int(idx)
+    return name, None
+
+
+def get_parameter(obj, name):
+    """The value an element stores under a kernel-layout name (``'l0'``, ``'_b[0]'``)."""
+    base, idx = _resolve(name)
+    v = getattr(obj, base)
+    return v if idx is None else v[idx]
+
+
+def set_parameter(obj, name, value):
+    """Store ``value`` under a kernel-layout name (a list attribute grows as needed)."""
+    base, idx = _resolve(name)
+    if idx is None:
+        setattr(obj, base, value)
+        return
+    seq = list(getattr(obj, base, None) or [])
+    seq.extend([None] * (idx + 1 - len(seq)))
+    seq[idx] = value
+    setattr(obj, base, seq)
+
+
+def _data(el, layout):
+    from .. import kernels
+    code, par, bases = layout
+    return (getattr(kernels, code), [get_parameter(el, n) for n in par],
+            [get_parameter(el, n) for n in bases])
 
 
 def body_basis(dim, node_x0, world):

@@ -67,13 +67,12 @@ class _BeamMass:
             out += [z] * len(self._rotary)
         return np.concatenate(out)
 
-    def mass_kernel_data(self):
-        from ..kernels import BEAM_MASS
-        rot = 0.0 if self._rotary is None else 1.0
+    def mass_kernel_layout(self):
+        code = "BEAM_MASS" if self._rotary is None else "BEAM_MASS_ROTARY"
         if self.dim == 2:
-            return BEAM_MASS, [self.l0, self._bx_p, self._bx_q, rot], []
-        return BEAM_MASS, [self.l0, 0.0, 0.0, rot], [self._bx_p, self._bx_q, self._by_p,
-                                                    self._bz_p, self._by_q, self._bz_q]
+            return code, ("l0", "_bx_p", "_bx_q"), ()
+        rotary = () if self._rotary is None else ("_by_p", "_bz_p", "_by_q", "_bz_q")
+        return code, ("l0",), ("_bx_p", "_bx_q") + rotary
 
     def mass_coordinates(self, xe, second):
         ex_p = self.direction(xe, 1, self._bx_p, second).scale(self.l0)
@@ -125,9 +124,8 @@ class PlanarBeam(_BeamMass, Element):
 
     section_keys = ("EA", "EI", "kGA", "rhoA", "rhoI")
 
-    def kernel_data(self):
-        from ..kernels import PLANAR_BEAM
-        return PLANAR_BEAM, [self.l0, self._bn_p, self._bn_q], []
+    def kernel_layout(self):
+        return "PLANAR_BEAM", ("l0", "_bn_p", "_bn_q"), ()
 
     def _build_stiffness(self):
         EA, EI, kGA = (self.section.get(k) for k in ("EA", "EI", "kGA"))
@@ -198,9 +196,8 @@ class SpatialBeam(_BeamMass, Element):
 
     section_keys = ("EA", "GJ", "EIy", "EIz", "kGAy", "kGAz", "rhoA", "rhoIy", "rhoIz")
 
-    def kernel_data(self):
-        from ..kernels import SPATIAL_BEAM
-        return SPATIAL_BEAM, [self.l0], [self._by_p, self._bz_p, self._by_q, self._bz_q]
+    def kernel_layout(self):
+        return "SPATIAL_BEAM", ("l0",), ("_by_p", "_bz_p", "_by_q", "_bz_q")
 
     def _build_stiffness(self):
         EA, GJ, EIy, EIz, kGAy, kGAz = (self.section.get(k) for k in

@@ -1,7 +1,7 @@
 """Hinge elements between two frame nodes (docs/formulation.md)."""
 import numpy as np
 
-from ..jets import Jet, atan2, concat
+from ..jets import atan2, concat
 from ..rotations import frame_from_axis
 from .base import Element, FRAME, body_basis
 
@@ -15,13 +15,11 @@ class PlanarHinge(Element):
     def initialize(self, xe0):
         self.offset = float(xe0[1] - xe0[0])
 
-    def kernel_data(self):
-        from ..kernels import PLANAR_HINGE
-        return PLANAR_HINGE, [self.offset], []
+    def kernel_layout(self):
+        return "PLANAR_HINGE", ("offset",), ()
 
     def deformations(self, xe, second):
-        g = np.array([[-1.0, 1.0]])
-        return Jet.linear(np.array([xe[1] - xe[0] - self.offset]), g, second)
+        return self.coordinates(xe, 1, second) - self.coordinates(xe, 0, second) - self.offset
 
 
 class SpatialHinge(Element):
@@ -53,9 +51,8 @@ class SpatialHinge(Element):
         self._p = [body_basis(3, lp, F[:, k]) for k in range(3)]
         self._q = [body_basis(3, lq, F[:, k]) for k in range(3)]
 
-    def kernel_data(self):
-        from ..kernels import SPATIAL_HINGE
-        return SPATIAL_HINGE, [], self._p + self._q
+    def kernel_layout(self):
+        return "SPATIAL_HINGE", (), ("_p[0]", "_p[1]", "_p[2]", "_q[0]", "_q[1]", "_q[2]")
 
     def deformations(self, xe, second):
         ex_p, ey_p, ez_p = (self.direction(xe, 0, b, second) for b in self._p)
@@ -74,11 +71,9 @@ class EulerNormalization(Element):
     slots = (FRAME,)
     def_names = ("normalization",)
 
-    def kernel_data(self):
-        from ..kernels import EULER_NORM
-        return EULER_NORM, [], []
+    def kernel_layout(self):
+        return "EULER_NORM", (), ()
 
     def deformations(self, xe, second):
-        lam = xe[:4]
-        H = np.eye(4)[None] if second else None
-        return Jet(np.array([0.5 * (lam @ lam - 1.0)]), lam[None, :].copy(), H)
+        lam = self.coordinates(xe, 0, second)
+        return (lam.dot(lam) - 1.0).scale(0.5)

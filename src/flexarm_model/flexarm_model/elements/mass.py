@@ -27,9 +27,8 @@ class PointMass(Element):
     def gravity_pattern(self, g):
         return np.asarray(g, float)
 
-    def mass_kernel_data(self):
-        from ..kernels import POINT_MASS
-        return POINT_MASS, [], []
+    def mass_kernel_layout(self):
+        return "POINT_MASS", (), ()
 
     def mass_coordinates(self, xe, second):
         return self.point(xe, 0, second)
@@ -71,11 +70,10 @@ class NodeInertia(Element):
     def gravity_pattern(self, g):
         return np.zeros(self.mass_matrix.shape[0])
 
-    def mass_kernel_data(self):
-        from ..kernels import NODE_INERTIA
+    def mass_kernel_layout(self):
         if self.dim == 2:
-            return NODE_INERTIA, [self._b[0]], []
-        return NODE_INERTIA, [], list(self._b)
+            return "NODE_INERTIA", ("_b[0]",), ()
+        return "NODE_INERTIA", (), ("_b[0]", "_b[1]", "_b[2]")
 
     def mass_coordinates(self, xe, second):
         return concat([self.direction(xe, 0, b, second) for b in self._b])

@@ -25,9 +25,8 @@ class Truss(Element):
         d = self.point(xe, 1, second) - self.point(xe, 0, second)
         return d.dot(d).sqrt() - self.l0
 
-    def kernel_data(self):
-        from ..kernels import TRUSS
-        return TRUSS, [self.l0], []
+    def kernel_layout(self):
+        return "TRUSS", ("l0",), ()
 
     section_keys = ("EA",)
 

@@ -5,9 +5,7 @@ One module per job:
 =====================  ==================================================================
 :mod:`.codes`          element type codes, the numba options of every kernel
 :mod:`.structs`        the named tables, workspaces and plant data the kernels take
-:mod:`.jet_rows`       in-place directional second-order jets (rows of one scratch array)
-:mod:`.jet_elements`   every element type's deformations and mass coordinates in jets
-:mod:`.element_formulas`  scalar formulas of the spatial elements and trusses (no jets)
+:mod:`.element_kernels` every element type's passes, GENERATED from its class (codegen)
 :mod:`.assembly`       all elements of a table: values, Jacobian, second rates, scatter
 :mod:`.sparse_lu`      sparse LU of KIN's Newton matrix (factor, refactor, solve)
 :mod:`.kin`            KIN: positions, DF, velocities, convective term (eq. 3-8)
@@ -43,19 +41,14 @@ from ..numba_cache import register as _register_cache
 _register_cache()   # before any kernel is defined: the shared per-source cache directory
 
 from .codes import (  # noqa: E402,F401
-    BEAM_MASS, DRIVE_BASE, EULER_NORM, NODE_INERTIA, PLANAR_BEAM, PLANAR_HINGE, POINT_MASS,
+    BEAM_MASS, BEAM_MASS_ROTARY, DRIVE_BASE, EULER_NORM, NODE_INERTIA, PLANAR_BEAM, PLANAR_HINGE, POINT_MASS,
     SPATIAL_BEAM, SPATIAL_HINGE, TRUSS, _opts, kernel)
 from .structs import (  # noqa: E402,F401
     BandedModel, BandedPlant, BandedWorkspace, ElementTable, KinModel, KinWorkspace,
     LUFactors, MassModel, NewtonControl, Plant, ProfileTable, TRBDF2Coefficients, plain)
-from .jet_rows import (  # noqa: E402,F401
-    W, _r_apply, _r_dir2, _r_dir3, _r_dot, _r_lin, _r_mul, _r_point, _r_second_order, _r_sub,
-    _r_unit_chord)
-from .jet_elements import (  # noqa: E402,F401
-    _e_element, _e_mass, _e_planar_beam, _e_spatial_beam, _e_spatial_hinge, _e_truss)
-from .element_formulas import (  # noqa: E402,F401
-    _c_chord, _c_dir3, _c_dot, _c_element, _hdot, _j_dir3, _j_dot_dir, _j_element,
-    _m_dir3, _m_element, _m_point, _v_dir3, _v_element, _vdot)
+from .element_kernels import (  # noqa: E402,F401
+    MAX_COORDS, MAX_ROWS, element_all, element_curvature, element_jacobian, element_values,
+    mass_all)
 from .assembly import (  # noqa: E402,F401
     evaluate_all, evaluate_curvature, evaluate_jacobian, evaluate_values)
 from .sparse_lu import (  # noqa: E402,F401

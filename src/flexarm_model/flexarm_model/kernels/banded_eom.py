@@ -38,9 +38,7 @@ from .assembly import evaluate_curvature, evaluate_values
 from .banded_lu import band_factor, band_solve
 from .codes import kernel
 from .drive_profiles import profile_eval
-from .element_formulas import _j_element, _m_element
-from .jet_elements import _e_element, _e_mass
-from .jet_rows import W
+from .element_kernels import MAX_COORDS, MAX_ROWS, element_jacobian, mass_all
 from .kin import KIN_NOT_CONVERGED, KIN_OK, KIN_SINGULAR
 from .plant import PLANT_JUMP
 from .structs import BandedModel, BandedPlant, BandedWorkspace
@@ -56,31 +54,16 @@ def jacobian_blocks(x, dim, types, cols, ncols, rows, nrows, par, bases, out_v, 
     """e = D(x) and, per deformation element k, its Jacobian block out_B[k, :nrows, :ncols]
     over its own coordinates (:func:`.assembly.evaluate_jacobian` without the
     dense n_e x n_x matrix)."""
-    S = np.empty((40, W))
-    V = np.empty((6, 3))
-    G = np.empty((6, 3, 4))
-    E = np.empty((3, 3))
-    g = np.empty((6, 14))
-    ev = np.empty(6)
-    xe = np.empty(14)
-    ae = np.zeros(14)
+    g = np.empty((MAX_ROWS, MAX_COORDS))
+    xe = np.empty(MAX_COORDS)
     for k in range(types.shape[0]):
         nc = ncols[k]
         for j in range(nc):
             xe[j] = x[cols[k, j]]
-        r0 = rows[k]
-        nr = _j_element(V, G, E, g, types[k], xe, dim, par, bases, k, ev)
-        if nr >= 0:
-            for i in range(nr):
-                out_v[r0 + i] = ev[i]
-                for j in range(nc):
-                    out_B[k, i, j] = g[i, j]
-        else:
-            o = _e_element(S, types[k], xe, ae, dim, par[k], bases[k], True)
-            for i in range(nrows[k]):
-                out_v[r0 + i] = S[o + i, 0]
-                for j in range(nc):
-                    out_B[k, i, j] = S[o + i, 3 + j]
+        element_jacobian(types[k], dim, xe, par, bases, k, out_v, rows[k], g)
+        for i in range(nrows[k]):
+            for j in range(nc):
+                out_B[k, i, j] = g[i, j]
 
 
 @kernel
@@ -88,31 +71,18 @@ def mass_blocks(x, a, dim, types, cols, ncols, rows, nrows, par, bases, out_v, o
     """Mass coordinates w, their Jacobian blocks W_x (per mass element, over its own
     coordinates) and ((D^2 W) a) a (:func:`.assembly.evaluate_all` with
     ``mass=True`` without the dense n_w x n_x matrix)."""
-    S = np.empty((40, W))
-    xe = np.empty(14)
-    ae = np.empty(14)
-    mv = np.empty(24)
-    mg = np.empty((24, 14))
-    ms = np.empty(24)
+    xe = np.empty(MAX_COORDS)
+    ae = np.empty(MAX_COORDS)
+    g = np.empty((MAX_ROWS, MAX_COORDS))
     for k in range(types.shape[0]):
         nc = ncols[k]
         for j in range(nc):
             xe[j] = x[cols[k, j]]
             ae[j] = a[cols[k, j]]
-        r0 = rows[k]
-        if _m_element(types[k], xe, ae, dim, par, bases, k, nrows[k], nc, mv, mg, ms):
-            for i in range(nrows[k]):
-                out_v[r0 + i] = mv[i]
-                out_s[r0 + i] = ms[i]
-                for j in range(nc):
-                    out_B[k, i, j] = mg[i, j]
-            continue
-        o = _e_mass(S, types[k], xe, ae, dim, par[k], bases[k])
+        mass_all(types[k], dim, xe, ae, par, bases, k, out_v, rows[k], g, out_s)
         for i in range(nrows[k]):
-            out_v[r0 + i] = S[o + i, 0]
-            out_s[r0 + i] = S[o + i, 2]
             for j in range(nc):
-                out_B[k, i, j] = S[o + i, 3 + j]
+                out_B[k, i, j] = g[i, j]
 
 
 # ---------------------------------------------------------------- assembly

@@ -26,7 +26,7 @@ from numba.core import types
 
 
 TRUSS, PLANAR_BEAM, SPATIAL_BEAM, PLANAR_HINGE, SPATIAL_HINGE, EULER_NORM = 0, 1, 2, 3, 4, 5
-POINT_MASS, NODE_INERTIA, BEAM_MASS = 10, 11, 12
+POINT_MASS, NODE_INERTIA, BEAM_MASS, BEAM_MASS_ROTARY = 10, 11, 12, 13  # beam: without, with rotary inertia
 # drive inertia (elements.DriveInertia): mass coordinates = the deformations of element type t
 DRIVE_BASE = 20
 

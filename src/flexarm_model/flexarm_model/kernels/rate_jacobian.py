@@ -26,29 +26,21 @@ import numpy as np
 from .assembly import evaluate_all
 from .codes import kernel
 from .drive_profiles import profile_eval
-from .element_formulas import _c_element, _m_element
 from .eom import eom_terms, spd_back, spd_factor
-from .jet_elements import _e_element, _e_mass
-from .jet_rows import W
+from .element_kernels import MAX_COORDS, MAX_ROWS, element_curvature, mass_all
 from .sparse_lu import sparse_lu_solve
 from .structs import KinModel, KinWorkspace, MassModel, Plant
 
 
 @kernel
-def _element_second_rate(S, V, Dd, Cc, mv, mg, t, xe, ae, dim, par, bases, k, nr, nc, mass, out):
-    """s(a) of element k's nr outputs into out[:nr]: ((D^2 e) a) a of a deformation element
+def _element_second_rate(mv, mg, t, xe, ae, dim, par, bases, k, mass, out):
+    """s(a) of element k's outputs into out: ((D^2 e) a) a of a deformation element
     (as :func:`.assembly.evaluate_curvature`) or ((D^2 w) a) a of a mass element (as
     :func:`.assembly.evaluate_all`)."""
     if mass:
-        if _m_element(t, xe, ae, dim, par, bases, k, nr, nc, mv, mg, out):
-            return
-        o = _e_mass(S, t, xe, ae, dim, par[k], bases[k])
+        mass_all(t, dim, xe, ae, par, bases, k, mv, 0, mg, out)
     else:
-        if _c_element(V, Dd, Cc, t, xe, ae, dim, par, bases, k, out, 0):
-            return
-        o = _e_element(S, t, xe, ae, dim, par[k], bases[k], False)
-    for i in range(nr):
-        out[i] = S[o + i, 2]
+        element_curvature(t, dim, xe, ae, par, bases, k, out, 0)
 
 
 @kernel
@@ -60,16 +52,12 @@ def curvature_gradients(x, a, dim, types, cols, ncols, rows, nrows, par, bases, 
     its gradient for any d, here d = max |a_e| over the element's coordinates (or 1 at rest),
     where the rounding is least.
     """
-    S = np.empty((40, W))
-    V = np.empty((6, 3))
-    Dd = np.empty((6, 3))
-    Cc = np.empty((6, 3))
-    mv = np.empty(24)
-    mg = np.empty((24, 14))
-    xe = np.empty(14)
-    ae = np.empty(14)
-    sp = np.empty(24)
-    sm = np.empty(24)
+    mv = np.empty(MAX_ROWS)
+    mg = np.empty((MAX_ROWS, MAX_COORDS))
+    xe = np.empty(MAX_COORDS)
+    ae = np.empty(MAX_COORDS)
+    sp = np.empty(MAX_ROWS)
+    sm = np.empty(MAX_ROWS)
     for k in range(types.shape[0]):
         nc = ncols[k]
         nr = nrows[k]
@@ -82,11 +70,9 @@ def curvature_gradients(x, a, dim, types, cols, ncols, rows, nrows, par, bases, 
         for jj in range(nc):
             a0 = ae[jj]
             ae[jj] = a0 + d
-            _element_second_rate(S, V, Dd, Cc, mv, mg, types[k], xe, ae, dim, par, bases, k,
-                                 nr, nc, mass, sp)
+            _element_second_rate(mv, mg, types[k], xe, ae, dim, par, bases, k, mass, sp)
             ae[jj] = a0 - d
-            _element_second_rate(S, V, Dd, Cc, mv, mg, types[k], xe, ae, dim, par, bases, k,
-                                 nr, nc, mass, sm)
+            _element_second_rate(mv, mg, types[k], xe, ae, dim, par, bases, k, mass, sm)
             ae[jj] = a0
             for i in range(nr):
                 out_G[rows[k] + i, cols[k, jj]] = (sp[i] - sm[i]) / (2.0 * d)
