@@ -41,10 +41,14 @@ class SymJet:
     d = f' d_u, c = f' c_u + f'' d_u^2.
     """
 
-    __slots__ = ("v", "d", "c", "g", "tape")
+    __slots__ = ("v", "d", "c", "g", "tape", "origin")
 
-    def __init__(self, v, d, c, g, tape):
+    def __init__(self, v, d, c, g, tape, origin=None):
         self.v, self.d, self.c, self.g, self.tape = list(v), list(d), list(c), g, tape
+        # per row, when the row is a primitive times a constant: ("coord", j, scale) or
+        # ("dir", r, i, scale) (director r's component i); None otherwise. The generator
+        # writes such rows of a mass element by a primitive call (kernels/directors.py).
+        self.origin = list(origin) if origin is not None else [None] * len(self.v)
 
     @property
     def n(self):
@@ -55,7 +59,9 @@ class SymJet:
 
     def __getitem__(self, i):
         s = slice(i, i + 1) if isinstance(i, int) else i
-        return self._like(self.v[s], self.d[s], self.c[s], self.g[s])
+        out = self._like(self.v[s], self.d[s], self.c[s], self.g[s])
+        out.origin = self.origin[s]
+        return out
 
     def __len__(self):
         return len(self.v)
@@ -81,8 +87,10 @@ class SymJet:
 
     def scale(self, k):
         """Multiply by a constant (a number or a parameter symbol)."""
-        return self._like([k * x for x in self.v], [k * x for x in self.d], [k * x for x in self.c],
-                          [[k * x for x in r] for r in self.g])
+        out = self._like([k * x for x in self.v], [k * x for x in self.d], [k * x for x in self.c],
+                         [[k * x for x in r] for r in self.g])
+        out.origin = [None if o is None else o[:-1] + (o[-1] * k,) for o in self.origin]
+        return out
 
     def __mul__(self, o):
         if not isinstance(o, SymJet):
@@ -153,7 +161,8 @@ class SymJet:
     def concat(jets):
         t = jets[0].tape
         return SymJet([v for j in jets for v in j.v], [v for j in jets for v in j.d],
-                      [v for j in jets for v in j.c], [r for j in jets for r in j.g], t)
+                      [v for j in jets for v in j.c], [r for j in jets for r in j.g], t,
+                      [o for j in jets for o in j.origin])
 
 
 def _broadcast(a, b):
@@ -170,15 +179,11 @@ def _broadcast(a, b):
 
 
 class SymbolicBasis:
-    """Stands for ``bases[k, b]`` in an element's kernel parameters: a body vector's
-    quadratic forms H (3 x 4 x 4, symmetric, spatial) given as symbols ``H{b}_{i}_{jm}``."""
+    """Stands for ``bases[k, b]`` in an element's kernel parameters (a body vector's
+    quadratic forms H, 3 x 4 x 4, spatial)."""
 
     def __init__(self, b):
         self.b = b
-
-    def H(self, i, j, m):
-        j, m = min(j, m), max(j, m)
-        return sp.Symbol(f"H{self.b}_{i}_{j}{m}", real=True)
 
 
 class SymbolicCoordinates:
@@ -191,28 +196,35 @@ class SymbolicCoordinates:
         self.x = [sp.Symbol(f"xe_{j}", real=True) for j in range(n)]
         self.a = [sp.Symbol(f"ad_{j}", real=True) for j in range(n)]
         self.tape = Tape()
+        self.directors = []   # (offset of lam in xe, basis index) of each director3
 
     def coordinates(self, start, size):
         """Jet of the coordinates xe[start:start+size] (linear)."""
         g = [[1 if j == start + i else 0 for j in range(self.n)] for i in range(size)]
         return SymJet(self.x[start:start + size], self.a[start:start + size], [0] * size, g,
-                      self.tape)
+                      self.tape, [("coord", start + i, sp.Integer(1)) for i in range(size)])
 
     def direction3(self, o, basis):
-        """R(lam) b = lam^T H_i lam (i = 0..2) with lam = xe[o:o+4]; gradient 2 H lam."""
-        lam, a = self.x[o:o + 4], self.a[o:o + 4]
-        v, d, c, g = [], [], [], []
+        """R(lam) b with lam = xe[o:o+4] (spatial): director r of the element, computed in
+        the compiled code by a primitive (:mod:`flexarm_model.kernels.directors`: the
+        quadratic forms lam^T H_i lam, their rates and the gradient 2 H lam) into row r of
+        a scratch array Q (3 x 7: value, rate, second rate, gradient over lam); here the
+        symbols ``Q{r}_{i}_{c}`` of those entries."""
+        r = len(self.directors)
+        self.directors.append((o, basis.b))
+
+        def q(i, c):
+            return sp.Symbol(f"Q{r}_{i}_{c}", real=True)
+
+        g = []
         for i in range(3):
-            Hl = [sp.Add(*(basis.H(i, j, m) * lam[m] for m in range(4))) for j in range(4)]
-            Ha = [sp.Add(*(basis.H(i, j, m) * a[m] for m in range(4))) for j in range(4)]
-            v.append(sp.Add(*(Hl[j] * lam[j] for j in range(4))))
-            d.append(2 * sp.Add(*(Hl[j] * a[j] for j in range(4))))
-            c.append(2 * sp.Add(*(Ha[j] * a[j] for j in range(4))))
             row = [0] * self.n
             for j in range(4):
-                row[o + j] = 2 * Hl[j]
+                row[o + j] = q(i, 3 + j)
             g.append(row)
-        return SymJet(v, d, c, g, self.tape)
+        return SymJet([q(i, 0) for i in range(3)], [q(i, 1) for i in range(3)],
+                      [q(i, 2) for i in range(3)], g, self.tape,
+                      [("dir", r, i, sp.Integer(1)) for i in range(3)])
 
     def direction2(self, o, offset):
         """(cos(phi + offset), sin(phi + offset)) with phi = xe[o]."""

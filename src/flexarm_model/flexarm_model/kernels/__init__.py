@@ -5,6 +5,7 @@ One module per job:
 =====================  ==================================================================
 :mod:`.codes`          element type codes, the numba options of every kernel
 :mod:`.structs`        the named tables, workspaces and plant data the kernels take
+:mod:`.directors`      the spatial director primitive R(lam) b of the generated passes
 :mod:`.element_kernels` every element type's passes, GENERATED from its class (codegen)
 :mod:`.assembly`       all elements of a table: values, Jacobian, second rates, scatter
 :mod:`.sparse_lu`      sparse LU of KIN's Newton matrix (factor, refactor, solve)
@@ -46,8 +47,10 @@ from .codes import (  # noqa: E402,F401
 from .structs import (  # noqa: E402,F401
     BandedModel, BandedPlant, BandedWorkspace, ElementTable, KinModel, KinWorkspace,
     LUFactors, MassModel, NewtonControl, Plant, ProfileTable, TRBDF2Coefficients, plain)
+from .directors import (  # noqa: E402,F401
+    director_gradient, director_rates, director_values)
 from .element_kernels import (  # noqa: E402,F401
-    MAX_COORDS, MAX_ROWS, element_all, element_curvature, element_jacobian, element_values,
+    MAX_COORDS, MAX_DIRECTORS, MAX_ROWS, element_all, element_curvature, element_jacobian, element_values,
     mass_all)
 from .assembly import (  # noqa: E402,F401
     evaluate_all, evaluate_curvature, evaluate_jacobian, evaluate_values)

@@ -38,7 +38,8 @@ from .assembly import evaluate_curvature, evaluate_values
 from .banded_lu import band_factor, band_solve
 from .codes import kernel
 from .drive_profiles import profile_eval
-from .element_kernels import MAX_COORDS, MAX_ROWS, element_jacobian, mass_all
+from .element_kernels import (MAX_COORDS, MAX_DIRECTORS, MAX_ROWS, element_jacobian,
+                              mass_all)
 from .kin import KIN_NOT_CONVERGED, KIN_OK, KIN_SINGULAR
 from .plant import PLANT_JUMP
 from .structs import BandedModel, BandedPlant, BandedWorkspace
@@ -56,11 +57,12 @@ def jacobian_blocks(x, dim, types, cols, ncols, rows, nrows, par, bases, out_v, 
     dense n_e x n_x matrix)."""
     g = np.empty((MAX_ROWS, MAX_COORDS))
     xe = np.empty(MAX_COORDS)
+    Q = np.empty((MAX_DIRECTORS, 3, 7))
     for k in range(types.shape[0]):
         nc = ncols[k]
         for j in range(nc):
             xe[j] = x[cols[k, j]]
-        element_jacobian(types[k], dim, xe, par, bases, k, out_v, rows[k], g)
+        element_jacobian(types[k], dim, xe, par, bases, k, out_v, rows[k], g, Q)
         for i in range(nrows[k]):
             for j in range(nc):
                 out_B[k, i, j] = g[i, j]
@@ -72,6 +74,7 @@ def mass_blocks(x, a, dim, types, cols, ncols, rows, nrows, par, bases, out_v, o
     coordinates) and ((D^2 W) a) a (:func:`.assembly.evaluate_all` with
     ``mass=True`` without the dense n_w x n_x matrix)."""
     xe = np.empty(MAX_COORDS)
+    Q = np.empty((MAX_DIRECTORS, 3, 7))
     ae = np.empty(MAX_COORDS)
     g = np.empty((MAX_ROWS, MAX_COORDS))
     for k in range(types.shape[0]):
@@ -79,7 +82,7 @@ def mass_blocks(x, a, dim, types, cols, ncols, rows, nrows, par, bases, out_v, o
         for j in range(nc):
             xe[j] = x[cols[k, j]]
             ae[j] = a[cols[k, j]]
-        mass_all(types[k], dim, xe, ae, par, bases, k, out_v, rows[k], g, out_s)
+        mass_all(types[k], dim, xe, ae, par, bases, k, out_v, rows[k], g, out_s, Q)
         for i in range(nrows[k]):
             for j in range(nc):
                 out_B[k, i, j] = g[i, j]

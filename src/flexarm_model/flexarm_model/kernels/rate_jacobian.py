@@ -27,20 +27,21 @@ from .assembly import evaluate_all
 from .codes import kernel
 from .drive_profiles import profile_eval
 from .eom import eom_terms, spd_back, spd_factor
-from .element_kernels import MAX_COORDS, MAX_ROWS, element_curvature, mass_all
+from .element_kernels import (MAX_COORDS, MAX_DIRECTORS, MAX_ROWS, element_curvature,
+                              mass_all)
 from .sparse_lu import sparse_lu_solve
 from .structs import KinModel, KinWorkspace, MassModel, Plant
 
 
 @kernel
-def _element_second_rate(mv, mg, t, xe, ae, dim, par, bases, k, mass, out):
+def _element_second_rate(mv, mg, Q, t, xe, ae, dim, par, bases, k, mass, out):
     """s(a) of element k's outputs into out: ((D^2 e) a) a of a deformation element
     (as :func:`.assembly.evaluate_curvature`) or ((D^2 w) a) a of a mass element (as
     :func:`.assembly.evaluate_all`)."""
     if mass:
-        mass_all(t, dim, xe, ae, par, bases, k, mv, 0, mg, out)
+        mass_all(t, dim, xe, ae, par, bases, k, mv, 0, mg, out, Q)
     else:
-        element_curvature(t, dim, xe, ae, par, bases, k, out, 0)
+        element_curvature(t, dim, xe, ae, par, bases, k, out, 0, Q)
 
 
 @kernel
@@ -55,6 +56,7 @@ def curvature_gradients(x, a, dim, types, cols, ncols, rows, nrows, par, bases, 
     mv = np.empty(MAX_ROWS)
     mg = np.empty((MAX_ROWS, MAX_COORDS))
     xe = np.empty(MAX_COORDS)
+    Q = np.empty((MAX_DIRECTORS, 3, 7))
     ae = np.empty(MAX_COORDS)
     sp = np.empty(MAX_ROWS)
     sm = np.empty(MAX_ROWS)
@@ -70,9 +72,9 @@ def curvature_gradients(x, a, dim, types, cols, ncols, rows, nrows, par, bases, 
         for jj in range(nc):
             a0 = ae[jj]
             ae[jj] = a0 + d
-            _element_second_rate(mv, mg, types[k], xe, ae, dim, par, bases, k, mass, sp)
+            _element_second_rate(mv, mg, Q, types[k], xe, ae, dim, par, bases, k, mass, sp)
             ae[jj] = a0 - d
-            _element_second_rate(mv, mg, types[k], xe, ae, dim, par, bases, k, mass, sm)
+            _element_second_rate(mv, mg, Q, types[k], xe, ae, dim, par, bases, k, mass, sm)
             ae[jj] = a0
             for i in range(nr):
                 out_G[rows[k] + i, cols[k, jj]] = (sp[i] - sm[i]) / (2.0 * d)
