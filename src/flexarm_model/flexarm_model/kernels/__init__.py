@@ -24,13 +24,12 @@ One module per job:
 :mod:`.banded_trbdf2`  one TR-BDF2 step of the plant on the banded path
 =====================  ==================================================================
 
-The deformation functions are those of :mod:`flexarm_model.elements`, written with
-*directional* second-order jets: every scalar carries its value v, gradient g (over the
-element coordinates) and the first and second derivatives d, s along one direction a (the
-velocity x_dot). That gives e, De and ((D^2 e) a) a -- all that KIN and DYN need (eq. 6-8,
-13) -- at a fraction of the cost of full Hessians. Full Hessians (for LINEAR and the tests)
-stay with the readable :class:`flexarm_model.jets.Jet` implementation; tests check that
-both agree.
+The element passes are generated (:mod:`flexarm_model.codegen`) from the element classes'
+own deformation functions and mass coordinates in :mod:`flexarm_model.elements`, their one
+source: for each type the values, values and gradient, and second rate along one direction
+a (the velocity x_dot), i.e. e, De and ((D^2 e) a) a -- all that KIN and DYN need (eq. 6-8,
+13) -- without full Hessians. Full Hessians (for LINEAR and the tests) come from the same
+source evaluated with :class:`flexarm_model.jets.Jet`; tests check that both agree.
 
 Every name is re-exported here (``kernels.plant_rhs``, ``kernels.TRUSS``, ...). The on-disk
 cache of every module is one directory keyed on all of this subpackage's sources

@@ -16,10 +16,9 @@ callee tree (LLVM optimises and emits machine code for each copy): a helper of a
 integrator that calls :func:`.plant.plant_rhs` would add a copy of KIN and eq. 13 (about
 3 s of the cold compile). IR inlining re-types and re-lowers the helper at every call
 site, so it pays only for such helpers with few call sites; small formulas called from
-many places stay ordinary kernels (LLVM inlines or calls them). The scalar element
-formulas (:mod:`.element_formulas`) are the exception, IR-inlined for run-time speed: as
-ordinary kernels LLVM does not inline them back, which measured 5 % slower on the paper
-arm's eq. 13 against 14 s less of cold compile.
+many places stay ordinary kernels (LLVM inlines or calls them). The generated element
+passes (:mod:`.element_kernels`) are ordinary kernels, one per element type and pass; only
+their type-code dispatchers are IR-inlined.
 """
 from numba import njit
 from numba.core import types
