@@ -5,9 +5,8 @@ One module per job:
 =====================  ==================================================================
 :mod:`.codes`          element type codes, the numba options of every kernel
 :mod:`.structs`        the named tables, workspaces and plant data the kernels take
-:mod:`.jet_rows`       in-place directional second-order jets (rows of one scratch array)
-:mod:`.jet_elements`   every element type's deformations and mass coordinates in jets
-:mod:`.element_formulas`  scalar formulas of the spatial elements and trusses (no jets)
+:mod:`.directors`      the spatial director primitive R(lam) b of the generated passes
+:mod:`.element_kernels` every element type's passes, GENERATED from its class (codegen)
 :mod:`.assembly`       all elements of a table: values, Jacobian, second rates, scatter
 :mod:`.sparse_lu`      sparse LU of KIN's Newton matrix (factor, refactor, solve)
 :mod:`.kin`            KIN: positions, DF, velocities, convective term (eq. 3-8)
@@ -25,13 +24,12 @@ One module per job:
 :mod:`.banded_trbdf2`  one TR-BDF2 step of the plant on the banded path
 =====================  ==================================================================
 
-The deformation functions are those of :mod:`flexarm_model.elements`, written with
-*directional* second-order jets: every scalar carries its value v, gradient g (over the
-element coordinates) and the first and second derivatives d, s along one direction a (the
-velocity x_dot). That gives e, De and ((D^2 e) a) a -- all that KIN and DYN need (eq. 6-8,
-13) -- at a fraction of the cost of full Hessians. Full Hessians (for LINEAR and the tests)
-stay with the readable :class:`flexarm_model.jets.Jet` implementation; tests check that
-both agree.
+The element passes are generated (:mod:`flexarm_model.codegen`) from the element classes'
+own deformation functions and mass coordinates in :mod:`flexarm_model.elements`, their one
+source: for each type the values, values and gradient, and second rate along one direction
+a (the velocity x_dot), i.e. e, De and ((D^2 e) a) a -- all that KIN and DYN need (eq. 6-8,
+13) -- without full Hessians. Full Hessians (for LINEAR and the tests) come from the same
+source evaluated with :class:`flexarm_model.jets.Jet`; tests check that both agree.
 
 Every name is re-exported here (``kernels.plant_rhs``, ``kernels.TRUSS``, ...). The on-disk
 cache of every module is one directory keyed on all of this subpackage's sources
@@ -43,19 +41,16 @@ from ..numba_cache import register as _register_cache
 _register_cache()   # before any kernel is defined: the shared per-source cache directory
 
 from .codes import (  # noqa: E402,F401
-    BEAM_MASS, DRIVE_BASE, EULER_NORM, NODE_INERTIA, PLANAR_BEAM, PLANAR_HINGE, POINT_MASS,
+    BEAM_MASS, BEAM_MASS_ROTARY, DRIVE_BASE, EULER_NORM, NODE_INERTIA, PLANAR_BEAM, PLANAR_HINGE, POINT_MASS,
     SPATIAL_BEAM, SPATIAL_HINGE, TRUSS, _opts, kernel)
 from .structs import (  # noqa: E402,F401
     BandedModel, BandedPlant, BandedWorkspace, ElementTable, KinModel, KinWorkspace,
     LUFactors, MassModel, NewtonControl, Plant, ProfileTable, TRBDF2Coefficients, plain)
-from .jet_rows import (  # noqa: E402,F401
-    W, _r_apply, _r_dir2, _r_dir3, _r_dot, _r_lin, _r_mul, _r_point, _r_second_order, _r_sub,
-    _r_unit_chord)
-from .jet_elements import (  # noqa: E402,F401
-    _e_element, _e_mass, _e_planar_beam, _e_spatial_beam, _e_spatial_hinge, _e_truss)
-from .element_formulas import (  # noqa: E402,F401
-    _c_chord, _c_dir3, _c_dot, _c_element, _hdot, _j_dir3, _j_dot_dir, _j_element,
-    _m_dir3, _m_element, _m_point, _v_dir3, _v_element, _vdot)
+from .directors import (  # noqa: E402,F401
+    director_gradient, director_rates, director_values)
+from .element_kernels import (  # noqa: E402,F401
+    MAX_COORDS, MAX_DIRECTORS, MAX_ROWS, element_all, element_curvature, element_jacobian, element_values,
+    mass_all)
 from .assembly import (  # noqa: E402,F401
     evaluate_all, evaluate_curvature, evaluate_jacobian, evaluate_values)
 from .sparse_lu import (  # noqa: E402,F401

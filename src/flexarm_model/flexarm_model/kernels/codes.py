@@ -16,17 +16,16 @@ callee tree (LLVM optimises and emits machine code for each copy): a helper of a
 integrator that calls :func:`.plant.plant_rhs` would add a copy of KIN and eq. 13 (about
 3 s of the cold compile). IR inlining re-types and re-lowers the helper at every call
 site, so it pays only for such helpers with few call sites; small formulas called from
-many places stay ordinary kernels (LLVM inlines or calls them). The scalar element
-formulas (:mod:`.element_formulas`) are the exception, IR-inlined for run-time speed: as
-ordinary kernels LLVM does not inline them back, which measured 5 % slower on the paper
-arm's eq. 13 against 14 s less of cold compile.
+many places stay ordinary kernels (LLVM inlines or calls them). The generated element
+passes (:mod:`.element_kernels`) are ordinary kernels, one per element type and pass; only
+their type-code dispatchers are IR-inlined.
 """
 from numba import njit
 from numba.core import types
 
 
 TRUSS, PLANAR_BEAM, SPATIAL_BEAM, PLANAR_HINGE, SPATIAL_HINGE, EULER_NORM = 0, 1, 2, 3, 4, 5
-POINT_MASS, NODE_INERTIA, BEAM_MASS = 10, 11, 12
+POINT_MASS, NODE_INERTIA, BEAM_MASS, BEAM_MASS_ROTARY = 10, 11, 12, 13  # beam: without, with rotary inertia
 # drive inertia (elements.DriveInertia): mass coordinates = the deformations of element type t
 DRIVE_BASE = 20
 
