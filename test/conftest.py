@@ -38,3 +38,12 @@ def table(mech):
 def ros(ros_session):
     """A private rclpy context on a leased domain with a SingleThreadedExecutor."""
     return ros_session
+
+
+def pytest_sessionstart(session):
+    """Compile (or load from the shared cache) every kernel path once, before the first
+    test: on a cold cache (a fresh machine, a changed kernel source) the compile then
+    costs the session's start, not the time limit of whichever test happens to come first.
+    Warm, it is a load of under a few seconds."""
+    from flexarm_model.warmup import load_kernels
+    load_kernels(path="all")
