@@ -383,7 +383,7 @@ def _arpack_start(n):
 def _lowest_constrained(K, M, count):
     """The ``count`` lowest eigenpairs of (K, M) by eigsh (eig for a non-symmetric K) with
     shift-invert about a shift just below 0 (:meth:`LinearModel.constrained_modes`)."""
-    from scipy.sparse.linalg import eigs, eigsh, ArpackNoConvergence
+    from scipy.sparse.linalg import eigs, eigsh, ArpackError, ArpackNoConvergence
     top = _top_estimate(K, M)
     sigma = -1e-8 * max(top, 1e-300)
     v0 = _arpack_start(K.shape[0])
@@ -396,6 +396,9 @@ def _lowest_constrained(K, M, count):
     except ArpackNoConvergence:
         raise ConvergenceError(f"constrained modes: the shift-invert eigensolver did not "
                                f"converge for the {count} lowest modes") from None
+    except ArpackError as exc:   # not a singular matrix: ARPACK itself stopped (e.g. error 3)
+        raise ConvergenceError(f"constrained modes: the shift-invert eigensolver stopped "
+                               f"for the {count} lowest modes ({exc})") from None
     except (RuntimeError, np.linalg.LinAlgError) as exc:
         raise ModelError(f"constrained modes: K - sigma M is singular at the nominal point "
                          f"({exc}); every flexible deformation needs mass") from None
