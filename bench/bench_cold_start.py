@@ -10,7 +10,7 @@ each on its own empty cache:
    fixed-step TR-BDF2 plant with KIN, eq. 13 and the drive profiles).
 2. ``simulate``: the first ``flexarm simulate paper_manipulator --from-rigid --t-end 2``
    end to end (the compiled RADAU5 of the dense plant, then the outputs' KIN).
-3. ``all``: ``load_kernels(path='all')``, every path load_kernels knows (node and RADAU5).
+3. ``all``: ``load_kernels(path='all')``, every path load_kernels knows (node, RADAU5 and the banded path).
 
 ``second_start`` (and ``second_start_node``): another fresh process on the cache of 2
 (of 1), as a second venv or colcon install space of the same version starts (the cache

@@ -138,7 +138,7 @@ def test_compile_lock_says_it_compiles_only_for_a_path_not_in_the_cache(tmp_path
 
 def test_load_kernels_refuses_an_unknown_path():
     from flexarm_model.warmup import load_kernels
-    with pytest.raises(ValueError, match="path expected one of node, radau, all, got 'rk4'"):
+    with pytest.raises(ValueError, match="path expected one of node, radau, banded, all, got 'rk4'"):
         load_kernels(path="rk4")
 
 

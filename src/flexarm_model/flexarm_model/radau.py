@@ -93,6 +93,10 @@ def radau_iia_tableau():
 
 TABLEAU = radau_iia_tableau()
 
+#: the ``norm`` argument of :func:`flexarm_model.kernels.radau5_plant` for the dense plant's
+#: state norm (the banded path's positions norm takes (pos_x, pos_a, atol_x))
+_STATE_NORM = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), 0.0)
+
 
 def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=None, t0=0.0,
                       max_step=np.inf, first_step=None, max_steps=200000, thet=THET,
@@ -250,7 +254,7 @@ def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=
         ws = plant.workspace()
         status, t, Y, stats, t_stop, y_fail, pst = kernels.radau5_plant(
             state0, t0, t_end, te, dense, rtol, atol_v, h1, max_step, int(max_steps), frozen,
-            thet, THET_REFRESH, kappa, plant.u, TABLEAU, ws, plant.constants)
+            thet, THET_REFRESH, kappa, plant.u, TABLEAU, ws, plant.constants, _STATE_NORM)
         plant.commit(ws)  # the last successful plant evaluation: the next predictor
     if status == kernels.RADAU_OK:
         message, success = "The solver successfully reached the end of the integration interval.", True
@@ -273,7 +277,7 @@ def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=
                  "njev": int(stats[1]), "nlu": int(stats[2]),
                  "n_steps": int(stats[3]), "n_accepted": int(stats[4]),
                  "n_rejected": int(stats[5]), "n_newton": int(stats[6])}
-    if len(stats) > 9:   # the dense path counts the right-hand sides by purpose
+    if len(stats) > 9:   # the right-hand sides by purpose
         res.stats["nfev_jacobian"] = int(stats[7])
         res.stats["nfev_newton"] = int(stats[8])
         res.stats["n_jac_refresh"] = int(stats[9])

@@ -58,7 +58,7 @@ def _warm_up_kernels(dyn, compiled):
     the banded plant, or the right-hand side that scipy's integrators call."""
     if not compiled:
         return "eom.rhs_accelerations-"
-    return "banded_radau5.radau5_banded-" if dyn.banded is not None else "radau5.radau5_plant-"
+    return "radau5.radau5_banded-" if dyn.banded is not None else "radau5.radau5_plant-"
 
 
 def simulate_model(mech, t_end, *, from_rigid=False, drive_mode="locked", drives=None,

@@ -254,9 +254,11 @@ class SparsePath:
             pos_x = pos_a = np.zeros(0, dtype=np.int64)
         else:
             pos_x, pos_a = self.position_coordinates()
+        norm = (pos_x, pos_a, 0.0 if atol_x is None else float(atol_x))
+        # thet_refresh 1.0: the banded path has no Jacobian refresh
         out = sk.radau5_banded(state0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step,
-                               max_steps, frozen, thet, kappa, np.asarray(u, float), tableau,
-                               ws, plant, pos_x, pos_a, 0.0 if atol_x is None else float(atol_x))
+                               max_steps, frozen, thet, 1.0, kappa, np.asarray(u, float),
+                               tableau, ws, plant, norm)
         self.commit(ws)
         return out
 
@@ -371,7 +373,7 @@ class BandedCompiledPlant:
         out = sk.banded_trbdf2(
             float(t), y, f0 if f0 is not None else y, have_f0, h, self._controls[1],
             self.newton_matrix, eta_io, f_prev if use_prev else y, use_prev,
-            self._controls[2], self.u, ws, self.constants, self.f1, carry is not None, y_end,
-            u_end)
+            self._controls[2], self.u, ws, self.constants, self.f1, self.mb, carry is not None,
+            y_end, u_end, self.mb)
         self.commit(ws)
         return out

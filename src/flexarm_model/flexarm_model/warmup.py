@@ -17,7 +17,9 @@ kernels' compile).
 - ``'radau'``: the compiled RADAU5 (:func:`flexarm_model.simulation.simulate`; what
   ``flexarm simulate`` and the sweep's simulate job run; they warm it up on their own
   model under the same lock, :func:`flexarm_model.response.simulate_model`).
-- ``'all'``: both.
+- ``'banded'``: the banded path of large models (:mod:`flexarm_model.sparse`): its
+  TR-BDF2 step and RADAU5 with the positions norm, on a finely meshed cantilever.
+- ``'all'``: all three.
 """
 import numpy as np
 
@@ -25,12 +27,18 @@ import numpy as np
 MODEL = "spin_up_beam"
 
 #: path -> the paths it consists of
-PATHS = {"node": ("node",), "radau": ("radau",), "all": ("node", "radau")}
+PATHS = {"node": ("node",), "radau": ("radau",), "banded": ("banded",),
+         "all": ("node", "radau", "banded")}
+
+#: the model of the ``'banded'`` path and its element count (the banded structure is chosen
+#: from 20 coordinates on)
+BANDED_MODEL, BANDED_ELEMENTS = "cantilever_release", 12
 
 #: path -> the kernel (``module.function-`` prefix of its cache index file) whose presence
 #: in the shared cache shows that the path is compiled (:func:`flexarm_model.numba_cache.
 #: is_compiled`)
-MARKERS = {"node": "trbdf2.plant_trbdf2-", "radau": "radau5.radau5_plant-"}
+MARKERS = {"node": "trbdf2.plant_trbdf2-", "radau": "radau5.radau5_plant-",
+           "banded": "radau5.radau5_banded-"}
 
 
 def load_kernels(stream=None, path="node"):
@@ -47,17 +55,28 @@ def load_kernels(stream=None, path="node"):
     from .numba_cache import compile_lock
     from .dynamics import Dynamics
     from .models import load_model
-    mech = load_model(MODEL)
+    from .simulation import simulate
     for p in todo:
         with compile_lock(stream, kernels=MARKERS[p]):
-            dyn = Dynamics(mech, prescribed={n: d.profile for n, d in mech.drives.items()})
-            s0 = np.zeros(2 * mech.n_q)
-            dyn.fix_prescribed(0.0, s0)
-            if p == "node":
+            if p == "banded":
+                mech = load_model(BANDED_MODEL,
+                                  overrides={"elements.beam.elements": BANDED_ELEMENTS})
+                dyn = Dynamics(mech)
+                if dyn.banded is None:
+                    raise RuntimeError(f"load_kernels: {BANDED_MODEL} with "
+                                       f"{BANDED_ELEMENTS} elements is not on the banded path")
+                s0 = np.zeros(2 * mech.n_q)
                 dyn.step(s0, None, 1e-4, t=0.0)
+                simulate(dyn, 1e-4, s0, rtol=1e-6, error_norm="positions")
             else:
-                from .simulation import simulate
-                simulate(dyn, 1e-4, s0, rtol=1e-6)
+                mech = load_model(MODEL)
+                dyn = Dynamics(mech, prescribed={n: d.profile for n, d in mech.drives.items()})
+                s0 = np.zeros(2 * mech.n_q)
+                dyn.fix_prescribed(0.0, s0)
+                if p == "node":
+                    dyn.step(s0, None, 1e-4, t=0.0)
+                else:
+                    simulate(dyn, 1e-4, s0, rtol=1e-6)
         _loaded.add(p)
 
 

@@ -20,8 +20,8 @@ One module per job:
 :mod:`.banded_eom`     KIN and eq. 13 through the banded augmented nodal system, its plant
 :mod:`.banded_newton`  RADAU5's Newton matrices on the banded path
 :mod:`.radau5`         RADAU5 over a whole run of the plant
-:mod:`.banded_radau5`  the same on the banded path (a known duplicate of :mod:`.radau5`)
-:mod:`.banded_trbdf2`  one TR-BDF2 step of the plant on the banded path
+:mod:`.banded_radau5`  the same source on the banded path (its hooks, ``specialize``)
+:mod:`.banded_trbdf2`  the TR-BDF2 step's source on the banded path (its hooks)
 =====================  ==================================================================
 
 The element passes are generated (:mod:`flexarm_model.codegen`) from the element classes'
@@ -42,7 +42,7 @@ _register_cache()   # before any kernel is defined: the shared per-source cache 
 
 from .codes import (  # noqa: E402,F401
     BEAM_MASS, BEAM_MASS_ROTARY, DRIVE_BASE, EULER_NORM, NODE_INERTIA, PLANAR_BEAM, PLANAR_HINGE, POINT_MASS,
-    SPATIAL_BEAM, SPATIAL_HINGE, TRUSS, _opts, kernel)
+    SPATIAL_BEAM, SPATIAL_HINGE, TRUSS, _opts, kernel, specialize)
 from .structs import (  # noqa: E402,F401
     BandedModel, BandedPlant, BandedWorkspace, ElementTable, KinModel, KinWorkspace,
     LUFactors, MassModel, NewtonControl, Plant, ProfileTable, TRBDF2Coefficients, plain)

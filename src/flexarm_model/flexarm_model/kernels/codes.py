@@ -19,7 +19,13 @@ site, so it pays only for such helpers with few call sites; small formulas calle
 many places stay ordinary kernels (LLVM inlines or calls them). The generated element
 passes (:mod:`.element_kernels`) are ordinary kernels, one per element type and pass; only
 their type-code dispatchers are IR-inlined.
+
+:func:`specialize` compiles one kernel's source again with some of the kernels it calls
+swapped: how each integrator is written once for both plant structures, the dense one and
+the banded one (:mod:`.radau5`, :mod:`.trbdf2`).
 """
+from types import FunctionType
+
 from numba import njit
 from numba.core import types
 
@@ -47,3 +53,33 @@ def kernel(fn=None, *, inline=False):
 
     disp.get_call_template = get_call_template
     return disp
+
+
+def specialize(template, name, doc=None, **hooks):
+    """The kernel ``name``: the source of the kernel ``template`` compiled with the globals
+    named in ``hooks`` bound to other kernels (or constants) instead of its module's.
+
+    numba resolves a global function at compile time, as a constant: each specialization
+    calls its own hooks directly, LLVM inlines them as in the template, and there is no
+    dispatch at run time. This is how an integrator is written once for several plant
+    structures: :func:`.radau5.radau5_plant` is RADAU5 of the dense plant, and
+    ``specialize(radau5_plant, "radau5_banded", plant_rhs=banded_plant_rhs, ...)`` the
+    same step control on the banded one. The template's own globals are copied when this
+    is called (define it after everything the template uses). numba keys a function's
+    cache file on its file, qualified name and first line, so the specialization
+    (qualified name ``name``) has its own cache entries.
+
+    Raises ValueError when the template's code does not use a hook's name (a typo would
+    otherwise leave the template's kernel in place, silently).
+    """
+    py = template.py_func
+    unused = sorted(k for k in hooks if k not in py.__code__.co_names)
+    if unused:
+        raise ValueError(f"specialize({py.__name__!r} as {name!r}): the template does not "
+                         f"use the name(s) {', '.join(unused)}")
+    scope = dict(py.__globals__)
+    scope.update(hooks)
+    fn = FunctionType(py.__code__, scope, name, py.__defaults__, py.__closure__)
+    fn.__qualname__ = name
+    fn.__doc__ = doc if doc is not None else py.__doc__
+    return kernel(fn, inline=template.targetoptions.get("inline") == "always")

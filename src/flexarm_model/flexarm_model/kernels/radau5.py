@@ -310,10 +310,74 @@ def _radau_initial_step(y, f0, t_ok, y_ok, t0, t_end, rtol, atol, max_step, u, w
     return min(100.0 * h0, h1, span, max_step), 1
 
 
+# ---------------------------------------------------------------- the plant's structure
+# radau5_plant below is written once: the banded path (:mod:`.banded_radau5`) compiles the
+# same source with these hooks (and plant_rhs, _radau_f, _radau_initial_step,
+# _radau_jacobian, _radau_refresh) bound to its own (:func:`.codes.specialize`).
+@kernel(inline=True)
+def _newton_storage(n, plant):
+    """The Newton matrices' storage: J (n, n), the real and complex condensed factors and
+    their pivots (:func:`_radau_factor`), and MJ (n_q, n), Mbar_dd [J_q, J_v] of the last
+    full Jacobian (:func:`_radau_refresh`)."""
+    nq = n // 2
+    return (np.empty((n, n)), np.empty((nq, nq)), np.empty((nq, nq), dtype=np.complex128),
+            np.empty(nq, dtype=np.int64), np.empty(nq, dtype=np.int64), np.zeros((nq, n)))
+
+
+@kernel(inline=True)
+def _newton_factor(J, mu, free_q, S, piv, plant):
+    """:func:`_radau_factor` (the dense plant's Newton matrix)."""
+    return _radau_factor(J, mu, free_q, S, piv)
+
+
+@kernel(inline=True)
+def _newton_solve(S, piv, J, mu, free_q, plant, r):
+    """:func:`_radau_solve` (the dense plant's Newton matrix)."""
+    _radau_solve(S, piv, J, mu, free_q, r)
+
+
+@kernel(inline=True)
+def _norm_data(y, ws, plant, norm):
+    """The error norm's data: none for the state norm (``norm`` is the banded path's)."""
+    return 0
+
+
+@kernel(inline=True)
+def _norm_step(nw, ws, rtol):
+    """The error norm's scale at the start of a step: the state norm's is in the driver."""
+    return
+
+
+@kernel(inline=True)
+def _norm_accept(nw, ws):
+    """The error norm's data after an accepted step: none for the state norm."""
+    return
+
+
+@kernel(inline=True)
+def _newton_norm(g1, gc, scale, h, nw, ws):
+    """The state norm of a Newton increment (g1 real, gc the complex pair's two parts):
+    RMS of the 3 n entries over scale."""
+    n = g1.shape[0]
+    acc = 0.0
+    for j in range(n):
+        r0 = g1[j] / scale[j]
+        r1 = gc[j].real / scale[j]
+        r2 = gc[j].imag / scale[j]
+        acc += r0 * r0 + r1 * r1 + r2 * r2
+    return np.sqrt(acc / (3 * n))
+
+
+@kernel(inline=True)
+def _error_norm(err, scale, h, nw, ws, rtol, rescale):
+    """The state norm of the local error estimate (RMS over scale)."""
+    return _radau_rms(err, scale)
+
+
 # ---------------------------------------------------------------- the integrator
 @kernel
 def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, max_steps, frozen,
-                 thet, thet_refresh, newton_tol, u, tableau, ws, plant):
+                 thet, thet_refresh, newton_tol, u, tableau, ws, plant, norm):
     """Integrate d/dt y = plant_rhs(y) from (t0, y0) to t_end with RADAU5 (HW IV.8).
 
     Parameters
@@ -362,6 +426,9 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
     plant : Plant
         The plant's data (:class:`.structs.Plant`) of
         :class:`flexarm_model.dynamics.CompiledPlant`.
+    norm : tuple
+        (pos_x, pos_a, atol_x): the banded path's positions norm
+        (:func:`.banded_radau5.radau5_banded`); not used by the dense plant's state norm.
 
     Returns
     -------
@@ -431,18 +498,13 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
         h, ne = _radau_initial_step(y, f0, t_ok, y_ok, t0, t_end, rtol, atol, max_step, u, ws,
                                     plant)
         nfev += ne
-    J = np.empty((n, n))
+    J, Sr, Sc, pr, pc, MJ = _newton_storage(n, plant)   # MJ: see _radau_refresh
     nq = n // 2
     free_q = np.empty(nq, dtype=np.bool_)
     for i in range(nq):
         free_q[i] = not frozen[i]
-    Sr = np.empty((nq, nq))
-    Sc = np.empty((nq, nq), dtype=np.complex128)
-    pr = np.empty(nq, dtype=np.int64)
-    pc = np.empty(nq, dtype=np.int64)
     mur = 1.0
     muc = complex(1.0, 0.0)
-    MJ = np.zeros((n // 2, n))   # Mbar_dd [J_q, J_v] of the last full Jacobian
     st, ne, have_mj = _radau_jacobian(t, y, f0, t_ok, y_ok, u, frozen, J, MJ, ws, plant)
     nfev += ne
     njfev += ne
@@ -476,6 +538,7 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
     err = np.empty(n)
     ynew = np.empty(n)
     ys = np.empty(n)
+    nw = _norm_data(y, ws, plant, norm)
     status = RADAU_OK
 
     while t < t_end:
@@ -495,7 +558,8 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
         if need_lu:
             mur = gamma / h
             muc = complex(alpha / h, beta / h)
-            ok = _radau_factor(J, mur, free_q, Sr, pr) and _radau_factor(J, muc, free_q, Sc, pc)
+            ok = (_newton_factor(J, mur, free_q, Sr, pr, plant)
+                  and _newton_factor(J, muc, free_q, Sc, pc, plant))
             nlu += 1
             need_lu = False
             if not ok:  # singular iteration matrix: smaller step (RADAU5: at most 5 times)
@@ -520,6 +584,7 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
                 W[a, j] = TI[a, 0] * Z[0, j] + TI[a, 1] * Z[1, j] + TI[a, 2] * Z[2, j]
         for j in range(n):
             scale[j] = atol[j] + rtol * abs(y[j])
+        _norm_step(nw, ws, rtol)
 
         # simplified Newton (HW eq. 8.15-8.17, stopping rule 8.10-8.13)
         faccon = max(faccon, eps) ** 0.8
@@ -556,15 +621,9 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
                 g1[j] = a0 - fr * W[0, j]
                 gc[j] = complex(a1 - (ar * W[1, j] - br * W[2, j]),
                                 a2 - (br * W[1, j] + ar * W[2, j]))
-            _radau_solve(Sr, pr, J, mur, free_q, g1)
-            _radau_solve(Sc, pc, J, muc, free_q, gc)
-            acc = 0.0
-            for j in range(n):
-                r0 = g1[j] / scale[j]
-                r1 = gc[j].real / scale[j]
-                r2 = gc[j].imag / scale[j]
-                acc += r0 * r0 + r1 * r1 + r2 * r2
-            dyno = np.sqrt(acc / (3 * n))
+            _newton_solve(Sr, pr, J, mur, free_q, plant, g1)
+            _newton_solve(Sc, pc, J, muc, free_q, plant, gc)
+            dyno = _newton_norm(g1, gc, scale, h, nw, ws)
             if not np.isfinite(dyno):
                 break
             if newt > 1 and newt < nit:
@@ -621,8 +680,8 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
             ze[j] = (E[0] * Z[0, j] + E[1] * Z[1, j] + E[2] * Z[2, j]) / h
             err[j] = f0[j] + ze[j]
             scale[j] = atol[j] + rtol * max(abs(y[j]), abs(ynew[j]))
-        _radau_solve(Sr, pr, J, mur, free_q, err)
-        err_norm = _radau_rms(err, scale)
+        _newton_solve(Sr, pr, J, mur, free_q, plant, err)
+        err_norm = _error_norm(err, scale, h, nw, ws, rtol, True)
         if err_norm >= 1.0 and (first or reject):
             for j in range(n):
                 ys[j] = y[j] + err[j]
@@ -633,8 +692,8 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
                 t_ok[0] = t
                 for j in range(n):
                     err[j] = fe[j] + ze[j]
-                _radau_solve(Sr, pr, J, mur, free_q, err)
-                err_norm = _radau_rms(err, scale)
+                _newton_solve(Sr, pr, J, mur, free_q, plant, err)
+                err_norm = _error_norm(err, scale, h, nw, ws, rtol, False)
         if not np.isfinite(err_norm):
             err_norm = 1e10
 
@@ -693,6 +752,7 @@ def radau5_plant(y0, t0, t_end, t_eval, dense, rtol, atol, h_first, max_step, ma
             t = t_new
             y[:] = ynew
             f0 = fnew
+            _norm_accept(nw, ws)   # ws: KIN at ynew (the evaluation of fnew)
             if reject:
                 hnew = min(hnew, h)
             reject = False

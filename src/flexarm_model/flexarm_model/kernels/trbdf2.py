@@ -1,11 +1,21 @@
 """One TR-BDF2 step of the compiled plant (both stages), for
 :class:`flexarm_model.integrators.TRBDF2`.
+
+Written once: :mod:`.banded_trbdf2` compiles :func:`plant_newton` and
+:func:`plant_trbdf2` again with the banded plant's right-hand side and Newton matrix bound
+to their hooks (:func:`.codes.specialize`).
 """
 import numpy as np
 
 from .codes import kernel
 from .plant import PLANT_SLOW, plant_rhs, plant_rhs_map
 from .structs import NewtonControl, Plant, TRBDF2Coefficients
+
+
+@kernel(inline=True)
+def _apply(Minv, v, plant):
+    """(I - d h J)^-1 v: Minv @ v with the dense plant's inverse iteration matrix Minv."""
+    return Minv @ v
 
 
 @kernel(inline=True)
@@ -30,7 +40,7 @@ def plant_newton(t, y, b, dh, Minv, eta0, newton, u, ws, plant, mb):
         if st != 0:
             return st, y, f, eta, it + 1
         G = y - dh * f - b
-        dy = -(Minv @ G)
+        dy = -_apply(Minv, G, plant)
         y = y + dy
         code, nrm, eta = newton_verdict(dy, y, atol, rtol, it, prev, eta)
         if code != NEWTON_GO_ON:
@@ -166,7 +176,7 @@ def plant_trbdf2(t, y, f0, have_f0, h, coef, Minv, eta_io, f_prev, use_prev, new
         return st, y, f0, n_rhs, its1, 0, carried
     eta_io[0] = eta
     b2 = c1 * yg - c0 * y
-    y1 = yg + Minv @ (b2 - b1)
+    y1 = yg + _apply(Minv, b2 - b1, plant)
     st, y1, fl, eta, its2 = plant_newton(
         t + h, y1, b2, dh, Minv, eta_io[0], newton, u, ws, plant, mb)
     n_rhs += its2
