@@ -131,7 +131,7 @@ def test_banded_radau_follows_the_dense_radau_on_a_meshed_cantilever():
     elastic stiffness and damping in nodal coordinates) change the Newton iteration, not the
     solution."""
     from flexarm_model.simulation import simulate
-    M = cantilever(16)
+    M = cantilever(8)   # 24 coordinates (16 elements: the same agreement, 9x the CPU time)
     y0 = np.zeros(2 * M.n_q)
     te = np.linspace(0.0, 0.1, 11)
     out = {}

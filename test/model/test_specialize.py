@@ -63,3 +63,29 @@ def test_each_specialization_has_its_own_cache_entries():
     for prefix in ("radau5.radau5_plant-", "radau5.radau5_banded-", "trbdf2.plant_trbdf2-",
                    "trbdf2.banded_trbdf2-"):
         assert any(f.startswith(prefix) and f.endswith(".nbi") for f in names), prefix
+
+
+def test_the_python_stages_are_the_compiled_steps_source():
+    """TRBDF2's stages for a Python right-hand side run plant_trbdf2's own code (and
+    plant_newton's) as Python, with fun(t, y) as the right-hand side."""
+    from flexarm_model import integrators
+    stages = integrators._python_stages()
+    assert stages.__code__ is kernels.plant_trbdf2.py_func.__code__
+    assert stages.__globals__["plant_newton"].__code__ is kernels.plant_newton.py_func.__code__
+    assert stages.__globals__["plant_rhs"] is integrators._python_rhs
+    with pytest.raises(ValueError, match="does not use the name"):
+        codes.python_twin(kernels.plant_trbdf2, "typo", plant_rsh=integrators._python_rhs)
+
+
+@pytest.mark.parametrize("where", [0, 3, 5])
+def test_newton_verdict_never_hides_a_nan(where):
+    """A NaN anywhere in the Newton update is a failed iteration (PLANT_SLOW), also when a
+    finite entry follows it (the running maximum once let the next entry replace it)."""
+    import numpy as np
+    dy = np.full(6, 1e-12)
+    dy[where] = np.nan
+    code, nrm, _ = kernels.newton_verdict(dy, np.ones(6), 1e-8, 1e-6, 0, np.inf, 1.0)
+    assert code == kernels.PLANT_SLOW and np.isnan(nrm)
+    code, _, _ = kernels.newton_verdict(np.full(6, 1e-12), np.ones(6), 1e-8, 1e-6, 0, np.inf,
+                                        1.0)
+    assert code == 0

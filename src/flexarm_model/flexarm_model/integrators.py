@@ -53,12 +53,13 @@ class TRBDF2:
     call is :func:`flexarm_model.kernels.banded_trbdf2` and the iteration matrix the banded
     LU of the plant's (:class:`flexarm_model.sparse.BandedCompiledPlant`: one evaluation
     per refresh, no dense 2 n_q x 2 n_q matrix; :attr:`newton_structure` says which).
-    The Python stages (:meth:`_newton`) remain for what
-    compiled code cannot call: an arbitrary Python right-hand side ``fun(t, y)`` (an input
-    ``u(t, y)`` computed in Python, such as a controller in the loop, callable prescribed
-    motions, the reference backend), and the redo of a step whose compiled plant failed,
-    which raises the diagnosed error. Both follow the same predictors, iterations and
-    stopping rules; test_integrators checks that they give the same steps.
+    For what compiled code cannot call, an arbitrary Python right-hand side ``fun(t, y)``
+    (an input ``u(t, y)`` computed in Python, such as a controller in the loop, callable
+    prescribed motions, the reference backend) and the redo of a step whose compiled plant
+    failed (which raises the diagnosed error), the stages are the same kernel's source run
+    as Python (:func:`_python_stages`: :func:`flexarm_model.kernels.plant_trbdf2` with
+    ``fun`` as its right-hand side): one TR-BDF2, one set of predictors, iterations and
+    stopping rules; test_integrators checks that both paths give the same steps.
 
     Parameters
     ----------
@@ -131,29 +132,42 @@ class TRBDF2:
             self._stale = False
         elif h != self._h:
             self._factor(h)
+        f_prev = self._f_prev if (self._f_prev is not None and self._h_prev == h) else None
+        eta = np.array([self._eta])
+        f1 = np.empty(y.size)
         for attempt in range(2):
-            try:
-                # stage predictors: quadratic Taylor with y_dd ~ df/dt from the last step,
-                # then one linearly implicit step about the converged first stage
-                yg0 = y + GAMMA * h * f0
-                if self._f_prev is not None and self._h_prev == h:
-                    yg0 += (0.5 * GAMMA * GAMMA * h) * (f0 - self._f_prev)
-                b1 = y + D * h * f0
-                yg = self._newton(fun, t + GAMMA * h, yg0, b1, h)
-                rhs2 = C1 * yg - C0 * y
-                y1 = yg + self._Minv @ (rhs2 - b1)
-                y1 = self._newton(fun, t + h, y1, rhs2, h)
+            # the compiled step's source (both stages, its predictors and stopping rule)
+            st, y1, _, n_rhs, its1, its2, _ = _python_stages()(
+                t, y, f0, True, h, (GAMMA, D, C1, C0), self._Minv, eta,
+                y if f_prev is None else f_prev, f_prev is not None,
+                (self.atol, self.rtol, self.max_iter), None, fun, _NO_PRESCRIBED, f1, None,
+                False, y, None, None)
+            self.n_rhs += n_rhs
+            self._eta = float(eta[0])
+            self._mark_stale(st, its1, its2)
+            if st == 0:
                 self._f_prev, self._h_prev = f0, h
-                self._remember(t + h, y1, rhs2, h, _input_value(u, t + h, y1))
+                if self.fix_f is not None:
+                    self.fix_f(t + h, f1)
+                u_end = _input_value(u, t + h, y1)
+                self._fsal = (t + h, y1.copy(), f1, None if u_end is None else u_end.copy(),
+                              None)
                 return y1
-            except _SlowNewton:
-                if attempt:
-                    break
-                if not exact:
-                    f0 = self._f(fun, t, y)   # the Jacobian's base point must be f(t, y)
-                    exact = True
-                self._refresh(fun, t, y, f0, h)
+            if attempt:
+                break
+            if not exact:
+                f0 = self._f(fun, t, y)   # the Jacobian's base point must be f(t, y)
+                exact = True
+            self._refresh(fun, t, y, f0, h)
         raise _not_converged(t, h)
+
+    def _mark_stale(self, st, its1, its2):
+        """A stage that converged slowly (more than refresh_iter iterations) asks for a new
+        J next step; ``st``, ``its1``, ``its2``: a TR-BDF2 step's status and iterations."""
+        if (st == 0 or its2 > 0) and its1 > self.refresh_iter:
+            self._stale = True
+        if st == 0 and its2 > self.refresh_iter:
+            self._stale = True
 
     def resume_with(self, out):
         """The next step's first compiled attempt has already been run, with the arguments
@@ -203,16 +217,6 @@ class TRBDF2:
             return f_end if (u_now is None and u_end is None) else None
         return f_end if _same(u_now, u_end) else None
 
-    def _remember(self, t_end, y1, rhs2, h, u_end):
-        """Keep the end of a Python step for the next one's f0 (see :meth:`step`)."""
-        n = y1.size // 2
-        f1 = np.empty(y1.size)
-        f1[:n] = y1[n:]
-        f1[n:] = (y1[n:] - rhs2[n:]) / (D * h)
-        if self.fix_f is not None:
-            self.fix_f(t_end, f1)
-        self._fsal = (t_end, y1.copy(), f1, None if u_end is None else u_end.copy(), None)
-
     def _step_plant(self, fun, t, y, h, plant):
         """The step with both stages in one compiled call (same iteration as :meth:`step`;
         the kernel itself decides whether f0 carries over from the last step)."""
@@ -247,11 +251,7 @@ class TRBDF2:
             st, y1, f0, n_rhs, its1, its2, carried = out
             self.n_rhs += n_rhs
             self._eta = float(eta[0])
-            # as in _newton: a stage that converged slowly asks for a new J next step
-            if (st == 0 or its2 > 0) and its1 > self.refresh_iter:
-                self._stale = True
-            if st == 0 and its2 > self.refresh_iter:
-                self._stale = True
+            self._mark_stale(st, its1, its2)
             if st == 0:
                 self._f_prev, self._h_prev = f0, h
                 self._fsal = (t + h, y1.copy(), plant.f1.copy(), plant.u.copy(),
@@ -315,37 +315,6 @@ class TRBDF2:
         self._Minv = inv(np.eye(n) - D * h * self.J, check_finite=False)
         self._h = h
 
-    def _newton(self, fun, t, y, rhs, h):
-        """Simplified Newton on y - d h f(t, y) = rhs with the frozen iteration matrix.
-
-        Stopping rule of Hairer and Wanner (Solving ODEs II, IV.8): with the
-        observed contraction theta, the remaining error is about
-        eta ||dy||, eta = theta / (1 - theta); stop when it is below the
-        tolerance. The first iteration uses the last eta (to the power 0.8).
-        """
-        prev = np.inf
-        eta = max(self._eta, 1e-16) ** 0.8
-        for it in range(self.max_iter):
-            self._f_last = self._f(fun, t, y)
-            G = y - D * h * self._f_last - rhs
-            dy = self._Minv @ -G
-            y = y + dy
-            nrm = float(np.max(np.abs(dy) / (self.atol + self.rtol * np.abs(y))))
-            if not np.isfinite(nrm):
-                raise _SlowNewton()
-            if it:
-                theta = nrm / prev
-                if theta >= 0.9:
-                    raise _SlowNewton()
-                eta = theta / (1.0 - theta)
-            if eta * nrm <= 1.0 or nrm <= 1e-3:
-                self._eta = eta
-                if it + 1 > self.refresh_iter:
-                    self._stale = True
-                return y
-            prev = nrm
-        raise _SlowNewton()
-
 
 def _not_converged(t, h):
     return ConvergenceError(f"TR-BDF2 Newton iteration did not converge at t = {t:.6g} s "
@@ -377,8 +346,52 @@ def _plant_fun(plant):
     return fun
 
 
-class _SlowNewton(Exception):
-    pass
+#: the Python stages' "plant": no prescribed entries in f (TRBDF2.fix_f writes them)
+_NO_PRESCRIBED = (np.zeros(0, dtype=np.int64),)
+
+
+def _python_rhs(t, y, u, fun, plant):
+    """The Python stages' right-hand side (the hook ``plant_rhs``): fun(t, y), status 0 (a
+    failure raises, with its diagnosis)."""
+    return 0, fun(t, y)
+
+
+def _python_rhs_map(t, y, u, fun, plant, mb):
+    """The hook ``plant_rhs_map``: fun(t, y), no input map."""
+    return 0, fun(t, y)
+
+
+def _python_apply(Minv, v, plant):
+    """The hook ``_apply``: Minv @ v."""
+    return Minv @ v
+
+
+class _PythonPlant(tuple):
+    """The hook ``Plant``: the Python stages' plant data, (idx_p,)."""
+
+    @property
+    def idx_p(self):
+        return self[0]
+
+    def __new__(cls, idx_p):
+        return tuple.__new__(cls, (idx_p,))
+
+
+_stages = []
+
+
+def _python_stages():
+    """:func:`flexarm_model.kernels.plant_trbdf2`'s source as Python
+    (:func:`flexarm_model.kernels.codes.python_twin`), its right-hand side the ``ws``
+    argument, a Python function fun(t, y); made at the first use."""
+    if not _stages:
+        from .kernels import codes, plant_newton, plant_trbdf2
+        newton = codes.python_twin(plant_newton, "python_newton", plant_rhs_map=_python_rhs_map,
+                                   _apply=_python_apply)
+        _stages.append(codes.python_twin(
+            plant_trbdf2, "python_trbdf2", Plant=_PythonPlant, plant_rhs=_python_rhs,
+            plant_newton=newton, _apply=_python_apply))
+    return _stages[0]
 
 
 class _Fallback(Exception):

@@ -153,10 +153,10 @@ def simulate_compiled(dyn, t_end, state0, u=None, rtol=1e-8, atol=1e-10, t_eval=
     -------
     SimulationResult
         ``t, q, q_dot, nfev, message, success``, and ``stats``: njev, nlu, n_steps,
-        n_accepted, n_rejected, n_newton (iterations), and on the dense path nfev_jacobian
-        and nfev_newton (right-hand sides in the Jacobians and in the Newton iterations)
-        and n_jac_refresh (Jacobians carried to a new configuration with its mass matrix,
-        :func:`flexarm_model.kernels.radau5._radau_refresh`).
+        n_accepted, n_rejected, n_newton (iterations), nfev_jacobian and nfev_newton
+        (right-hand sides in the Jacobians and in the Newton iterations) and n_jac_refresh
+        (Jacobians carried to a new configuration with its mass matrix,
+        :func:`flexarm_model.kernels.radau5._radau_refresh`; always 0 on the banded path).
 
     Raises
     ------

@@ -55,6 +55,21 @@ def kernel(fn=None, *, inline=False):
     return disp
 
 
+def _bound(template, name, hooks):
+    """A copy of the Python function of the kernel ``template``, named ``name``, whose
+    globals named in ``hooks`` are bound to the given objects (see :func:`specialize`)."""
+    py = template.py_func
+    unused = sorted(k for k in hooks if k not in py.__code__.co_names)
+    if unused:
+        raise ValueError(f"specialize({py.__name__!r} as {name!r}): the template does not "
+                         f"use the name(s) {', '.join(unused)}")
+    scope = dict(py.__globals__)
+    scope.update(hooks)
+    fn = FunctionType(py.__code__, scope, name, py.__defaults__, py.__closure__)
+    fn.__qualname__ = name
+    return fn
+
+
 def specialize(template, name, doc=None, **hooks):
     """The kernel ``name``: the source of the kernel ``template`` compiled with the globals
     named in ``hooks`` bound to other kernels (or constants) instead of its module's.
@@ -72,14 +87,18 @@ def specialize(template, name, doc=None, **hooks):
     Raises ValueError when the template's code does not use a hook's name (a typo would
     otherwise leave the template's kernel in place, silently).
     """
-    py = template.py_func
-    unused = sorted(k for k in hooks if k not in py.__code__.co_names)
-    if unused:
-        raise ValueError(f"specialize({py.__name__!r} as {name!r}): the template does not "
-                         f"use the name(s) {', '.join(unused)}")
-    scope = dict(py.__globals__)
-    scope.update(hooks)
-    fn = FunctionType(py.__code__, scope, name, py.__defaults__, py.__closure__)
-    fn.__qualname__ = name
-    fn.__doc__ = doc if doc is not None else py.__doc__
+    fn = _bound(template, name, hooks)
+    fn.__doc__ = doc if doc is not None else template.py_func.__doc__
     return kernel(fn, inline=template.targetoptions.get("inline") == "always")
+
+
+def python_twin(template, name, **hooks):
+    """The source of the kernel ``template`` as a plain Python function (not compiled) with
+    the globals named in ``hooks`` bound to Python objects: the same step of an integrator
+    for a right-hand side that compiled code cannot call (a Python function), as
+    :class:`flexarm_model.integrators.TRBDF2` runs :func:`.trbdf2.plant_trbdf2`. The
+    kernels the template calls and that are not hooks run compiled, called from Python.
+    ValueError as :func:`specialize`."""
+    fn = _bound(template, name, hooks)
+    fn.__doc__ = template.py_func.__doc__
+    return fn

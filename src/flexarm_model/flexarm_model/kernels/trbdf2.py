@@ -66,8 +66,10 @@ def newton_verdict(dy, y, atol, rtol, it, prev, eta):
     nrm = 0.0
     for i in range(y.shape[0]):
         v = abs(dy[i]) / (atol + rtol * abs(y[i]))
-        if not v <= nrm:
+        if v > nrm:
             nrm = v
+        elif not v <= nrm:   # NaN: kept (a later finite entry must not hide it)
+            return PLANT_SLOW, v, eta
     if not np.isfinite(nrm):
         return PLANT_SLOW, nrm, eta
     if it:
