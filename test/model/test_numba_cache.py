@@ -1,5 +1,6 @@
 """The shared kernel cache (flexarm_model.numba_cache): one directory per source of the
 kernels subpackage, not per install; no change to the environment; the compile lock and its message."""
+import contextlib
 import io
 import os
 import subprocess
@@ -159,3 +160,26 @@ def test_a_node_start_loads_the_fixed_step_kernels_and_not_radau5():
     assert p.returncode == 0, p.stderr
     n_trbdf2, n_radau = map(int, p.stdout.split())
     assert n_trbdf2 >= 1 and n_radau == 0, p.stdout
+
+
+def test_simulate_from_the_static_equilibrium_announces_its_compile(tmp_path, monkeypatch):
+    """STATIC's kernels compile before the run's warm-up (about a minute on an empty cache):
+    simulate_model holds the compile lock around the static equilibrium too, with its own
+    marker, which a STATIC solve does write into the cache."""
+    from flexarm_model.models import load_model
+    from flexarm_model.response import STATIC_KERNELS, simulate_model
+    from flexarm_model.statics import static_equilibrium
+    static_equilibrium(load_model("pendulum"))
+    assert numba_cache.is_compiled(STATIC_KERNELS)   # the marker is a kernel STATIC writes
+    held = []
+
+    @contextlib.contextmanager
+    def lock(kernels=None):
+        held.append(kernels)
+        yield
+
+    simulate_model(load_model("paper_manipulator"), 0.01, compile_lock=lock)
+    assert held[0] == STATIC_KERNELS and len(held) == 2
+    held.clear()
+    simulate_model(load_model("paper_manipulator"), 0.01, from_rigid=True, compile_lock=lock)
+    assert len(held) == 1 and held[0] != STATIC_KERNELS

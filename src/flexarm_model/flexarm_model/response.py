@@ -52,6 +52,12 @@ def _named(names, values):
     return {str(n): float(v) for n, v in zip(names, values)}
 
 
+#: the kernel whose cache file shows that STATIC's kernels (KIN, the element passes and
+#: eq. 13's terms; about a minute of compile) are compiled
+#: (:func:`flexarm_model.numba_cache.is_compiled`)
+STATIC_KERNELS = "eom.eom_terms-"
+
+
 def _warm_up_kernels(dyn, compiled):
     """The kernel whose cache file shows that the run's path is compiled
     (:func:`flexarm_model.numba_cache.is_compiled`): the compiled RADAU5 of the dense or
@@ -99,7 +105,9 @@ def simulate_model(mech, t_end, *, from_rigid=False, drive_mode="locked", drives
         the reported wall time excludes loading (or compiling) the numba kernels.
     compile_lock : context manager factory, optional
         Held around the warm-up (:func:`flexarm_model.numba_cache.compile_lock`), called
-        with ``kernels=``, the kernel that marks the warm-up's path compiled.
+        with ``kernels=``, the kernel that marks the warm-up's path compiled; and, unless
+        ``from_rigid``, around the static equilibrium first (its kernels:
+        :data:`STATIC_KERNELS`), so that a first compile there is announced too.
 
     Returns
     -------
@@ -143,7 +151,11 @@ def simulate_model(mech, t_end, *, from_rigid=False, drive_mode="locked", drives
         u = np.zeros(n_m)
         start = "rigid"
     else:
-        st = static_equilibrium(mech, e_m=e_m)
+        import contextlib
+        lock = (contextlib.nullcontext() if compile_lock is None or not warm_up
+                else compile_lock(kernels=STATIC_KERNELS))
+        with lock:
+            st = static_equilibrium(mech, e_m=e_m)
         q0, u = st.q, st.u
         start = "static equilibrium"
     prescribed = {name: d.profile for name, d in drives.items() if d.mode == "motion"}
