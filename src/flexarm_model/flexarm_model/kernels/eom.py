@@ -3,8 +3,8 @@
 """
 import numpy as np
 
-from .assembly import evaluate_all
 from .codes import kernel
+from .element_kernels import MAX_COORDS, MAX_DIRECTORS, MAX_ROWS, mass_all
 from .kin import KIN_OK, kinematics_solve
 from .structs import MassModel
 
@@ -24,18 +24,29 @@ def eom_terms(x, xd, DF, z, q, q_dot, mm):
     types, cols, ncols, rows, nrows, par, bases, n_w = mm.mtab
     n_x = x.shape[0]
     n_q = q.shape[0]
+    # the mass elements one by one (what evaluate_all(mass=True) does, without the scatter
+    # into a dense W_x): each element's gradient rows g go straight into DW and b
     w = np.empty(n_w)
-    Dw = np.zeros((n_w, n_x))
     s = np.empty(n_w)
-    evaluate_all(x, xd, dim, types, cols, ncols, rows, nrows, par, bases, True, w, Dw, s)
+    xe = np.empty(MAX_COORDS)
+    ae = np.empty(MAX_COORDS)
+    Q = np.empty((MAX_DIRECTORS, 3, 7))
+    g = np.empty((MAX_ROWS, MAX_COORDS))
     DW = np.zeros((n_w, n_q))
     b = np.empty(n_w)
     for k in range(types.shape[0]):
-        for i in range(rows[k], rows[k] + nrows[k]):
+        nc = ncols[k]
+        for jj in range(nc):
+            xe[jj] = x[cols[k, jj]]
+            ae[jj] = xd[cols[k, jj]]
+        r0 = rows[k]
+        mass_all(types[k], dim, xe, ae, par, bases, k, w, r0, g, s, Q)
+        for ir in range(nrows[k]):
+            i = r0 + ir
             acc = s[i]
-            for jj in range(ncols[k]):
+            for jj in range(nc):
                 j = cols[k, jj]
-                d = Dw[i, j]
+                d = g[ir, jj]
                 if d != 0.0:
                     acc += d * z[j]
                     for a in range(n_q):
@@ -43,7 +54,7 @@ def eom_terms(x, xd, DF, z, q, q_dot, mm):
             b[i] = acc
     # MDW = M_w DW and g = f_w - M_w b, block by block
     MDW = np.zeros((n_w, n_q))
-    g = np.empty(n_w)
+    gw = np.empty(n_w)
     for k in range(types.shape[0]):
         r0, r1 = rows[k], rows[k] + nrows[k]
         for i in range(r0, r1):
@@ -54,22 +65,25 @@ def eom_terms(x, xd, DF, z, q, q_dot, mm):
                     acc -= mv * b[i2]
                     for a in range(n_q):
                         MDW[i, a] += mv * DW[i2, a]
-            g[i] = acc
-    Mbar = np.empty((n_q, n_q))
+            gw[i] = acc
+    # Mbar = DW^T MDW (upper triangle, mirrored) and h = DW^T g + DF^T f_x: each entry a
+    # sum over i (then j) in order, accumulated row of MDW by row (contiguous inner loops)
+    Mbar = np.zeros((n_q, n_q))
     h = np.zeros(n_q)
+    for i in range(n_w):
+        gi = gw[i]
+        for a in range(n_q):
+            da = DW[i, a]
+            for b2 in range(a, n_q):
+                Mbar[a, b2] += da * MDW[i, b2]
+            h[a] += da * gi
     for a in range(n_q):
-        for b2 in range(a, n_q):
-            acc = 0.0
-            for i in range(n_w):
-                acc += DW[i, a] * MDW[i, b2]
-            Mbar[a, b2] = acc
-            Mbar[b2, a] = acc
-        acc = 0.0
-        for i in range(n_w):
-            acc += DW[i, a] * g[i]
-        for j in range(n_x):
-            acc += DF[j, a] * f_x[j]
-        h[a] = acc
+        for b2 in range(a + 1, n_q):
+            Mbar[b2, a] = Mbar[a, b2]
+    for j in range(n_x):
+        fj = f_x[j]
+        for a in range(n_q):
+            h[a] += DF[j, a] * fj
     n_eps = K_eps.shape[0]
     for i in range(n_eps):
         acc = 0.0

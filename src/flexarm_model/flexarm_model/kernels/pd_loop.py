@@ -23,19 +23,17 @@ LOOP_DONE, LOOP_STALE, LOOP_STEP_FAILED, LOOP_MEASURE, LOOP_BAD_INPUT, LOOP_NOT_
 
 @kernel
 def pd_feedback(Kp, Kv, e, e_dot, e0, e0_dot, du):
-    """du = -Kp (e - e0) - Kv (e_dot - e0_dot) (paper eq. 19), written into du (n_m,)."""
+    """du = -Kp (e - e0) - Kv (e_dot - e0_dot) (paper eq. 19), written into du (n_m,).
+
+    The differences are formed inside the products (n_m is the few actuators): nothing is
+    allocated per control period."""
     n = du.shape[0]
-    de = np.empty(n)
-    dde = np.empty(n)
-    for j in range(n):
-        de[j] = e[j] - e0[j]
-        dde[j] = e_dot[j] - e0_dot[j]
     for i in range(n):
         a = 0.0
         b = 0.0
         for j in range(n):
-            a += Kp[i, j] * de[j]
-            b += Kv[i, j] * dde[j]
+            a += Kp[i, j] * (e[j] - e0[j])
+            b += Kv[i, j] * (e_dot[j] - e0_dot[j])
         du[i] = -a - b
 
 

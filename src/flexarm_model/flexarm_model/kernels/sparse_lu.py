@@ -62,7 +62,13 @@ def sparse_lu_factor(De, sel, c, fac):
     pivot is (relatively) zero, with the test of dense partial pivoting:
     max |column entry| <= 1e-13 max |A|: a singular configuration.
     """
-    ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, stats = fac
+    stats = fac[14]
+    if stats[0]:
+        passed, amax, dmin = _refactor(De, sel, c, fac)
+        if passed and dmin > 1e-13 * max(amax, 1e-300):
+            stats[2] += 1
+            return True
+    aptr, arow = fac[12], fac[13]
     n = c.shape[0]
     amax = 0.0
     for j in range(n):
@@ -72,9 +78,6 @@ def sparse_lu_factor(De, sel, c, fac):
             if v > amax:
                 amax = v
     tiny = 1e-13 * max(amax, 1e-300)
-    if stats[0] and _refactor(De, sel, c, fac, tiny):
-        stats[2] += 1
-        return True
     stats[0] = 0
     ok = _full_factor(De, sel, c, fac, tiny)
     if ok:
@@ -83,18 +86,27 @@ def sparse_lu_factor(De, sel, c, fac):
     return ok
 
 
-@kernel
-def _refactor(De, sel, c, fac, tiny):
-    """Numeric LU on the recorded pivot sequence and patterns; False if a pivot fails
-    the threshold (w is left zero either way)."""
+@kernel(inline=True)
+def _refactor(De, sel, c, fac):
+    """Numeric LU on the recorded pivot sequence and patterns (w is left zero).
+
+    Returns (passed, amax, dmin): whether every pivot passed the threshold test (and is not
+    zero; False stops at the first that fails), max |A| over A's pattern and the smallest
+    |pivot| (for :func:`sparse_lu_factor`'s singularity test, which needs the whole of A:
+    the gather of A's entries here serves both)."""
     ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, stats = fac
     n = c.shape[0]
+    amax = 0.0
+    dmin = np.inf
     for j in range(n):
         cj = qcol[j]
         col = c[cj]
         for t in range(aptr[cj], aptr[cj + 1]):
             i = arow[t]
-            w[i] = De[sel[i], col]
+            v = De[sel[i], col]
+            w[i] = v
+            if abs(v) > amax:
+                amax = abs(v)
         for t in range(ucnt[j]):
             k = uidx[j, t]
             pk = perm[k]
@@ -112,17 +124,19 @@ def _refactor(De, sel, c, fac, tiny):
             v = abs(w[lidx[j, t]])
             if v > cmax:
                 cmax = v
-        if not (abs(d) > tiny and abs(d) >= REFACTOR_THRESHOLD * cmax):
+        if not (d != 0.0 and abs(d) >= REFACTOR_THRESHOLD * cmax):
             for i in range(n):
                 w[i] = 0.0
-            return False
+            return False, amax, dmin
+        if not abs(d) >= dmin:
+            dmin = abs(d)
         ud[j] = d
         inv = 1.0 / d
         for t in range(lcnt[j]):
             i = lidx[j, t]
             lval[j, t] = w[i] * inv
             w[i] = 0.0
-    return True
+    return True, amax, dmin
 
 
 @kernel
@@ -190,28 +204,57 @@ def sparse_lu_solve(fac, B, X):
 
     B (n, m) in the row order of A is overwritten (work); X (n, m) receives the
     solution in the column order of A.
+
+    Each pivot row's entries are read once per step (they do not change within it: L's and
+    U's structural columns never hold the pivot row itself); in the forward pass a pivot row
+    that is all zero (the unit columns of DF's right-hand side, eq. 5) is skipped, which
+    changes at most the sign of zero entries.
     """
     ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, stats = fac
     n = perm.shape[0]
     m = B.shape[1]
+    if m == 1:
+        for k in range(n):
+            v = B[perm[k], 0]
+            if v != 0.0:
+                for t in range(lcnt[k]):
+                    B[lidx[k, t], 0] -= lval[k, t] * v
+        for j in range(n - 1, -1, -1):
+            pj = perm[j]
+            v = B[pj, 0] * (1.0 / ud[j])
+            B[pj, 0] = v
+            for t in range(ucnt[j]):
+                B[perm[uidx[j, t]], 0] -= uval[j, t] * v
+        for j in range(n):
+            X[qcol[j], 0] = B[perm[j], 0]
+        return
+    row = np.empty(m)
     for k in range(n):
         pk = perm[k]
+        nz = False
+        for col in range(m):
+            row[col] = B[pk, col]
+            if row[col] != 0.0:
+                nz = True
+        if not nz:
+            continue
         for t in range(lcnt[k]):
             i = lidx[k, t]
             f = lval[k, t]
             for col in range(m):
-                B[i, col] -= f * B[pk, col]
+                B[i, col] -= f * row[col]
     for j in range(n - 1, -1, -1):
         pj = perm[j]
         inv = 1.0 / ud[j]
         for col in range(m):
-            B[pj, col] *= inv
+            row[col] = B[pj, col] * inv
+            B[pj, col] = row[col]
         for t in range(ucnt[j]):
             k = uidx[j, t]
             f = uval[j, t]
             pk = perm[k]
             for col in range(m):
-                B[pk, col] -= f * B[pj, col]
+                B[pk, col] -= f * row[col]
     for j in range(n):
         pj = perm[j]
         cj = qcol[j]
