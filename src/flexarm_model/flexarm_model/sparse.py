@@ -29,6 +29,110 @@ def _rcm(n, rows, cols):
     return np.asarray(reverse_cuthill_mckee(P, symmetric_mode=True), dtype=np.int64)
 
 
+def _mass_pattern(m, mtab, M_wb, MB, gx, kg, samples=3, seed=20261220):
+    """The nodal mass matrix M_x = W_x^T M_w W_x as precomputed products
+    (:class:`flexarm_model.kernels.MassPattern`).
+
+    The entries of the mass elements' Jacobian blocks W that can be nonzero are those
+    nonzero at any of ``samples`` random configurations and rates near x0 (the blocks are
+    analytic in x: an entry that is not identically zero vanishes at a random point with
+    probability zero); every product of two of them with a nonzero M_w entry is a term,
+    those on or below the diagonal of the augmented matrix first."""
+    from .kernels import MassPattern, mass_blocks
+    mtypes, mcols, mncols, mrows, mnrows, mpar, mbases, n_w = mtab
+    rng = np.random.default_rng(seed)
+    nz = np.zeros(MB.shape, dtype=bool)
+    B = np.zeros_like(MB)
+    v, s = np.empty(n_w), np.empty(n_w)
+    x0 = np.asarray(m.x0, float)
+    for _ in range(samples):
+        x = x0 + 0.3 * rng.standard_normal(x0.shape)
+        mass_blocks(x, rng.standard_normal(x0.shape), m.dim, mtypes, mcols, mncols, mrows,
+                    mnrows, mpar, mbases, v, B, s)
+        nz |= B != 0.0
+    ptr, nlo, ij, mv, at, wptr, wij = [0], [], [], [], [], [0], []
+    for k in range(len(mtypes)):
+        ent = [(i, j, int(gx[mcols[k, j]])) for i in range(mnrows[k]) for j in range(mncols[k])
+               if nz[k, i, j] and gx[mcols[k, j]] >= 0]
+        lo, up = [], []
+        for i1, j1, p1 in ent:
+            for i2, j2, p2 in ent:
+                if M_wb[k, i1, i2] != 0.0:
+                    (lo if p2 <= p1 else up).append((i1, j1, i2, j2, M_wb[k, i1, i2], p1,
+                                                      p2 - p1 + kg))
+        for t in lo + up:
+            ij.append(t[:4])
+            mv.append(t[4])
+            at.append(t[5:])
+        nlo.append(len(lo))
+        ptr.append(len(ij))
+        wij.extend(ent)
+        wptr.append(len(wij))
+    i64 = np.int64
+    return plain(MassPattern(np.array(ptr, i64), np.array(nlo, i64),
+                             np.array(ij, i64).reshape(-1, 4), np.array(mv, float),
+                             np.array(at, i64).reshape(-1, 2), np.array(wptr, i64),
+                             np.array(wij, i64).reshape(-1, 3)))
+
+
+def _matching(m, ctab, sel, c, n_sel, n_c):
+    """Row of A matched to each column (c position): the maximum-product matching of |A| at
+    the reference configuration x0 (the entries scaled by their column's largest, as MC64
+    does), or None where A has no full matching there or is not square."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import min_weight_full_bipartite_matching
+    from .kernels import evaluate_jacobian
+    if n_sel != n_c or n_c == 0:
+        return None
+    types, cols, ncols, rows, nrows, par, bases, n_e = ctab
+    e = np.empty(n_e)
+    D = np.zeros((n_e, m.n_x))
+    evaluate_jacobian(np.asarray(m.x0, float), m.dim, types, cols, ncols, rows, nrows, par,
+                      bases, e, D)
+    A = np.abs(D[np.ix_(sel, c)])
+    if not np.all(np.isfinite(A)):
+        return None
+    colmax = A.max(axis=0)
+    if not np.all(colmax > 0):
+        return None
+    i, j = np.nonzero(A)
+    # weights >= 1 (a zero weight would be a missing edge): 1 + log(colmax_j / |a_ij|)
+    W = csr_matrix((1.0 + np.log(colmax[j] / A[i, j]), (i, j)), shape=(n_sel, n_c))
+    try:
+        r, col = min_weight_full_bipartite_matching(W)
+    except ValueError:
+        return None
+    row_of = np.empty(n_c, dtype=np.int64)
+    row_of[col] = r
+    return row_of
+
+
+def _order_A(m, ctab, sel, c, n_sel, n_c, ar, ac):
+    """Row and column positions of A (arow_sel, acol_c) for its banded LU.
+
+    A row matched to each column (:func:`_matching`) shares that column's position, so the
+    matched entries form the diagonal and the LU's partial pivoting keeps them (no row
+    interchanges, no fill above the upper band) while the configuration stays near x0; the
+    positions are the reverse Cuthill-McKee order of the pattern of A with its rows so
+    permuted (symmetrized). Without a matching: RCM on the bipartite graph of rows and
+    columns."""
+    row_of = _matching(m, ctab, sel, c, n_sel, n_c)
+    if row_of is not None:
+        col_of = np.empty(n_sel, dtype=np.int64)
+        col_of[row_of] = np.arange(n_c)
+        order = _rcm(n_c, col_of[ar], ac)
+        acol_c = np.empty(n_c, dtype=np.int64)
+        acol_c[order] = np.arange(n_c)
+        return acol_c[col_of], acol_c
+    # A: RCM on the bipartite graph rows 0..n_sel-1, columns n_sel..n_sel+n_c-1
+    order = _rcm(n_sel + n_c, ar, ac + n_sel)
+    rank = np.empty(n_sel + n_c, dtype=np.int64)
+    rank[order] = np.arange(n_sel + n_c)
+    arow_sel = np.argsort(np.argsort(rank[:n_sel], kind="stable"), kind="stable")
+    acol_c = np.argsort(np.argsort(rank[n_sel:], kind="stable"), kind="stable")
+    return arow_sel, acol_c
+
+
 class SparseStructure:
     """Orderings, bandwidths and index maps of the banded path for one mechanism and one
     set of prescribed actuators (q indices ``idx_p``; the others ``idx_d`` are force driven).
@@ -71,12 +175,7 @@ class SparseStructure:
                     ar.extend([p] * len(cc))
                     ac.extend(cc.tolist())
         ar, ac = np.array(ar, dtype=np.int64), np.array(ac, dtype=np.int64)
-        # A: RCM on the bipartite graph rows 0..n_sel-1, columns n_sel..n_sel+n_c-1
-        order = _rcm(n_sel + n_c, ar, ac + n_sel)
-        rank = np.empty(n_sel + n_c, dtype=np.int64)
-        rank[order] = np.arange(n_sel + n_c)
-        arow_sel = np.argsort(np.argsort(rank[:n_sel], kind="stable"), kind="stable")
-        acol_c = np.argsort(np.argsort(rank[n_sel:], kind="stable"), kind="stable")
+        arow_sel, acol_c = _order_A(m, ctab, sel, c, n_sel, n_c, ar, ac)
         if len(ar):
             dif = arow_sel[ar] - acol_c[ac]
             self.kla, self.kua = int(max(dif.max(), 0)), int(max(-dif.min(), 0))
@@ -140,11 +239,17 @@ class SparseStructure:
         for k in range(len(mtypes)):
             r0, nr = mrows[k], mnrows[k]
             M_wb[k, :nr, :nr] = m.M_w[r0:r0 + nr, r0:r0 + nr]
+        mpat = _mass_pattern(m, mtab, M_wb, MB, gx, self.kg)
+        #: the augmented matrix is symmetric (its Newton matrices factored by LDL^T)
+        self.sym = bool(n_g == n_c and np.array_equal(m.K_eps, m.K_eps.T)
+                        and np.array_equal(m.C_eps, m.C_eps.T)
+                        and np.array_equal(M_wb, M_wb.transpose(0, 2, 1)))
         #: :class:`flexarm_model.kernels.BandedModel` without KIN's settings (:meth:`with_kin`)
         self.constants = BandedModel(
             m.dim, plain(ctab), sel, c, m.n_o, None, None, None, plain(mtab), M_wb, m.f_w,
             m.f_x, kidx, kval, cidx, cval, m.n_m, idx_d, idx_p, self.kla, self.kua, arow, acol,
-            arow_sel, acol_c, def_el, def_loc, gx, gcon, self.kg, n_g, eps_sel, DB, MB)
+            arow_sel, acol_c, def_el, def_loc, gx, gcon, self.kg, n_g, eps_sel, DB, MB, mpat,
+            self.sym)
         self.arow_sel, self.acol_c = arow_sel, acol_c
 
     def with_kin(self, ang, tol, max_iter):

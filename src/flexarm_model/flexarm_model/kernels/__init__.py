@@ -45,7 +45,7 @@ from .codes import (  # noqa: E402,F401
     SPATIAL_BEAM, SPATIAL_HINGE, TRUSS, _opts, kernel)
 from .structs import (  # noqa: E402,F401
     BandedModel, BandedPlant, BandedWorkspace, ElementTable, KinModel, KinWorkspace,
-    LUFactors, MassModel, NewtonControl, Plant, ProfileTable, TRBDF2Coefficients, plain)
+    LUFactors, MassModel, MassPattern, NewtonControl, Plant, ProfileTable, TRBDF2Coefficients, plain)
 from .directors import (  # noqa: E402,F401
     director_gradient, director_rates, director_values)
 from .element_kernels import (  # noqa: E402,F401

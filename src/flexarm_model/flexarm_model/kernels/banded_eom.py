@@ -45,7 +45,7 @@ from .element_kernels import (MAX_COORDS, MAX_DIRECTORS, MAX_ROWS, element_jacob
                               mass_all)
 from .kin import KIN_NOT_CONVERGED, KIN_OK, KIN_SINGULAR
 from .plant import PLANT_JUMP
-from .structs import BandedModel, BandedPlant, BandedWorkspace
+from .structs import BandedModel, BandedPlant, BandedWorkspace, MassPattern
 
 #: status when the augmented matrix is singular (Mbar_dd not positive definite), as
 #: :func:`.eom.rhs_accelerations`
@@ -126,7 +126,9 @@ def _add_mass(GB, kg, scale, MB, mtab, M_w, gx, lower):
     band storage with kl = kg; ``lower``: only the entries on and below the diagonal), from
     the mass elements' Jacobian blocks MB, element by element as W_x^T (M_w W_x). The zero
     entries of the blocks (most of them: a node's position or direction depends on few of
-    its element's coordinates) are skipped, which leaves every sum as it is."""
+    its element's coordinates) are skipped, which leaves every sum as it is. The reference
+    assembly (:func:`assemble_G`); the evaluations use the precomputed products of
+    :func:`_add_mass_pattern`."""
     mtypes, mcols, mncols, mrows, mnrows, mpar, mbases, n_w = mtab
     Tm = np.empty((MB.shape[1], MB.shape[2]))
     nzr = np.empty((MB.shape[2], MB.shape[1]), dtype=np.int64)
@@ -166,6 +168,41 @@ def _add_mass(GB, kg, scale, MB, mtab, M_w, gx, lower):
 
 
 @kernel
+def _add_mass_pattern(GB, scale, MB, mpat, lower):
+    """GB += scale M_x as :func:`_add_mass`, from the precomputed products of
+    :class:`.structs.MassPattern` (the nonzero terms W[i1, j1] M_w[i1, i2] W[i2, j2] of each
+    element's block and their band positions: no search for the nonzero entries)."""
+    mp = MassPattern(*mpat)
+    ptr, ij, m, at = mp.ptr, mp.ij, mp.m, mp.at
+    for k in range(mp.nlo.shape[0]):
+        end = ptr[k] + mp.nlo[k] if lower else ptr[k + 1]
+        for t in range(ptr[k], end):
+            GB[at[t, 0], at[t, 1]] += scale * (m[t] * MB[k, ij[t, 0], ij[t, 1]]) * MB[k, ij[t, 2],
+                                                                                  ij[t, 3]]
+
+
+@kernel
+def _add_constraints(GB, kg, DB, tab, def_el, def_loc, sel, gcon, gx):
+    """The constraint rows and columns of the augmented matrix: GB += [[0, -A_k^T], [A_k, 0]]
+    (A_k the rows of A of the constrained deformations, from the Jacobian blocks DB)."""
+    cols, ncols = tab[1], tab[2]
+    for p in range(sel.shape[0]):
+        pc = gcon[p]
+        if pc < 0:
+            continue
+        d = sel[p]
+        k = def_el[d]
+        i = def_loc[d]
+        for j in range(ncols[k]):
+            px = gx[cols[k, j]]
+            if px < 0:
+                continue
+            v = DB[k, i, j]
+            GB[px, pc - px + kg] -= v
+            GB[pc, px - pc + kg] += v
+
+
+@kernel
 def _add_elastic(GB, kg, idx, val, fac, DB, tab, def_el, def_loc, sel, eps_sel, gx):
     """GB += fac A_e^T V A_e, V the flexible coordinates' stiffness or damping (entries idx,
     val), A_e their rows of A (the Jacobian blocks DB)."""
@@ -197,26 +234,13 @@ def assemble_G(GB, kg, scale, MB, mtab, M_w, gx, DB, tab, def_el, def_loc, sel, 
 
     gx[x index]: position of a free coordinate (-1 fixed); gcon[sel position]: position of
     a constrained row (-1 free). kidx (nnz, 2), kval: K_eps in coordinates; the same for C.
-    eps_sel: sel position of flexible coordinate a.
+    eps_sel: sel position of flexible coordinate a. The reference assembly (the mass part
+    by :func:`_add_mass`, element by element); the evaluations assemble the same matrix
+    from the precomputed products of :func:`_add_mass_pattern`.
     """
-    types, cols, ncols, rows, nrows, par, bases, n_e = tab
     GB[:, :] = 0.0
     _add_mass(GB, kg, scale, MB, mtab, M_w, gx, False)
-    n_sel = sel.shape[0]
-    for p in range(n_sel):
-        pc = gcon[p]
-        if pc < 0:
-            continue
-        d = sel[p]
-        k = def_el[d]
-        i = def_loc[d]
-        for j in range(ncols[k]):
-            px = gx[cols[k, j]]
-            if px < 0:
-                continue
-            v = DB[k, i, j]
-            GB[px, pc - px + kg] -= v
-            GB[pc, px - pc + kg] += v
+    _add_constraints(GB, kg, DB, tab, def_el, def_loc, sel, gcon, gx)
     if stiff:
         _add_elastic(GB, kg, kidx, kval, ks, DB, tab, def_el, def_loc, sel, eps_sel, gx)
         _add_elastic(GB, kg, cidx, cval, kc, DB, tab, def_el, def_loc, sel, eps_sel, gx)
@@ -328,7 +352,7 @@ def banded_accelerations(x, q, q_dot, u, qdd_p, have_lu, AB, apiv, bm):
     """
     (dim, tab, sel, c, n_o, ang, tol, max_iter, mtab, M_w, f_w, f_x, kidx, kval, cidx, cval,
      n_m, idx_d, idx_p, kla, kua, arow, acol, arow_sel, acol_c, def_el, def_loc, gx, gcon,
-     kg, n_g, eps_sel, DB, MB) = bm
+     kg, n_g, eps_sel, DB, MB, mpat, sym) = bm
     n_q = q.shape[0]
     qdd = np.zeros(n_q)
     status, it, res, worst, e, xd = kinematics_banded(
@@ -343,16 +367,18 @@ def banded_accelerations(x, q, q_dot, u, qdd_p, have_lu, AB, apiv, bm):
     w = np.empty(n_w)
     sw = np.empty(n_w)
     mass_blocks(x, xd, dim, mtypes, mcols, mncols, mrows, mnrows, mpar, mbases, w, MB, sw)
-    GB = np.empty((n_g, 3 * kg + 1))
     spd = n_g == c.shape[0]   # no constraint rows: the matrix is M_x, symmetric and PSD
-    if spd:
-        GB[:, :] = 0.0
-        _add_mass(GB, kg, 1.0, MB, mtab, M_w, gx, True)
+    if spd:   # the lower band only (band_cholesky)
+        GB = np.zeros((n_g, kg + 1))
+        _add_mass_pattern(GB, 1.0, MB, mpat, True)
     else:
-        assemble_G(GB, kg, 1.0, MB, mtab, M_w, gx, DB, tab, def_el, def_loc, sel, gcon,
-                   False, 0.0, 0.0, kidx, kval, cidx, cval, eps_sel)
+        GB = np.zeros((n_g, 3 * kg + 1))
+        _add_mass_pattern(GB, 1.0, MB, mpat, False)
+        _add_constraints(GB, kg, DB, tab, def_el, def_loc, sel, gcon, gx)
     rhs = np.zeros(n_g)
-    # nodal forces: W_x^T (f_w - M_w s_w) + f_x
+    # nodal forces: W_x^T (f_w - M_w s_w) + f_x, over the entries of W that can be nonzero
+    wptr, wij = mpat[5], mpat[6]
+    g = np.empty(MB.shape[1])
     for k in range(mtypes.shape[0]):
         r0 = mrows[k]
         nr = mnrows[k]
@@ -360,11 +386,10 @@ def banded_accelerations(x, q, q_dot, u, qdd_p, have_lu, AB, apiv, bm):
             acc = f_w[r0 + i]
             for i2 in range(nr):
                 acc -= M_w[k, i, i2] * sw[r0 + i2]
-            if acc != 0.0:
-                for j in range(mncols[k]):
-                    p = gx[mcols[k, j]]
-                    if p >= 0:
-                        rhs[p] += MB[k, i, j] * acc
+            g[i] = acc
+        for t in range(wptr[k], wptr[k + 1]):
+            i = wij[t, 0]
+            rhs[wij[t, 2]] += MB[k, i, wij[t, 1]] * g[i]
     for j in range(f_x.shape[0]):
         p = gx[j]
         if p >= 0:

@@ -1,64 +1,98 @@
-"""Banded LU with partial pivoting, real or complex (LAPACK's dgbtf2 algorithm): the
-factorizations of the banded path (KIN's A, the augmented eq. 13 and its Newton matrices,
-:mod:`.banded_eom`, :mod:`.radau5`).
+"""Banded factorizations, real or complex: the LU with partial pivoting of LAPACK's dgbtf2
+(KIN's A, the augmented eq. 13 with constraint rows, the Newton matrices that are not
+symmetric), the Cholesky of the nodal mass matrix and the LDL^T of the symmetric Newton
+matrices (:mod:`.banded_eom`, :mod:`.banded_newton`).
 
 Storage of an n x n matrix with kl sub- and ku super-diagonals: B[i, j - i + kl] = A[i, j],
 B of shape (n, 2 kl + ku + 1); the extra kl columns take the fill of the row interchanges.
+The symmetric factorizations read and write only the lower band, B[i, j - i + k] for
+i - k <= j <= i (columns 0..k; B may have just those k + 1 columns).
 """
 import numpy as np
 from .codes import kernel
 
+#: threshold partial pivoting of :func:`band_factor`: the diagonal entry stays the pivot
+#: while it is at least this fraction of the largest entry of its column below (the
+#: default pivot tolerance of UMFPACK, T. A. Davis, ACM TOMS 30 (2004) 196-199); the
+#: growth of an elimination step is then at most 1 + 1 / 0.1 = 11
+PIVOT_THRESHOLD = 0.1
+
 
 @kernel
 def band_factor(B, kl, ku, piv):
-    """In-place LU with partial pivoting of a banded matrix (dgbtf2); False if singular
-    (a pivot column at most 1e-14 times the largest entry)."""
+    """In-place LU with threshold partial pivoting of a banded matrix (dgbtf2, the pivot
+    choice of :data:`PIVOT_THRESHOLD`); False if singular (a pivot column at most 1e-14
+    times the largest entry).
+
+    As dgbtf2, a row operation of step k runs only up to the last column the interchanges
+    so far can have filled (LAPACK's JU): without interchanges U keeps the upper bandwidth
+    ku, and the work is n kl ku instead of n kl (kl + ku). A matrix ordered with a dominant
+    diagonal (:func:`flexarm_model.sparse.SparseStructure`'s order of A) is so factored
+    without interchanges.
+    """
     n = B.shape[0]
     w = B.shape[1]
+    F = B.reshape(n * w)   # a view (B C-contiguous); A[i, j] = F[i * (w - 1) + j + kl]
+    wm = w - 1
     amax = 0.0
-    for i in range(n):
-        for d in range(w):
-            v = abs(B[i, d])
-            if v > amax:
-                amax = v
+    for t in range(n * w):
+        v = abs(F[t])
+        if v > amax:
+            amax = v
     tiny = 1e-14 * max(amax, 1e-300)
-    ue = kl + ku   # upper bandwidth of U
+    ju = 0
     for k in range(n):
+        ok = k * wm + kl
+        vd = abs(F[ok + k])
+        vmax = vd
         p = k
-        vmax = abs(B[k, kl])
         last = min(n - 1, k + kl)
         for i in range(k + 1, last + 1):
-            v = abs(B[i, k - i + kl])
+            v = abs(F[i * wm + kl + k])
             if v > vmax:
                 vmax = v
                 p = i
-        piv[k] = p
         if not vmax > tiny:
             return False
-        jmax = min(n - 1, k + ue)
+        if vd >= PIVOT_THRESHOLD * vmax:
+            p = k
+        piv[k] = p
+        ju = max(ju, min(n - 1, p + ku))
         if p != k:
-            for j in range(k, jmax + 1):
-                a = B[k, j - k + kl]
-                B[k, j - k + kl] = B[p, j - p + kl]
-                B[p, j - p + kl] = a
-        inv = 1.0 / B[k, kl]
+            op = p * wm + kl
+            for j in range(k, ju + 1):
+                a = F[ok + j]
+                F[ok + j] = F[op + j]
+                F[op + j] = a
+        inv = 1.0 / F[ok + k]
         for i in range(k + 1, last + 1):
-            f = B[i, k - i + kl] * inv
-            B[i, k - i + kl] = f
+            oi = i * wm + kl
+            f = F[oi + k]
             if f != 0.0:
-                off = kl - i
-                for j in range(k + 1, jmax + 1):
-                    B[i, j + off] -= f * B[k, j - k + kl]
+                f = f * inv
+                F[oi + k] = f
+                for j in range(k + 1, ju + 1):
+                    F[oi + j] -= f * F[ok + j]
     return True
 
 
 @kernel
 def band_solve(B, kl, ku, piv, b):
-    """Solve with the factors of :func:`band_factor`; b (n,) overwritten with the solution."""
+    """Solve with the factors of :func:`band_factor`, or of :func:`band_ldl` when piv[0]
+    is -1 (B's lower band, kl = ku = k); b (n,) overwritten with the solution. The back
+    substitution runs over U's actual upper bandwidth: ku plus the farthest interchange
+    (row p_k - k), at most kl + ku."""
     n = B.shape[0]
-    ue = kl + ku
+    if n > 0 and piv[0] < 0:
+        band_ldl_solve(B, kl, b)
+        return
+    wm = B.shape[1] - 1
+    F = B.reshape(n * (wm + 1))
+    sh = 0
     for k in range(n):
         p = piv[k]
+        if p - k > sh:
+            sh = p - k
         if p != k:
             a = b[k]
             b[k] = b[p]
@@ -66,12 +100,14 @@ def band_solve(B, kl, ku, piv, b):
         bk = b[k]
         if bk != 0.0:
             for i in range(k + 1, min(n - 1, k + kl) + 1):
-                b[i] -= B[i, k - i + kl] * bk
+                b[i] -= F[i * wm + kl + k] * bk
+    ue = min(kl + ku, ku + sh)
     for i in range(n - 1, -1, -1):
+        oi = i * wm + kl
         acc = b[i]
         for j in range(i + 1, min(n - 1, i + ue) + 1):
-            acc -= B[i, j - i + kl] * b[j]
-        b[i] = acc / B[i, kl]
+            acc -= F[oi + j] * b[j]
+        b[i] = acc / F[oi + i]
 
 
 @kernel
@@ -80,7 +116,8 @@ def band_cholesky(B, k):
     with half-bandwidth k, in :func:`band_factor`'s storage with kl = k: only the lower band
     B[i, j - i + k] = A[i, j], i - k <= j <= i, is read and overwritten with L. False if A
     is not positive definite (a pivot L_jj^2 at most 1e-14 times the largest diagonal
-    entry, the test of :func:`band_factor` on the pivots of its LU)."""
+    entry, the test of :func:`band_factor` on the pivots of its LU). Row by row: row i of L
+    from the rows above it (L_ij = (A_ij - sum_m L_im L_jm) / L_jj)."""
     n = B.shape[0]
     amax = 0.0
     for i in range(n):
@@ -88,21 +125,22 @@ def band_cholesky(B, k):
         if v > amax:
             amax = v
     tiny = 1e-14 * max(amax, 1e-300)
-    for j in range(n):
-        acc = B[j, k]
-        for m in range(max(0, j - k), j):
-            v = B[j, m - j + k]
-            acc -= v * v
-        if not acc > tiny:
-            return False
-        d = np.sqrt(acc)
-        B[j, k] = d
-        inv = 1.0 / d
-        for i in range(j + 1, min(n - 1, j + k) + 1):
+    dinv = np.empty(n)
+    for i in range(n):
+        j0 = max(0, i - k)
+        dd = B[i, k]
+        for j in range(j0, i):
             acc = B[i, j - i + k]
-            for m in range(max(0, i - k), j):
+            for m in range(j0, j):
                 acc -= B[i, m - i + k] * B[j, m - j + k]
-            B[i, j - i + k] = acc * inv
+            v = acc * dinv[j]
+            B[i, j - i + k] = v
+            dd -= v * v
+        if not dd > tiny:
+            return False
+        d = np.sqrt(dd)
+        B[i, k] = d
+        dinv[i] = 1.0 / d
     return True
 
 
@@ -120,3 +158,62 @@ def band_cholesky_solve(B, k, b):
         for m in range(i + 1, min(n - 1, i + k) + 1):
             acc -= B[m, i - m + k] * b[m]
         b[i] = acc / B[i, k]
+
+
+@kernel
+def band_ldl(B, k):
+    """In-place A = L D L^T (L unit lower triangular, no pivoting) of a symmetric banded
+    matrix, real or complex (symmetric, not Hermitian), half-bandwidth k, in the lower band
+    of :func:`band_cholesky`: L's multipliers overwrite the entries below the diagonal and
+    the diagonal receives 1 / D. False if a pivot |D_i| is at most 1e-14 times the largest
+    entry (the test of :func:`band_factor`).
+
+    Without pivoting it exists when every leading principal submatrix is nonsingular: for
+    RADAU's Newton matrices M + C / mu + K / mu^2 (M symmetric positive definite, C and K
+    symmetric positive semidefinite) at real mu > 0 they are positive definite, at complex
+    mu with Re mu > 0 x^H (.) x = m + c w + k w^2 (w = 1 / mu, m > 0, c, k >= 0) vanishes
+    only at Re w <= 0, so they are nonsingular (:func:`.banded_newton.banded_factor`
+    falls back to the LU when the pivot test fails all the same). Row by row: the unscaled
+    c_ij = L_ij D_j = A_ij - sum_m c_im L_jm, then L_ij = c_ij / D_j and
+    D_i = A_ii - sum_j c_ij L_ij."""
+    n = B.shape[0]
+    amax = 0.0
+    for i in range(n):
+        for d in range(k + 1):
+            v = abs(B[i, d])
+            if v > amax:
+                amax = v
+    tiny = 1e-14 * max(amax, 1e-300)
+    for i in range(n):
+        j0 = max(0, i - k)
+        for j in range(j0, i):
+            acc = B[i, j - i + k]
+            for m in range(j0, j):
+                acc -= B[i, m - i + k] * B[j, m - j + k]
+            B[i, j - i + k] = acc
+        dd = B[i, k]
+        for j in range(j0, i):
+            c = B[i, j - i + k]
+            lij = c * B[j, k]
+            dd -= c * lij
+            B[i, j - i + k] = lij
+        if not abs(dd) > tiny:
+            return False
+        B[i, k] = 1.0 / dd
+    return True
+
+
+@kernel
+def band_ldl_solve(B, k, b):
+    """Solve L D L^T x = b with the factors of :func:`band_ldl`; b (n,) overwritten."""
+    n = B.shape[0]
+    for i in range(n):
+        acc = b[i]
+        for m in range(max(0, i - k), i):
+            acc -= B[i, m - i + k] * b[m]
+        b[i] = acc
+    for i in range(n - 1, -1, -1):
+        acc = b[i] * B[i, k]
+        for m in range(i + 1, min(n - 1, i + k) + 1):
+            acc -= B[m, i - m + k] * b[m]
+        b[i] = acc

@@ -12,8 +12,8 @@ right-hand side), so RADAU5's ``njev`` counts those.
 """
 import numpy as np
 
-from .banded_eom import _add_elastic, assemble_G
-from .banded_lu import band_factor, band_solve
+from .banded_eom import _add_constraints, _add_elastic, _add_mass_pattern
+from .banded_lu import band_factor, band_ldl, band_solve
 from .codes import kernel
 from .structs import BandedModel, BandedPlant
 
@@ -46,8 +46,9 @@ def banded_keep_blocks(Jb, plant):
     Jb[0][:, :, :] = bm.DB
     Jb[1][:, :, :] = bm.MB
     DB, MB, Mb, Cb, Kb = Jb
-    assemble_G(Mb, bm.kg, 1.0, MB, bm.mtab, bm.M_w, bm.gx, DB, bm.tab, bm.def_el, bm.def_loc,
-               bm.sel, bm.gcon, False, 0.0, 0.0, bm.kidx, bm.kval, bm.cidx, bm.cval, bm.eps_sel)
+    Mb[:, :] = 0.0
+    _add_mass_pattern(Mb, 1.0, MB, bm.mpat, False)
+    _add_constraints(Mb, bm.kg, DB, bm.tab, bm.def_el, bm.def_loc, bm.sel, bm.gcon, bm.gx)
     Cb[:, :] = 0.0
     _add_elastic(Cb, bm.kg, bm.cidx, bm.cval, 1.0, DB, bm.tab, bm.def_el, bm.def_loc, bm.sel,
                  bm.eps_sel, bm.gx)
@@ -62,15 +63,28 @@ def banded_factor(Jb, mu, S, piv, plant):
     -A_k^T], [A_k, 0]] (mu real or complex; the first block row of mu^2 M_x + ... divided by
     mu^2, which keeps the constraint rows on the scale of the mass, as in the evaluation)
     as Mb + Cb / mu + Kb / mu^2 from the bands of Jb (:func:`banded_keep_blocks`); False if
-    singular."""
+    singular.
+
+    A symmetric matrix (``sym`` of :class:`.structs.BandedModel`: no constraint rows, K and
+    C symmetric) is factored from its lower band by :func:`.banded_lu.band_ldl` (no
+    pivoting: a quarter of the LU's work, half of its solve), marked by piv[0] = -1 for
+    :func:`.banded_lu.band_solve`; should its pivot test fail, by the LU."""
     bm = BandedModel(*BandedPlant(*plant).model)
     Mb, Cb, Kb = Jb[2], Jb[3], Jb[4]
     a = 1.0 / mu
     b = a * a
+    kg = bm.kg
+    if bm.sym and S.shape[0] > 0:
+        for i in range(S.shape[0]):
+            for d in range(kg + 1):
+                S[i, d] = Mb[i, d] + a * Cb[i, d] + b * Kb[i, d]
+        if band_ldl(S, kg):
+            piv[0] = -1
+            return True
     for i in range(S.shape[0]):
         for d in range(S.shape[1]):
             S[i, d] = Mb[i, d] + a * Cb[i, d] + b * Kb[i, d]
-    return band_factor(S, bm.kg, bm.kg, piv)
+    return band_factor(S, kg, kg, piv)
 
 
 @kernel

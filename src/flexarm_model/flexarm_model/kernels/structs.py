@@ -131,6 +131,22 @@ class TRBDF2Coefficients(NamedTuple):
     c0: float
 
 
+class MassPattern(NamedTuple):
+    """The nodal mass matrix M_x = W_x^T M_w W_x of the banded path as precomputed products
+    (:class:`flexarm_model.sparse.SparseStructure`): per mass element k, the terms
+    t = ptr[k] .. ptr[k + 1] - 1 of its block, each W[i1, j1] M_w[i1, i2] W[i2, j2] with
+    W = the element's Jacobian block, over the entries of W that can be nonzero and the
+    nonzero entries of M_w; the first nlo[k] of them fall on or below the diagonal."""
+
+    ptr: np.ndarray     #: (n_mel + 1,) first term of each mass element
+    nlo: np.ndarray     #: (n_mel,) its terms on or below the diagonal (listed first)
+    ij: np.ndarray      #: (n_t, 4) i1, j1, i2, j2 (rows and columns of the element's block)
+    m: np.ndarray       #: (n_t,) M_w[i1, i2]
+    at: np.ndarray      #: (n_t, 2) band position: row p1, column p2 - p1 + kg
+    wptr: np.ndarray    #: (n_mel + 1,) first entry of each element's nonzero pattern of W
+    wij: np.ndarray     #: (n_w_nz, 3) i, j and the augmented position gx of coordinate j
+
+
 class BandedModel(NamedTuple):
     """The banded structure of a mechanism (:class:`flexarm_model.sparse.SparseStructure`):
     what the augmented eq. 13 (:func:`.banded_eom.banded_accelerations`) and its Newton
@@ -171,6 +187,9 @@ class BandedModel(NamedTuple):
     eps_sel: np.ndarray  #: sel position of each flexible coordinate
     DB: np.ndarray      #: (n_el, rows, 14) deformation Jacobian blocks (scratch, last state)
     MB: np.ndarray      #: (n_mel, rows, 14) mass-coordinate Jacobian blocks (scratch)
+    mpat: MassPattern   #: M_x as precomputed products of the blocks MB
+    sym: bool           #: the augmented matrix is symmetric: no constraint rows, K_eps and
+                        #: C_eps symmetric (the Newton matrices are factored by LDL^T)
 
 
 class BandedWorkspace(NamedTuple):
