@@ -1,14 +1,19 @@
 """The banded path's factorizations (kernels.banded_lu, kernels.banded_newton): the banded
 Cholesky of the nodal mass matrix against a dense solve and its refusal of a matrix that is
 not positive definite, and RADAU5's Newton matrices built from the bands kept with the
-Jacobian (Mb + Cb / mu + Kb / mu^2) equal to the augmented matrix assembled at that mu."""
+Jacobian (Mb + Cb / mu + Kb / mu^2) equal to the augmented matrix assembled at that mu.
+Also the LDL^T of the symmetric Newton matrices and the LU with threshold pivoting against
+dense solves, KIN's A ordered so that its LU needs no interchanges, and the nodal mass
+matrix from its precomputed products equal to the element-by-element reference."""
 import numpy as np
 import pytest
 
 from flexarm_model import Dynamics, kernels as sk
 from flexarm_model.kernels import BandedPlant, plain
-from flexarm_model.kernels.banded_lu import band_cholesky, band_cholesky_solve
-from flexarm_model.models import load_model
+from flexarm_model.kernels.banded_eom import _add_mass, _add_mass_pattern
+from flexarm_model.kernels.banded_lu import (band_cholesky, band_cholesky_solve, band_factor,
+                                             band_ldl, band_solve)
+from flexarm_model.models import builtin_names, load_model
 
 
 def band_of(A, k):
@@ -94,3 +99,117 @@ def test_newton_matrix_from_the_kept_bands_is_the_augmented_matrix(name, overrid
         sk.band_solve(S, bm.kg, bm.kg, pr, x)
         x_ref = np.linalg.solve(G, b)
         assert np.linalg.norm(x - x_ref) <= 1e-11 * np.linalg.cond(G) * np.linalg.norm(x_ref)
+
+
+def dense_of(B, kl, ku):
+    n = B.shape[0]
+    G = np.zeros((n, n), dtype=B.dtype)
+    for i in range(n):
+        for j in range(max(0, i - kl), min(n, i + ku + 1)):
+            G[i, j] = B[i, j - i + kl]
+    return G
+
+
+@pytest.mark.parametrize("n, k", [(1, 0), (7, 2), (40, 5), (60, 9)])
+@pytest.mark.parametrize("z", [0.0, complex(-0.3, -0.9)])
+def test_band_ldl_solves_as_a_dense_solve(n, k, z):
+    """M + z K (M positive definite, K positive semidefinite; z = 1 / mu^2 of RADAU's
+    complex Newton matrix, Im z != 0): L D L^T without pivoting, solved through band_solve
+    (piv[0] = -1)."""
+    M = spd_banded(n, k, seed=n)
+    L = np.tril(np.random.default_rng(n + 1).standard_normal((n, n)))
+    L[np.abs(np.subtract.outer(np.arange(n), np.arange(n))) > k // 2] = 0.0
+    A = M + z * (L @ L.T)
+    B = np.zeros((n, 3 * k + 1), dtype=A.dtype)
+    for i in range(n):
+        for j in range(max(0, i - k), min(n, i + k + 1)):
+            B[i, j - i + k] = A[i, j]
+    assert band_ldl(B, k)
+    Lf = np.eye(n, dtype=B.dtype)
+    D = np.zeros(n, dtype=B.dtype)
+    for i in range(n):
+        D[i] = 1.0 / B[i, k]
+        for j in range(max(0, i - k), i):
+            Lf[i, j] = B[i, j - i + k]
+    np.testing.assert_allclose(Lf @ np.diag(D) @ Lf.T, A, rtol=0, atol=1e-12 * np.abs(A).max())
+    b = np.random.default_rng(2).standard_normal(n).astype(B.dtype)
+    x = b.copy()
+    piv = np.zeros(n, dtype=np.int64)
+    piv[0] = -1
+    band_solve(B, k, k, piv, x)
+    x_ref = np.linalg.solve(A, b)
+    assert np.linalg.norm(x - x_ref) <= 1e-12 * np.linalg.cond(A) * np.linalg.norm(x_ref)
+
+
+def test_band_ldl_refuses_a_singular_matrix():
+    A = spd_banded(20, 4, seed=3)
+    A[9, :] = 0.0
+    A[:, 9] = 0.0
+    assert not band_ldl(band_of(A, 4), 4)
+
+
+@pytest.mark.parametrize("kl, ku", [(2, 1), (5, 2), (3, 3)])
+def test_band_lu_with_threshold_pivoting_solves_as_a_dense_solve(kl, ku):
+    """Entries of comparable size below the diagonal (interchanges) and a small diagonal."""
+    n = 50
+    rng = np.random.default_rng(kl + 10 * ku)
+    A = rng.standard_normal((n, n))
+    A[np.subtract.outer(np.arange(n), np.arange(n)) > kl] = 0.0
+    A[np.subtract.outer(np.arange(n), np.arange(n)) < -ku] = 0.0
+    A[np.diag_indices(n)] *= 1e-3
+    B = np.zeros((n, 2 * kl + ku + 1))
+    for i in range(n):
+        for j in range(max(0, i - kl), min(n, i + ku + 1)):
+            B[i, j - i + kl] = A[i, j]
+    piv = np.zeros(n, dtype=np.int64)
+    assert band_factor(B, kl, ku, piv)
+    assert np.any(piv != np.arange(n))
+    b = rng.standard_normal(n)
+    x = b.copy()
+    band_solve(B, kl, ku, piv, x)
+    x_ref = np.linalg.solve(A, b)
+    assert np.linalg.norm(x - x_ref) <= 1e-12 * np.linalg.cond(A) * np.linalg.norm(x_ref)
+
+
+def test_kin_matrix_of_a_meshed_cantilever_factors_without_interchanges():
+    """A's rows ordered by a matching of its largest entries (sparse.SparseStructure): the
+    diagonal is a pivot the threshold keeps, at x0 and bent (30 times the static deflection)."""
+    M = load_model("cantilever_release", overrides={"elements.beam.elements": 32})
+    dyn = Dynamics(M, structure="banded")
+    path = dyn.banded
+    s = path.structure
+    assert s.kla + s.kua <= 8
+    from flexarm_model.statics import static_equilibrium
+    q_static = static_equilibrium(M).q     # tip deflection 3.3 mm under the 1 N of STATIC
+    for amp in (0.0, 30.0):                # straight, and bent by 0.1 m at the tip
+        q = amp * q_static
+        path.accelerations(q, np.zeros(M.n_q), np.zeros(dyn.n_m), np.zeros(len(dyn.idx_p)))
+        bm = sk.BandedModel(*path.consts)
+        AB = np.zeros_like(path.AB)
+        sk.assemble_A(bm.DB, bm.tab, bm.arow, bm.acol, bm.kla, AB)
+        A = dense_of(AB, s.kla, s.kua)
+        piv = np.zeros(AB.shape[0], dtype=np.int64)
+        assert band_factor(AB, s.kla, s.kua, piv)
+        assert np.array_equal(piv, np.arange(AB.shape[0]))
+        b = np.random.default_rng(5).standard_normal(A.shape[0])
+        x = b.copy()
+        band_solve(AB, s.kla, s.kua, piv, x)
+        x_ref = np.linalg.solve(A, b)
+        assert np.linalg.norm(x - x_ref) <= 1e-12 * np.linalg.cond(A) * np.linalg.norm(x_ref)
+
+
+@pytest.mark.parametrize("name", builtin_names())
+def test_mass_matrix_from_its_products_is_the_reference_assembly(name):
+    M = load_model(name)
+    dyn = Dynamics(M, structure="banded")
+    path = dyn.banded
+    rng = np.random.default_rng(6)
+    path.accelerations(1e-2 * rng.standard_normal(M.n_q), rng.standard_normal(M.n_q),
+                       np.zeros(dyn.n_m), np.zeros(len(dyn.idx_p)))
+    bm = sk.BandedModel(*path.consts)
+    for lower in (True, False):
+        ref = np.zeros((bm.n_g, 3 * bm.kg + 1))
+        _add_mass(ref, bm.kg, 1.0, bm.MB, bm.mtab, bm.M_w, bm.gx, lower)
+        got = np.zeros_like(ref)
+        _add_mass_pattern(got, 1.0, bm.MB, bm.mpat, lower)
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-14 * np.abs(ref).max())

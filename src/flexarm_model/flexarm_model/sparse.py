@@ -50,7 +50,8 @@ def _mass_pattern(m, mtab, M_wb, MB, gx, kg, samples=3, seed=20261220):
         mass_blocks(x, rng.standard_normal(x0.shape), m.dim, mtypes, mcols, mncols, mrows,
                     mnrows, mpar, mbases, v, B, s)
         nz |= B != 0.0
-    ptr, nlo, ij, mv, at, wptr, wij = [0], [], [], [], [], [0], []
+    ptr, nlo, fa, mv, at, wptr, wij = [0], [], [], [], [], [0], []
+    R, C = MB.shape[1], MB.shape[2]
     for k in range(len(mtypes)):
         ent = [(i, j, int(gx[mcols[k, j]])) for i in range(mnrows[k]) for j in range(mncols[k])
                if nz[k, i, j] and gx[mcols[k, j]] >= 0]
@@ -61,16 +62,16 @@ def _mass_pattern(m, mtab, M_wb, MB, gx, kg, samples=3, seed=20261220):
                     (lo if p2 <= p1 else up).append((i1, j1, i2, j2, M_wb[k, i1, i2], p1,
                                                       p2 - p1 + kg))
         for t in lo + up:
-            ij.append(t[:4])
+            fa.append(((k * R + t[0]) * C + t[1], (k * R + t[2]) * C + t[3]))
             mv.append(t[4])
             at.append(t[5:])
         nlo.append(len(lo))
-        ptr.append(len(ij))
+        ptr.append(len(fa))
         wij.extend(ent)
         wptr.append(len(wij))
     i64 = np.int64
     return plain(MassPattern(np.array(ptr, i64), np.array(nlo, i64),
-                             np.array(ij, i64).reshape(-1, 4), np.array(mv, float),
+                             np.array(fa, i64).reshape(-1, 2), np.array(mv, float),
                              np.array(at, i64).reshape(-1, 2), np.array(wptr, i64),
                              np.array(wij, i64).reshape(-1, 3)))
 

@@ -173,12 +173,12 @@ def _add_mass_pattern(GB, scale, MB, mpat, lower):
     :class:`.structs.MassPattern` (the nonzero terms W[i1, j1] M_w[i1, i2] W[i2, j2] of each
     element's block and their band positions: no search for the nonzero entries)."""
     mp = MassPattern(*mpat)
-    ptr, ij, m, at = mp.ptr, mp.ij, mp.m, mp.at
+    ptr, fa, m, at = mp.ptr, mp.a, mp.m, mp.at
+    W = MB.reshape(MB.size)    # a view: the scratch blocks are C-contiguous
     for k in range(mp.nlo.shape[0]):
         end = ptr[k] + mp.nlo[k] if lower else ptr[k + 1]
         for t in range(ptr[k], end):
-            GB[at[t, 0], at[t, 1]] += scale * (m[t] * MB[k, ij[t, 0], ij[t, 1]]) * MB[k, ij[t, 2],
-                                                                                  ij[t, 3]]
+            GB[at[t, 0], at[t, 1]] += scale * (m[t] * W[fa[t, 0]]) * W[fa[t, 1]]
 
 
 @kernel

@@ -19,10 +19,17 @@ PIVOT_THRESHOLD = 0.1
 
 
 @kernel
+def _mag(v):
+    """|Re v| + |Im v|: the magnitude of the pivot choices and tests (LAPACK's CABS1, which
+    izamax uses for zgbtf2's pivots); |v| for a real v."""
+    return abs(v.real) + abs(v.imag)
+
+
+@kernel
 def band_factor(B, kl, ku, piv):
     """In-place LU with threshold partial pivoting of a banded matrix (dgbtf2, the pivot
-    choice of :data:`PIVOT_THRESHOLD`); False if singular (a pivot column at most 1e-14
-    times the largest entry).
+    choice of :data:`PIVOT_THRESHOLD`, magnitudes by :func:`_mag`); False if singular (a
+    pivot column at most 1e-14 times the largest entry).
 
     As dgbtf2, a row operation of step k runs only up to the last column the interchanges
     so far can have filled (LAPACK's JU): without interchanges U keeps the upper bandwidth
@@ -36,19 +43,19 @@ def band_factor(B, kl, ku, piv):
     wm = w - 1
     amax = 0.0
     for t in range(n * w):
-        v = abs(F[t])
+        v = _mag(F[t])
         if v > amax:
             amax = v
     tiny = 1e-14 * max(amax, 1e-300)
     ju = 0
     for k in range(n):
         ok = k * wm + kl
-        vd = abs(F[ok + k])
+        vd = _mag(F[ok + k])
         vmax = vd
         p = k
         last = min(n - 1, k + kl)
         for i in range(k + 1, last + 1):
-            v = abs(F[i * wm + kl + k])
+            v = _mag(F[i * wm + kl + k])
             if v > vmax:
                 vmax = v
                 p = i
@@ -90,17 +97,26 @@ def band_solve(B, kl, ku, piv, b):
     F = B.reshape(n * (wm + 1))
     sh = 0
     for k in range(n):
-        p = piv[k]
-        if p - k > sh:
-            sh = p - k
-        if p != k:
-            a = b[k]
-            b[k] = b[p]
-            b[p] = a
-        bk = b[k]
-        if bk != 0.0:
-            for i in range(k + 1, min(n - 1, k + kl) + 1):
-                b[i] -= F[i * wm + kl + k] * bk
+        if piv[k] - k > sh:
+            sh = piv[k] - k
+    if sh == 0:   # no interchanges: L y = b row by row (the same operations, contiguous)
+        for i in range(n):
+            oi = i * wm + kl
+            acc = b[i]
+            for k in range(max(0, i - kl), i):
+                acc -= F[oi + k] * b[k]
+            b[i] = acc
+    else:
+        for k in range(n):
+            p = piv[k]
+            if p != k:
+                a = b[k]
+                b[k] = b[p]
+                b[p] = a
+            bk = b[k]
+            if bk != 0.0:
+                for i in range(k + 1, min(n - 1, k + kl) + 1):
+                    b[i] -= F[i * wm + kl + k] * bk
     ue = min(kl + ku, ku + sh)
     for i in range(n - 1, -1, -1):
         oi = i * wm + kl
@@ -166,7 +182,7 @@ def band_ldl(B, k):
     matrix, real or complex (symmetric, not Hermitian), half-bandwidth k, in the lower band
     of :func:`band_cholesky`: L's multipliers overwrite the entries below the diagonal and
     the diagonal receives 1 / D. False if a pivot |D_i| is at most 1e-14 times the largest
-    entry (the test of :func:`band_factor`).
+    entry (the test of :func:`band_factor`, magnitudes by :func:`_mag`).
 
     Without pivoting it exists when every leading principal submatrix is nonsingular: for
     RADAU's Newton matrices M + C / mu + K / mu^2 (M symmetric positive definite, C and K
@@ -180,7 +196,7 @@ def band_ldl(B, k):
     amax = 0.0
     for i in range(n):
         for d in range(k + 1):
-            v = abs(B[i, d])
+            v = _mag(B[i, d])
             if v > amax:
                 amax = v
     tiny = 1e-14 * max(amax, 1e-300)
@@ -197,7 +213,7 @@ def band_ldl(B, k):
             lij = c * B[j, k]
             dd -= c * lij
             B[i, j - i + k] = lij
-        if not abs(dd) > tiny:
+        if not _mag(dd) > tiny:
             return False
         B[i, k] = 1.0 / dd
     return True

@@ -101,29 +101,30 @@ def banded_solve(S, piv, Jb, mu, free_q, plant, r):
     cols, ncols = tab[1], tab[2]
     DB = Jb[0]
     nq = free_q.shape[0]
-    g = np.zeros_like(r[:nq])
+    imu = 1.0 / mu
+    imu2 = imu * imu
+    x2 = np.empty_like(r[:nq])
+    for i in range(nq):
+        x2[i] = r[nq + i] * imu
+    g = np.zeros_like(x2)
     for t in range(kval.shape[0]):
         a, b = kidx[t, 0], kidx[t, 1]
-        g[n_m + a] += kval[t] * (r[nq + n_m + b] / mu + r[n_m + b])
+        g[n_m + a] += kval[t] * (x2[n_m + b] + r[n_m + b])
     for t in range(cval.shape[0]):
         a, b = cidx[t, 0], cidx[t, 1]
         g[n_m + a] += cval[t] * r[nq + n_m + b]
     rhs = np.zeros_like(S[:, 0])
-    mu2 = mu * mu
     for a in range(idx_d.shape[0]):
         iq = idx_d[a]
         d = sel[n_o + iq]
         k, i = def_el[d], def_loc[d]
-        v = g[iq] / mu2
+        v = g[iq] * imu2
         if v != 0.0:
             for j in range(ncols[k]):
                 p = gx[cols[k, j]]
                 if p >= 0:
                     rhs[p] += DB[k, i, j] * v
     band_solve(S, kg, kg, piv, rhs)
-    x2 = np.empty_like(g)
-    for i in range(nq):
-        x2[i] = r[nq + i] / mu
     for a in range(idx_d.shape[0]):
         iq = idx_d[a]
         d = sel[n_o + iq]
@@ -137,6 +138,6 @@ def banded_solve(S, piv, Jb, mu, free_q, plant, r):
     for i in range(nq):
         r[nq + i] = x2[i]
         if free_q[i]:
-            r[i] = (r[i] + x2[i]) / mu
+            r[i] = (r[i] + x2[i]) * imu
         else:
-            r[i] = r[i] / mu
+            r[i] = r[i] * imu

@@ -140,7 +140,8 @@ class MassPattern(NamedTuple):
 
     ptr: np.ndarray     #: (n_mel + 1,) first term of each mass element
     nlo: np.ndarray     #: (n_mel,) its terms on or below the diagonal (listed first)
-    ij: np.ndarray      #: (n_t, 4) i1, j1, i2, j2 (rows and columns of the element's block)
+    a: np.ndarray       #: (n_t, 2) the two factors' flat positions in the blocks: those of
+                        #: MB[k, i1, j1] and MB[k, i2, j2] in MB.reshape(-1)
     m: np.ndarray       #: (n_t,) M_w[i1, i2]
     at: np.ndarray      #: (n_t, 2) band position: row p1, column p2 - p1 + kg
     wptr: np.ndarray    #: (n_mel + 1,) first entry of each element's nonzero pattern of W
