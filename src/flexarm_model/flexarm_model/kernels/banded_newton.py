@@ -12,8 +12,8 @@ right-hand side), so RADAU5's ``njev`` counts those.
 """
 import numpy as np
 
-from .banded_eom import _add_elastic, assemble_G
-from .banded_lu import band_factor, band_solve
+from .banded_eom import _add_constraints, _add_elastic, _add_mass_pattern
+from .banded_lu import band_factor, band_ldl, band_solve
 from .codes import kernel
 from .structs import BandedModel, BandedPlant
 
@@ -46,8 +46,9 @@ def banded_keep_blocks(Jb, plant):
     Jb[0][:, :, :] = bm.DB
     Jb[1][:, :, :] = bm.MB
     DB, MB, Mb, Cb, Kb = Jb
-    assemble_G(Mb, bm.kg, 1.0, MB, bm.mtab, bm.M_w, bm.gx, DB, bm.tab, bm.def_el, bm.def_loc,
-               bm.sel, bm.gcon, False, 0.0, 0.0, bm.kidx, bm.kval, bm.cidx, bm.cval, bm.eps_sel)
+    Mb[:, :] = 0.0
+    _add_mass_pattern(Mb, 1.0, MB, bm.mpat, False)
+    _add_constraints(Mb, bm.kg, DB, bm.tab, bm.def_el, bm.def_loc, bm.sel, bm.gcon, bm.gx)
     Cb[:, :] = 0.0
     _add_elastic(Cb, bm.kg, bm.cidx, bm.cval, 1.0, DB, bm.tab, bm.def_el, bm.def_loc, bm.sel,
                  bm.eps_sel, bm.gx)
@@ -62,15 +63,28 @@ def banded_factor(Jb, mu, S, piv, plant):
     -A_k^T], [A_k, 0]] (mu real or complex; the first block row of mu^2 M_x + ... divided by
     mu^2, which keeps the constraint rows on the scale of the mass, as in the evaluation)
     as Mb + Cb / mu + Kb / mu^2 from the bands of Jb (:func:`banded_keep_blocks`); False if
-    singular."""
+    singular.
+
+    A symmetric matrix (``sym`` of :class:`.structs.BandedModel`: no constraint rows, K and
+    C symmetric) is factored from its lower band by :func:`.banded_lu.band_ldl` (no
+    pivoting: a quarter of the LU's work, half of its solve), marked by piv[0] = -1 for
+    :func:`.banded_lu.band_solve`; should its pivot test fail, by the LU."""
     bm = BandedModel(*BandedPlant(*plant).model)
     Mb, Cb, Kb = Jb[2], Jb[3], Jb[4]
     a = 1.0 / mu
     b = a * a
+    kg = bm.kg
+    if bm.sym and S.shape[0] > 0:
+        for i in range(S.shape[0]):
+            for d in range(kg + 1):
+                S[i, d] = Mb[i, d] + a * Cb[i, d] + b * Kb[i, d]
+        if band_ldl(S, kg):
+            piv[0] = -1
+            return True
     for i in range(S.shape[0]):
         for d in range(S.shape[1]):
             S[i, d] = Mb[i, d] + a * Cb[i, d] + b * Kb[i, d]
-    return band_factor(S, bm.kg, bm.kg, piv)
+    return band_factor(S, kg, kg, piv)
 
 
 @kernel
@@ -87,29 +101,30 @@ def banded_solve(S, piv, Jb, mu, free_q, plant, r):
     cols, ncols = tab[1], tab[2]
     DB = Jb[0]
     nq = free_q.shape[0]
-    g = np.zeros_like(r[:nq])
+    imu = 1.0 / mu
+    imu2 = imu * imu
+    x2 = np.empty_like(r[:nq])
+    for i in range(nq):
+        x2[i] = r[nq + i] * imu
+    g = np.zeros_like(x2)
     for t in range(kval.shape[0]):
         a, b = kidx[t, 0], kidx[t, 1]
-        g[n_m + a] += kval[t] * (r[nq + n_m + b] / mu + r[n_m + b])
+        g[n_m + a] += kval[t] * (x2[n_m + b] + r[n_m + b])
     for t in range(cval.shape[0]):
         a, b = cidx[t, 0], cidx[t, 1]
         g[n_m + a] += cval[t] * r[nq + n_m + b]
     rhs = np.zeros_like(S[:, 0])
-    mu2 = mu * mu
     for a in range(idx_d.shape[0]):
         iq = idx_d[a]
         d = sel[n_o + iq]
         k, i = def_el[d], def_loc[d]
-        v = g[iq] / mu2
+        v = g[iq] * imu2
         if v != 0.0:
             for j in range(ncols[k]):
                 p = gx[cols[k, j]]
                 if p >= 0:
                     rhs[p] += DB[k, i, j] * v
     band_solve(S, kg, kg, piv, rhs)
-    x2 = np.empty_like(g)
-    for i in range(nq):
-        x2[i] = r[nq + i] / mu
     for a in range(idx_d.shape[0]):
         iq = idx_d[a]
         d = sel[n_o + iq]
@@ -123,6 +138,6 @@ def banded_solve(S, piv, Jb, mu, free_q, plant, r):
     for i in range(nq):
         r[nq + i] = x2[i]
         if free_q[i]:
-            r[i] = (r[i] + x2[i]) / mu
+            r[i] = (r[i] + x2[i]) * imu
         else:
-            r[i] = r[i] / mu
+            r[i] = r[i] * imu
