@@ -58,7 +58,6 @@ def test_each_specialization_has_its_own_cache_entries():
     path = numba_cache.cache_dir()
     if path is None:
         pytest.skip("the user chose numba's cache (NUMBA_CACHE_DIR)")
-    kernels.radau5_banded.py_func  # the specializations exist once imported
     names = os.listdir(path)
     for prefix in ("radau5.radau5_plant-", "radau5.radau5_banded-", "trbdf2.plant_trbdf2-",
                    "trbdf2.banded_trbdf2-"):

@@ -20,6 +20,8 @@ the same inputs give the same bits.
 :class:`RK4` is the classical explicit method with substeps sized from the
 spectral radius of the linearized system (for non-stiff models and checks).
 """
+from collections import namedtuple
+
 import numpy as np
 from scipy.linalg import eigvals, inv
 
@@ -366,15 +368,8 @@ def _python_apply(Minv, v, plant):
     return Minv @ v
 
 
-class _PythonPlant(tuple):
-    """The hook ``Plant``: the Python stages' plant data, (idx_p,)."""
-
-    @property
-    def idx_p(self):
-        return self[0]
-
-    def __new__(cls, idx_p):
-        return tuple.__new__(cls, (idx_p,))
+#: the hook ``Plant``: the Python stages' plant data, (idx_p,)
+_PythonPlant = namedtuple("_PythonPlant", "idx_p")
 
 
 _stages = []

@@ -9,6 +9,7 @@ parses its options into this call and prints or saves what it returns; the
 ``simulate`` job of ``flexarm sweep`` calls it per row, so that a row equals the
 command line run with the same settings.
 """
+import contextlib
 import time
 
 import numpy as np
@@ -151,7 +152,6 @@ def simulate_model(mech, t_end, *, from_rigid=False, drive_mode="locked", drives
         u = np.zeros(n_m)
         start = "rigid"
     else:
-        import contextlib
         lock = (contextlib.nullcontext() if compile_lock is None or not warm_up
                 else compile_lock(kernels=STATIC_KERNELS))
         with lock:
@@ -187,7 +187,6 @@ def simulate_model(mech, t_end, *, from_rigid=False, drive_mode="locked", drives
         opts.update(atol=float(atol), error_norm="positions")
     warmup = 0.0
     if warm_up:
-        import contextlib
         wall0 = time.perf_counter()
         lock = contextlib.nullcontext() if compile_lock is None else compile_lock(
             kernels=_warm_up_kernels(dyn, compiled))
