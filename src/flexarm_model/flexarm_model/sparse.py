@@ -226,12 +226,13 @@ class SparseStructure:
         gcon = -np.ones(n_sel, dtype=np.int64)
         gcon[con] = grank[con_of[con]]
         self.n_g = n_g
-        kidx = np.argwhere(m.K_eps != 0).astype(np.int64)
+        # C order whatever the pattern (argwhere gives Fortran order for two or more
+        # entries): a layout is part of a kernel's signature, and a model with damping
+        # would otherwise compile the whole banded path again
+        kidx = np.ascontiguousarray(np.argwhere(m.K_eps != 0).reshape(-1, 2), dtype=np.int64)
         kval = m.K_eps[kidx[:, 0], kidx[:, 1]].copy() if len(kidx) else np.zeros(0)
-        cidx = np.argwhere(m.C_eps != 0).astype(np.int64)
+        cidx = np.ascontiguousarray(np.argwhere(m.C_eps != 0).reshape(-1, 2), dtype=np.int64)
         cval = m.C_eps[cidx[:, 0], cidx[:, 1]].copy() if len(cidx) else np.zeros(0)
-        kidx = kidx.reshape(-1, 2)
-        cidx = cidx.reshape(-1, 2)
         DB = np.zeros((len(types), max(int(nrows.max()) if len(types) else 1, 1), 14))
         MB = np.zeros((len(mtypes), max(int(mnrows.max()) if len(mtypes) else 1, 1), 14))
         # M_w is block diagonal, one block per mass element (its own mass coordinates): the
