@@ -119,7 +119,7 @@ def test_rate_jacobian_includes_the_damping():
     st, _ = kernels.plant_rhs(t, y, plant.u, ws, plant.constants)
     assert st == 0
     Jv = np.full((n, n), np.nan)
-    ok, Mdd, L = kernels.plant_rate_jacobian(t, y, ws, plant.constants, Jv)
+    ok, Mdd, L = kernels.plant_rate_jacobian(t, y, ws, plant.constants, Jv, True)
     assert ok
     d = dyn.idx_d
     T = dyn.terms(y[:n], y[n:])
@@ -146,8 +146,8 @@ def test_rate_jacobian_refuses_a_workspace_at_another_configuration():
     y2 = y.copy()
     y2[n - 1] += 1e-6
     Jv = np.zeros((n, n))
-    assert not kernels.plant_rate_jacobian(t, y2, ws, plant.constants, Jv)[0]
-    assert kernels.plant_rate_jacobian(t, y, ws, plant.constants, Jv)[0]
+    assert not kernels.plant_rate_jacobian(t, y2, ws, plant.constants, Jv, True)[0]
+    assert kernels.plant_rate_jacobian(t, y, ws, plant.constants, Jv, True)[0]
 
 
 def _refresh(dyn, t, y, J0, MJ, frozen):

@@ -41,12 +41,13 @@ def random_system(rng, n, density):
 
 def factor(A, fac):
     n = A.shape[0]
-    return kernels.sparse_lu_factor(np.ascontiguousarray(A), np.arange(n), np.arange(n), fac)
+    return kernels.sparse_lu_factor(np.ascontiguousarray(A), np.arange(n), np.arange(n),
+                                    kernels.plain(fac))   # the type KIN passes
 
 
 def solve(fac, B):
     X = np.empty_like(B)
-    kernels.sparse_lu_solve(fac, B.copy(), X)
+    kernels.sparse_lu_solve(kernels.plain(fac), B.copy(), X)
     return X
 
 
@@ -110,11 +111,11 @@ def test_paper_arm_far_from_the_recorded_pivots():
         q[M.n_m:] = 1e-3 * rng.standard_normal(M.n_eps)
         r = kin.solve(q, second=False)
         A = r.De[np.ix_(sel, c)]
-        assert kernels.sparse_lu_factor(r.De, sel, c, fac)
+        assert kernels.sparse_lu_factor(r.De, sel, c, kernels.plain(fac))
         R = np.zeros((len(sel), M.n_q))
         R[M.n_o:] = np.eye(M.n_q)
         X = np.empty((len(c), M.n_q))
-        kernels.sparse_lu_solve(fac, R.copy(), X)
+        kernels.sparse_lu_solve(kernels.plain(fac), R.copy(), X)
         np.testing.assert_allclose(X, np.linalg.solve(A, R), rtol=1e-9, atol=1e-11)
         np.testing.assert_allclose(X, r.DF[c], rtol=1e-9, atol=1e-11)
 
