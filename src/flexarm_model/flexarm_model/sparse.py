@@ -12,7 +12,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
-from .kernels import PLANT_SLOW, BandedModel, BandedPlant, BandedWorkspace, plain
+from .kernels import PLANT_SLOW, BandedModel, BandedPlant, BandedScratch, BandedWorkspace, plain
 
 #: the banded path is chosen (``structure="auto"``) from this many generalized coordinates on,
 #: when its bandwidths are small; below, the dense path is as fast or faster
@@ -245,12 +245,20 @@ class SparseStructure:
         self.sym = bool(n_g == n_c and np.array_equal(m.K_eps, m.K_eps.T)
                         and np.array_equal(m.C_eps, m.C_eps.T)
                         and np.array_equal(M_wb, M_wb.transpose(0, 2, 1)))
+        n_w = int(mtab[7])
+        scr = BandedScratch(
+            np.zeros(n_x), np.zeros(n_sel), np.zeros(n_sel), np.zeros(n_sel), np.zeros(n_x),
+            np.zeros(n_e), np.zeros(n_e), np.zeros(n_w), np.zeros(n_w),
+            np.zeros((n_g, self.kg + 1)), np.zeros((n_g, 3 * self.kg + 1)),
+            np.zeros(n_g, dtype=np.int64), np.zeros(n_g), np.zeros(MB.shape[1]),
+            np.zeros(m.n_q), np.zeros(m.n_q), np.zeros(m.n_q), np.zeros(m.n_q),
+            np.zeros(m.n_m), np.zeros(len(idx_p)))
         #: :class:`flexarm_model.kernels.BandedModel` without KIN's settings (:meth:`with_kin`)
         self.constants = BandedModel(
             m.dim, plain(ctab), sel, c, m.n_o, None, None, None, plain(mtab), M_wb, m.f_w,
             m.f_x, kidx, kval, cidx, cval, m.n_m, idx_d, idx_p, self.kla, self.kua, arow, acol,
             arow_sel, acol_c, def_el, def_loc, gx, gcon, self.kg, n_g, eps_sel, DB, MB, mpat,
-            self.sym)
+            self.sym, scr)
         self.arow_sel, self.acol_c = arow_sel, acol_c
 
     def with_kin(self, ang, tol, max_iter):
@@ -314,6 +322,7 @@ class SparsePath:
         self.have = False
         status, it, res, worst, e, qdd = sk.banded_accelerations(
             x, q, qd, u, qdd_p, have, self.AB, self.apiv, self.consts)
+        e, qdd = e.copy(), qdd.copy()   # the structure's scratch (BandedScratch)
         if status == sk.MASSLESS:
             T = dyn.terms(q, qd)
             d = dyn.idx_d

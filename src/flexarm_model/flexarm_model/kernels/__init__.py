@@ -44,7 +44,7 @@ from .codes import (  # noqa: E402,F401
     BEAM_MASS, BEAM_MASS_ROTARY, DRIVE_BASE, EULER_NORM, NODE_INERTIA, PLANAR_BEAM, PLANAR_HINGE, POINT_MASS,
     SPATIAL_BEAM, SPATIAL_HINGE, TRUSS, _opts, kernel, specialize)
 from .structs import (  # noqa: E402,F401
-    BandedModel, BandedPlant, BandedWorkspace, ElementTable, KinModel, KinWorkspace,
+    BandedModel, BandedPlant, BandedScratch, BandedWorkspace, ElementTable, KinModel, KinWorkspace,
     LUFactors, MassModel, MassPattern, NewtonControl, Plant, ProfileTable, TRBDF2Coefficients, plain)
 from .directors import (  # noqa: E402,F401
     director_gradient, director_rates, director_values)

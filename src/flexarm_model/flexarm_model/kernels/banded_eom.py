@@ -45,7 +45,7 @@ from .element_kernels import (MAX_COORDS, MAX_DIRECTORS, MAX_ROWS, element_jacob
                               mass_all)
 from .kin import KIN_NOT_CONVERGED, KIN_OK, KIN_SINGULAR
 from .plant import PLANT_JUMP
-from .structs import BandedModel, BandedPlant, BandedWorkspace, MassPattern
+from .structs import BandedModel, BandedPlant, BandedScratch, BandedWorkspace, MassPattern
 
 #: status when the augmented matrix is singular (Mbar_dd not positive definite), as
 #: :func:`.eom.rhs_accelerations`
@@ -110,10 +110,9 @@ def assemble_A(DB, tab, arow, acol, kl, AB):
 
 
 @kernel
-def _a_solve(AB, kl, ku, piv, arow_sel, acol_c, rhs, out):
-    """out[c[j]] += (A^-1 rhs)[j]: rhs in the sel order, out over x (only x^c written)."""
+def _a_solve(AB, kl, ku, piv, arow_sel, rhs, b):
+    """b = A^-1 rhs (rhs in the sel order, b (n_sel,) in A's column order); returns b."""
     n = arow_sel.shape[0]
-    b = np.empty(n)
     for i in range(n):
         b[arow_sel[i]] = rhs[i]
     band_solve(AB, kl, ku, piv, b)
@@ -249,20 +248,21 @@ def assemble_G(GB, kg, scale, MB, mtab, M_w, gx, DB, tab, def_el, def_loc, sel, 
 # ---------------------------------------------------------------- KIN with the banded LU
 @kernel
 def kinematics_banded(x, q, q_dot, dim, tab, sel, c, n_o, ang, tol, max_iter, have_lu, AB, apiv,
-                      kla, kua, arow, acol, arow_sel, acol_c, DB):
+                      kla, kua, arow, acol, arow_sel, acol_c, DB, scr):
     """:func:`.kin.kinematics_solve` with the banded LU of A (AB, apiv; the
     factors at the previous solution serve chord iterations when ``have_lu``, and are
     overwritten with those at the new solution) and without DF: returns
-    status, iterations, residual, worst, e, x_dot (DB holds the Jacobian blocks at x)."""
+    status, iterations, residual, worst, e, x_dot (DB holds the Jacobian blocks at x; e,
+    x_dot and the work arrays are those of the scratch ``scr``,
+    :class:`.structs.BandedScratch`)."""
     types, cols, ncols, rows, nrows, par, bases, n_e = tab
-    n_x = x.shape[0]
     n_sel = sel.shape[0]
     n_c = c.shape[0]
-    e = np.empty(n_e)
-    target = np.zeros(n_sel)
+    sc = BandedScratch(*scr)
+    e, target, r, xd, b = sc.e, sc.target, sc.r, sc.xd, sc.b
+    target[:n_o] = 0.0
     target[n_o:] = q
-    r = np.empty(n_sel)
-    xd = np.zeros(n_x)
+    xd[:] = 0.0
     it = 0
     res = 0.0
     res_prev = np.inf
@@ -303,7 +303,7 @@ def kinematics_banded(x, q, q_dot, dim, tab, sel, c, n_o, ang, tol, max_iter, ha
             if not band_factor(AB, kla, kua, apiv):
                 status = KIN_SINGULAR
                 break
-        b = _a_solve(AB, kla, kua, apiv, arow_sel, acol_c, r, xd)
+        _a_solve(AB, kla, kua, apiv, arow_sel, r, b)
         for j in range(n_c):
             x[c[j]] -= b[acol_c[j]]
         res_prev = res
@@ -319,25 +319,37 @@ def kinematics_banded(x, q, q_dot, dim, tab, sel, c, n_o, ang, tol, max_iter, ha
         r[i] = 0.0
     for i in range(q_dot.shape[0]):
         r[n_o + i] = q_dot[i]
-    b = _a_solve(AB, kla, kua, apiv, arow_sel, acol_c, r, xd)
+    _a_solve(AB, kla, kua, apiv, arow_sel, r, b)
     for j in range(n_c):
         xd[c[j]] = b[acol_c[j]]
     return status, it, res, worst, e, xd
 
 
 @kernel
-def predict_banded(x_last, q_last, q, AB, apiv, kla, kua, arow_sel, acol_c, c, n_o, have):
-    """Newton predictor x_last + A^-1 [0; q - q_last] (x_last itself without valid factors)."""
-    x = x_last.copy()
+def _predict_into(x, x_last, q_last, q, AB, apiv, kla, kua, arow_sel, acol_c, c, n_o, have,
+                  r, b):
+    """x = x_last + A^-1 [0; q - q_last], the Newton predictor (x_last itself without valid
+    factors); r, b: scratch of n_sel entries."""
+    x[:] = x_last
     if not have:
-        return x
-    n_sel = arow_sel.shape[0]
-    r = np.zeros(n_sel)
+        return
+    for i in range(n_o):
+        r[i] = 0.0
     for i in range(q.shape[0]):
         r[n_o + i] = q[i] - q_last[i]
-    b = _a_solve(AB, kla, kua, apiv, arow_sel, acol_c, r, x)
+    _a_solve(AB, kla, kua, apiv, arow_sel, r, b)
     for j in range(c.shape[0]):
         x[c[j]] += b[acol_c[j]]
+
+
+@kernel
+def predict_banded(x_last, q_last, q, AB, apiv, kla, kua, arow_sel, acol_c, c, n_o, have):
+    """Newton predictor x_last + A^-1 [0; q - q_last] (x_last itself without valid factors),
+    a new array (:func:`_predict_into`)."""
+    x = np.empty_like(x_last)
+    n_sel = arow_sel.shape[0]
+    _predict_into(x, x_last, q_last, q, AB, apiv, kla, kua, arow_sel, acol_c, c, n_o, have,
+                  np.empty(n_sel), np.empty(n_sel))
     return x
 
 
@@ -348,37 +360,43 @@ def banded_accelerations(x, q, q_dot, u, qdd_p, have_lu, AB, apiv, bm):
 
     ``bm`` is the mechanism's banded structure (:class:`.structs.BandedModel`, built by
     :class:`flexarm_model.sparse.SparseStructure`). Returns status (as
-    :func:`.eom.rhs_accelerations`), iterations, residual, worst, e, q_dd.
+    :func:`.eom.rhs_accelerations`), iterations, residual, worst, e, q_dd (e and q_dd are
+    arrays of the structure's scratch, :class:`.structs.BandedScratch`, overwritten by the
+    next evaluation).
     """
     (dim, tab, sel, c, n_o, ang, tol, max_iter, mtab, M_w, f_w, f_x, kidx, kval, cidx, cval,
      n_m, idx_d, idx_p, kla, kua, arow, acol, arow_sel, acol_c, def_el, def_loc, gx, gcon,
-     kg, n_g, eps_sel, DB, MB, mpat, sym) = bm
-    n_q = q.shape[0]
-    qdd = np.zeros(n_q)
+     kg, n_g, eps_sel, DB, MB, mpat, sym, scr_t) = bm
+    scr = BandedScratch(*scr_t)
+    qdd = scr.qdd
+    qdd[:] = 0.0
     status, it, res, worst, e, xd = kinematics_banded(
         x, q, q_dot, dim, tab, sel, c, n_o, ang, tol, max_iter, have_lu, AB, apiv, kla, kua,
-        arow, acol, arow_sel, acol_c, DB)
+        arow, acol, arow_sel, acol_c, DB, scr_t)
     if status != KIN_OK:
         return status, it, res, worst, e, qdd
     types, cols, ncols, rows, nrows, par, bases, n_e = tab
-    s = np.empty(n_e)
+    s = scr.s
     evaluate_curvature(x, xd, dim, types, cols, ncols, rows, nrows, par, bases, s)
     mtypes, mcols, mncols, mrows, mnrows, mpar, mbases, n_w = mtab
-    w = np.empty(n_w)
-    sw = np.empty(n_w)
+    w = scr.w
+    sw = scr.sw
     mass_blocks(x, xd, dim, mtypes, mcols, mncols, mrows, mnrows, mpar, mbases, w, MB, sw)
     spd = n_g == c.shape[0]   # no constraint rows: the matrix is M_x, symmetric and PSD
     if spd:   # the lower band only (band_cholesky)
-        GB = np.zeros((n_g, kg + 1))
+        GB = scr.GBl
+        GB[:, :] = 0.0
         _add_mass_pattern(GB, 1.0, MB, mpat, True)
     else:
-        GB = np.zeros((n_g, 3 * kg + 1))
+        GB = scr.GBf
+        GB[:, :] = 0.0
         _add_mass_pattern(GB, 1.0, MB, mpat, False)
         _add_constraints(GB, kg, DB, tab, def_el, def_loc, sel, gcon, gx)
-    rhs = np.zeros(n_g)
+    rhs = scr.rhs
+    rhs[:] = 0.0
     # nodal forces: W_x^T (f_w - M_w s_w) + f_x, over the entries of W that can be nonzero
     wptr, wij = mpat[5], mpat[6]
-    g = np.empty(MB.shape[1])
+    g = scr.g
     for k in range(mtypes.shape[0]):
         r0 = mrows[k]
         nr = mnrows[k]
@@ -395,7 +413,8 @@ def banded_accelerations(x, q, q_dot, u, qdd_p, have_lu, AB, apiv, bm):
         if p >= 0:
             rhs[p] += f_x[j]
     # generalized forces Q of the free coordinates: u - K eps - C eps_dot
-    Q = np.zeros(n_q)
+    Q = scr.Q
+    Q[:] = 0.0
     for i in range(n_m):
         Q[i] = u[i]
     for t in range(kval.shape[0]):
@@ -423,7 +442,7 @@ def banded_accelerations(x, q, q_dot, u, qdd_p, have_lu, AB, apiv, bm):
             return MASSLESS, it, res, worst, e, qdd
         band_cholesky_solve(GB, kg, rhs)
     else:
-        piv = np.empty(n_g, dtype=np.int64)
+        piv = scr.gpiv
         if not band_factor(GB, kg, kg, piv):
             return MASSLESS, it, res, worst, e, qdd
         band_solve(GB, kg, kg, piv, rhs)
@@ -452,16 +471,17 @@ def banded_plant_rhs(t, y, u, ws, plant):
     p = BandedPlant(*plant)
     max_jump, idx_p, prof = p.max_jump, p.idx_p, p.prof
     bm = BandedModel(*p.model)
+    scr = BandedScratch(*bm.scr)
     n = q_last.shape[0]
     f = np.empty(2 * n)
-    q = y[:n].copy()
-    qd = y[n:].copy()
+    q, qd, qdd_p, uu = scr.q, scr.qd, scr.qdd_p, scr.uu
+    q[:] = y[:n]
+    qd[:] = y[n:]
     kinds_m, par_m, kinds_f, par_f, idx_f, knots = prof
-    qdd_p = np.empty(idx_p.shape[0])
     for k in range(idx_p.shape[0]):
         i = idx_p[k]
         q[i], qd[i], qdd_p[k] = profile_eval(kinds_m[k], par_m[k], knots, t)
-    uu = u.copy()
+    uu[:] = u
     for j in range(idx_f.shape[0]):
         uu[idx_f[j]] += profile_eval(kinds_f[j], par_f[j], knots, t)[0]
     jump = 0.0
@@ -471,8 +491,9 @@ def banded_plant_rhs(t, y, u, ws, plant):
             jump = d
     if not jump <= max_jump:
         return PLANT_JUMP, f
-    x = predict_banded(x_last, q_last, q, AB, apiv, bm.kla, bm.kua, bm.arow_sel, bm.acol_c,
-                       bm.c, bm.n_o, have[0])
+    x = scr.x
+    _predict_into(x, x_last, q_last, q, AB, apiv, bm.kla, bm.kua, bm.arow_sel, bm.acol_c,
+                  bm.c, bm.n_o, have[0], scr.r, scr.b)
     status, it, res, worst, e, qdd = banded_accelerations(x, q, qd, uu, qdd_p, have[0], AB,
                                                           apiv, p.model)
     have[0] = False

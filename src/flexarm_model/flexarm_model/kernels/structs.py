@@ -148,6 +148,34 @@ class MassPattern(NamedTuple):
     wij: np.ndarray     #: (n_w_nz, 3) i, j and the augmented position gx of coordinate j
 
 
+class BandedScratch(NamedTuple):
+    """Scratch arrays of one banded right-hand side (:func:`.banded_eom.banded_plant_rhs`,
+    :func:`.banded_eom.banded_accelerations`): allocated once with the structure
+    (:class:`flexarm_model.sparse.SparseStructure`), overwritten by every evaluation. e and
+    qdd are what banded_accelerations returns: a caller that keeps them copies them."""
+
+    x: np.ndarray       #: (n_x,) the predicted, then the new nodal coordinates
+    target: np.ndarray  #: (n_sel,) KIN's target deformations
+    r: np.ndarray       #: (n_sel,) KIN's residual, A's right-hand side
+    b: np.ndarray       #: (n_sel,) A's solution (:func:`.banded_eom._a_solve`)
+    xd: np.ndarray      #: (n_x,) x_dot
+    e: np.ndarray       #: (n_e,) deformations
+    s: np.ndarray       #: (n_e,) ((D^2 D) x_dot) x_dot
+    w: np.ndarray       #: (n_w,) mass coordinates
+    sw: np.ndarray      #: (n_w,) ((D^2 W) x_dot) x_dot
+    GBl: np.ndarray     #: (n_g, kg + 1) the lower band of M_x (no constraint rows)
+    GBf: np.ndarray     #: (n_g, 3 kg + 1) the augmented matrix's band and LU
+    gpiv: np.ndarray    #: (n_g,) its pivots
+    rhs: np.ndarray     #: (n_g,) the augmented system's right-hand side and solution
+    g: np.ndarray       #: (rows,) one mass element's forces
+    Q: np.ndarray       #: (n_q,) generalized forces
+    qdd: np.ndarray     #: (n_q,) accelerations
+    q: np.ndarray       #: (n_q,) q with the prescribed entries
+    qd: np.ndarray      #: (n_q,) q_dot with the prescribed entries
+    uu: np.ndarray      #: (n_m,) inputs with the force profiles
+    qdd_p: np.ndarray   #: (n_p,) prescribed accelerations
+
+
 class BandedModel(NamedTuple):
     """The banded structure of a mechanism (:class:`flexarm_model.sparse.SparseStructure`):
     what the augmented eq. 13 (:func:`.banded_eom.banded_accelerations`) and its Newton
@@ -191,6 +219,7 @@ class BandedModel(NamedTuple):
     mpat: MassPattern   #: M_x as precomputed products of the blocks MB
     sym: bool           #: the augmented matrix is symmetric: no constraint rows, K_eps and
                         #: C_eps symmetric (the Newton matrices are factored by LDL^T)
+    scr: BandedScratch  #: scratch of one evaluation
 
 
 class BandedWorkspace(NamedTuple):
