@@ -73,8 +73,11 @@ def static_deflection(n):
     return static_equilibrium(cantilever(n, gravity=False)).q
 
 
-def released(n, structure, rtol, atol, repeats=3, error_norm="positions"):
+def released(n, structure, rtol, atol, repeats=3, error_norm="positions", newton_tol=None):
     """The released cantilever: CPU per 1 s simulated and per step, tip errors.
+
+    ``newton_tol``: kappa of the Newton stopping rule (None: the integrator's default,
+    min(0.03, sqrt(rtol)), 0.014 at rtol 2e-4).
 
     ``error_norm="positions"`` (banded structure only): atol in m on the node displacements;
     "state": atol / N on the bending coordinates, 100 atol / N on their rates, 1e-3 and 1 on
@@ -94,7 +97,7 @@ def released(n, structure, rtol, atol, repeats=3, error_norm="positions"):
             return None
         t0 = time.process_time()
         res = simulate(dyn, 1.0, y0, rtol=rtol, atol=atol, t_eval=[0.0, 0.5, 1.0],
-                       error_norm=error_norm)
+                       error_norm=error_norm, newton_tol=newton_tol)
         cpu.append(time.process_time() - t0)
     v = [float(dyn.kin.solve(res.q[k].copy(), positions_only=True).x[tip]) for k in range(3)]
     err = max(abs(v[1] - REF[0.5]), abs(v[2] - REF[1.0]))
@@ -105,6 +108,7 @@ def released(n, structure, rtol, atol, repeats=3, error_norm="positions"):
             "njev": s["njev"], "nlu": s["nlu"], "cpu_per_step_us": c / s["n_steps"] * 1e6,
             "tip_v0": v[0], "tip_v05": v[1], "tip_v1": v[2], "tip_error_m": err,
             "integrator": s.get("integrator"), "error_norm": error_norm,
+            "newton_tol": newton_tol, "n_newton": s["n_newton"],
             "success": bool(res.success)}
 
 
@@ -168,6 +172,12 @@ def main():
     ap.add_argument("--error-norm", choices=("positions", "state"), default="positions",
                     help="the compiled Radau's error norm for the released cantilever "
                          "(positions: banded structure only; the dense runs use state)")
+    ap.add_argument("--newton-tol", type=float, default=0.1,
+                    help="kappa of the compiled Radau's Newton stopping rule for the released "
+                         "cantilever with the positions norm (the estimated remaining iteration "
+                         "error at most kappa times the tolerance; Hairer and Wanner take kappa "
+                         "between 0.01 and 0.1); 0: the integrator's default min(0.03, "
+                         "sqrt(rtol)) = 0.014")
     ap.add_argument("--dense-trbdf2-max", type=int, default=64,
                     help="largest N of the dense TR-BDF2 timings (its Jacobian costs 2 n_q "
                          "right-hand sides)")
@@ -186,7 +196,7 @@ def main():
     Ns = [4, 8, 16, 32, 64] if a.quick else [4, 8, 16, 32, 64, 128, 256]
     out = {"machine": platform.node(), "python": sys.version.split()[0],
            "cpu_count": os.cpu_count(), "Ns": Ns, "rtol": a.rtol, "atol": a.atol,
-           "error_norm": a.error_norm,
+           "error_norm": a.error_norm, "newton_tol": a.newton_tol,
            "rhs_us": {"banded": {}, "dense": {}, "auto": {}}, "released": {"auto": {}, "dense": {}}}
     for n in Ns:
         for st in ("banded", "dense", "auto"):
@@ -204,7 +214,9 @@ def main():
                 r = released(n, st, 1e-3, 1e-6, repeats=1 if a.quick else 3, error_norm="state")
             else:
                 r = released(n, st, a.rtol, a.atol, repeats=1 if a.quick else 3,
-                             error_norm=a.error_norm)
+                             error_norm=a.error_norm,
+                             newton_tol=(a.newton_tol or None) if a.error_norm == "positions"
+                             else None)
                 if r is None:   # auto chose the dense path (small N)
                     r = released(n, st, 1e-3, 1e-6, repeats=1 if a.quick else 3,
                                  error_norm="state")
