@@ -175,9 +175,10 @@ def main():
     ap.add_argument("--newton-tol", type=float, default=0.1,
                     help="kappa of the compiled Radau's Newton stopping rule for the released "
                          "cantilever with the positions norm (the estimated remaining iteration "
-                         "error at most kappa times the tolerance; Hairer and Wanner take kappa "
-                         "between 0.01 and 0.1); 0: the integrator's default min(0.03, "
-                         "sqrt(rtol)) = 0.014")
+                         "error at most kappa times the tolerance: 12-14 %% fewer right-hand "
+                         "sides than the default, the same tip error against the modal "
+                         "reference, docs/benchmarks.md); 0: the integrator's default "
+                         "min(0.03, sqrt(rtol)) = 0.014")
     ap.add_argument("--dense-trbdf2-max", type=int, default=64,
                     help="largest N of the dense TR-BDF2 timings (its Jacobian costs 2 n_q "
                          "right-hand sides)")
