@@ -8,6 +8,8 @@ matrix is banded with the smallest half-bandwidth that ordering finds; the same 
 D^(o,m,eps)_x^c of KIN (rows and columns ordered together on the bipartite graph).
 :func:`use_sparse` decides between this path and the dense one.
 """
+from functools import cached_property
+
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import reverse_cuthill_mckee
@@ -241,26 +243,36 @@ class SparseStructure:
         for k in range(len(mtypes)):
             r0, nr = mrows[k], mnrows[k]
             M_wb[k, :nr, :nr] = m.M_w[r0:r0 + nr, r0:r0 + nr]
-        mpat = _mass_pattern(m, mtab, M_wb, MB, gx, self.kg)
         #: the augmented matrix is symmetric (its Newton matrices factored by LDL^T)
         self.sym = bool(n_g == n_c and np.array_equal(m.K_eps, m.K_eps.T)
                         and np.array_equal(m.C_eps, m.C_eps.T)
                         and np.array_equal(M_wb, M_wb.transpose(0, 2, 1)))
         n_w = int(mtab[7])
-        scr = BandedScratch(
-            np.zeros(n_x), np.zeros(n_sel), np.zeros(n_sel), np.zeros(n_sel), np.zeros(n_x),
-            np.zeros(n_e), np.zeros(n_e), np.zeros(n_w), np.zeros(n_w),
-            np.zeros((n_g, self.kg + 1)), np.zeros((n_g, 3 * self.kg + 1)),
-            np.zeros(n_g, dtype=np.int64), np.zeros(n_g), np.zeros(MB.shape[1]),
-            np.zeros(m.n_q), np.zeros(m.n_q), np.zeros(m.n_q), np.zeros(m.n_q),
-            np.zeros(m.n_m), np.zeros(len(idx_p)))
-        #: :class:`flexarm_model.kernels.BandedModel` without KIN's settings (:meth:`with_kin`)
-        self.constants = BandedModel(
-            m.dim, plain(ctab), sel, c, m.n_o, None, None, None, plain(mtab), M_wb, m.f_w,
-            m.f_x, kidx, kval, cidx, cval, m.n_m, idx_d, idx_p, self.kla, self.kua, arow, acol,
-            arow_sel, acol_c, def_el, def_loc, gx, gcon, self.kg, n_g, eps_sel, DB, MB, mpat,
-            self.sym, scr)
+
+        def constants():
+            scr = BandedScratch(
+                np.zeros(n_x), np.zeros(n_sel), np.zeros(n_sel), np.zeros(n_sel), np.zeros(n_x),
+                np.zeros(n_e), np.zeros(n_e), np.zeros(n_w), np.zeros(n_w),
+                np.zeros((n_g, self.kg + 1)), np.zeros((n_g, 3 * self.kg + 1)),
+                np.zeros(n_g, dtype=np.int64), np.zeros(n_g), np.zeros(MB.shape[1]),
+                np.zeros(m.n_q), np.zeros(m.n_q), np.zeros(m.n_q), np.zeros(m.n_q),
+                np.zeros(m.n_m), np.zeros(len(idx_p)))
+            return BandedModel(
+                m.dim, plain(ctab), sel, c, m.n_o, None, None, None, plain(mtab), M_wb, m.f_w,
+                m.f_x, kidx, kval, cidx, cval, m.n_m, idx_d, idx_p, self.kla, self.kua, arow,
+                acol, arow_sel, acol_c, def_el, def_loc, gx, gcon, self.kg, n_g, eps_sel, DB, MB,
+                _mass_pattern(m, mtab, M_wb, MB, gx, self.kg), self.sym, scr)
+
+        # the constants (with the mass pattern, which runs the compiled mass_blocks) only when
+        # the banded path is used: a dense model that is only asked use_sparse skips them
+        self._constants = constants
         self.arow_sel, self.acol_c = arow_sel, acol_c
+
+    @cached_property
+    def constants(self):
+        """:class:`flexarm_model.kernels.BandedModel` without KIN's settings (:meth:`with_kin`),
+        built at the first use."""
+        return self._constants()
 
     def with_kin(self, ang, tol, max_iter):
         """The constants with KIN's angular mask and Newton settings filled in, as the plain
@@ -292,10 +304,16 @@ class SparsePath:
         self.dyn = dyn
         self.structure = structure or SparseStructure(
             m, kin.compiled_elements.table, dyn.compiled_mass.table, dyn.idx_d, dyn.idx_p)
-        self.consts = self.structure.with_kin(kin.angular_mask, kin.tol, kin.max_iter)
+        self._kin_settings = (kin.angular_mask, kin.tol, kin.max_iter)
         self.AB, self.apiv = self.structure.new_factors()
         self.have = False
         self.x_last = self.q_last = self._seen = None
+
+    @cached_property
+    def consts(self):
+        """The banded kernels' constants with KIN's settings as they were at construction
+        (:meth:`SparseStructure.with_kin`), built at the first use."""
+        return self.structure.with_kin(*self._kin_settings)
 
     def _base(self):
         kin = self.dyn.kin
