@@ -153,18 +153,16 @@ def rhs_accelerations(x, q, q_dot, u, qdd_p, idx_d, idx_p, km, fac, have_lu, mm)
     worst, e, DF, q_dd
     """
     return accelerations_and_input_map(x, q, q_dot, u, qdd_p, idx_d, idx_p, km, fac, have_lu,
-                                       mm, np.empty((0, 0)), False)
+                                       mm, np.empty((0, 0)))
 
 
 @kernel(inline=True)
-def accelerations_and_input_map(x, q, q_dot, u, qdd_p, idx_d, idx_p, km, fac, have_lu, mm, mb,
-                                probe):
+def accelerations_and_input_map(x, q, q_dot, u, qdd_p, idx_d, idx_p, km, fac, have_lu, mm, mb):
     """:func:`rhs_accelerations`, and (when ``mb`` is (n_q, n_m), not (0, 0)) the input map
     mb = d q_dd / d u = Mbar_dd^-1 B_d of the same evaluation written into ``mb`` (zero rows
     at prescribed entries, zero columns for prescribed actuators): what a change of the
-    held input alone does to q_dd. ``probe``: :func:`.kin.kinematics_solve`'s cost hint."""
-    status, it, res, worst, e, De, DF, xd, z = kinematics_solve(x, q, q_dot, km, fac, have_lu, False,
-                                                                probe)
+    held input alone does to q_dd."""
+    status, it, res, worst, e, De, DF, xd, z = kinematics_solve(x, q, q_dot, km, fac, have_lu, False)
     n_q = q.shape[0]
     qdd = np.zeros(n_q)
     if status != KIN_OK:

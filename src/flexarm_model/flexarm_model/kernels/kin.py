@@ -12,7 +12,7 @@ KIN_OK, KIN_NOT_CONVERGED, KIN_SINGULAR = 0, 1, 2
 
 
 @kernel
-def kinematics_solve(x, q, q_dot, km, fac, have_lu, positions_only=False, probe=False):
+def kinematics_solve(x, q, q_dot, km, fac, have_lu, positions_only=False):
     """Newton on D^(sel)(x) = (0, q); DF; x_dot; (D^2F q_dot) q_dot (paper eq. 3-8).
 
     ``km`` is the mechanism as KIN sees it (:class:`.structs.KinModel`: the deformation
@@ -26,13 +26,6 @@ def kinematics_solve(x, q, q_dot, km, fac, have_lu, positions_only=False, probe=
     get the full evaluation. With ``positions_only`` only x is computed (DF and the rates
     are returned as zeros, De is current only if a full Newton step needed it, and the
     factors are left as they were after a chord solve).
-
-    ``probe`` (with ``have_lu``, not ``positions_only``) says the predictor is likely the
-    solution already: its first residual comes from the full evaluation, which then serves
-    DF without a second pass; if it has not converged, the residual is evaluated again
-    without the Jacobian and the iterations go on as without ``probe`` (the values pass and
-    the Jacobian pass may differ in the last bits of e, so this keeps every iterate the
-    same). A cost hint only: the result is the same either way.
 
     Returns
     -------
@@ -50,7 +43,7 @@ def kinematics_solve(x, q, q_dot, km, fac, have_lu, positions_only=False, probe=
     r = np.empty((n_sel, 1))
     dx = np.empty((n_c, 1))
     status, it, res, worst, de_ok = _kin_newton(x, q, km, fac, have_lu, positions_only, e, De,
-                                                r, dx, probe)
+                                                r, dx)
     DF = np.zeros((n_x, n_q))
     xd = np.zeros(n_x)
     z = np.zeros(n_x)
@@ -87,10 +80,10 @@ def kinematics_solve(x, q, q_dot, km, fac, have_lu, positions_only=False, probe=
 
 
 @kernel(inline=True)
-def _kin_newton(x, q, km, fac, have_lu, positions_only, e, De, r, dx, probe):
+def _kin_newton(x, q, km, fac, have_lu, positions_only, e, De, r, dx):
     """The Newton loop of :func:`kinematics_solve` on D^(sel)(x) = (0, q): x (the predictor)
-    and e, De, r, dx (work) updated in place; ``probe`` as there. Returns status,
-    iterations, residual, worst and whether De is current (evaluated at the last x)."""
+    and e, De, r, dx (work) updated in place. Returns status, iterations, residual, worst
+    and whether De is current (evaluated at the last x)."""
     dim, sel, c, n_o, ang, tol, max_iter = km.dim, km.sel, km.c, km.n_o, km.ang, km.tol, km.max_iter
     types, cols, ncols, rows, nrows, par, bases, n_e = km.tab
     n_sel = sel.shape[0]
@@ -105,12 +98,8 @@ def _kin_newton(x, q, km, fac, have_lu, positions_only, e, De, r, dx, probe):
     two_pi = 2.0 * np.pi
     chord = have_lu
     de_ok = False
-    probe = probe and chord and not positions_only
     while True:
-        if probe:
-            evaluate_jacobian(x, dim, types, cols, ncols, rows, nrows, par, bases, e, De)
-            de_ok = True
-        elif chord and (it == 0 or positions_only):
+        if chord and (it == 0 or positions_only):
             evaluate_values(x, dim, types, cols, ncols, rows, nrows, par, bases, e)
             de_ok = False
         else:
@@ -128,9 +117,6 @@ def _kin_newton(x, q, km, fac, have_lu, positions_only, e, De, r, dx, probe):
                 worst = i
         if res <= tol:
             break
-        if probe:
-            probe = False   # not converged at the predictor: its residual as without probe
-            continue
         if it >= max_iter or not np.isfinite(res):
             status = KIN_NOT_CONVERGED
             break
@@ -180,8 +166,7 @@ def kinematics_positions(x_last, q_last, DF_last, max_jump, q, km, fac, have_lu,
     De = np.zeros((n_e, x.shape[0]))
     r = np.empty((kmt.sel.shape[0], 1))
     dx = np.empty((kmt.c.shape[0], 1))
-    status, it, res, worst, de_ok = _kin_newton(x, q, kmt, fac, have_lu, True, e, De, r, dx,
-                                                False)
+    status, it, res, worst, de_ok = _kin_newton(x, q, kmt, fac, have_lu, True, e, De, r, dx)
     if status == KIN_OK:
         unwrap_angles(e, q, e_ref, ang_k, ang_from)
     return status, it, res, worst, x

@@ -7,7 +7,7 @@ from .codes import kernel
 from .drive_profiles import profile_eval
 from .eom import accelerations_and_input_map
 from .kin import KIN_OK
-from .structs import KinModel, KinWorkspace, Plant
+from .structs import KinWorkspace, Plant
 
 
 # ---------------------------------------------------------------- compiled plant for TR-BDF2
@@ -62,11 +62,8 @@ def plant_rhs_map(t, y, u, ws, plant, mb):
     if not jump <= max_jump:
         return PLANT_JUMP, f
     x = x_last + DF_last @ dq
-    # the first-order predictor's residual is about |dq|^2 (curvatures of order one per
-    # metre): below KIN's tolerance it is likely converged already (a cost hint only)
-    probe = jump * jump <= KinModel(*p.kin).tol
     status, it, res, worst, e, DF, qdd = accelerations_and_input_map(
-        x, q, qd, uu, qdd_p, idx_d, idx_p, p.kin, fac, have[0], p.mass, mb, probe)
+        x, q, qd, uu, qdd_p, idx_d, idx_p, p.kin, fac, have[0], p.mass, mb)
     have[0] = False
     if status != KIN_OK:
         return status, f
