@@ -90,9 +90,11 @@ def test_foreign_publisher_fails_the_run(tmp_path):
         node = s.probe("intruder")
         node.publisher("/flexarm/delta_u", JointState)
         out = tmp_path / "run"
-        # a 2 s tail: the run's graph learns of the intruder through DDS discovery, which
-        # between processes can take a few seconds; the watch looks every 0.25 s meanwhile
-        p = start_run(out, "--domain", str(s.domain_id), tail="2.0")
+        # a 20 s tail: the run's graph learns of the intruder through DDS discovery, which
+        # between processes takes a few seconds, more on a loaded machine (a 2 s tail was
+        # once over before it); the watch looks every 0.25 s and stops the run at once,
+        # so the tail is only spent if the intruder is never seen
+        p = start_run(out, "--domain", str(s.domain_id), tail="20.0")
         rc, text, summary = finish(p, out)
     finally:
         s.close()
