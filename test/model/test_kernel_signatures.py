@@ -59,3 +59,25 @@ def test_every_built_in_model_gives_the_kernels_one_signature(structure):
         types.setdefault(str(numba.typeof(_kernel_arguments(name, structure))), []).append(name)
     assert len(types) == 1, (f"{structure}: {len(types)} argument types, so as many compiles: "
                              f"{list(types.values())}")
+
+
+def test_a_dense_model_builds_no_banded_constants(monkeypatch):
+    """A model of 20 coordinates or more is asked whether the banded path pays
+    (flexarm_model.sparse.use_sparse); when it does not, the banded constants, whose mass
+    pattern runs (and on an empty cache compiles) the banded mass_blocks, are never built.
+    A long chain on the banded path builds them at its first right-hand side."""
+    from flexarm_model import sparse
+    built = []
+    original = sparse._mass_pattern
+    monkeypatch.setattr(sparse, "_mass_pattern",
+                        lambda *a, **k: built.append(1) or original(*a, **k))
+    M = load_model("spin_up_beam")
+    assert M.n_q >= 20
+    dyn = Dynamics(M, prescribed={n: d.profile for n, d in M.drives.items()})
+    dyn.step(np.zeros(2 * M.n_q), None, 1e-4, t=0.0)
+    assert dyn.banded is None and built == []
+    M = load_model("cantilever_release", overrides={"elements.beam.elements": 64})
+    dyn = Dynamics(M)
+    assert dyn.banded is not None and built == []
+    dyn.rhs(0.0, np.zeros(2 * M.n_q))
+    assert built == [1]
