@@ -12,7 +12,7 @@ from flexarm_model import Dynamics, kernels as sk
 from flexarm_model.kernels import BandedPlant, plain
 from flexarm_model.kernels.banded_eom import _add_mass, _add_mass_pattern
 from flexarm_model.kernels.banded_lu import (band_cholesky, band_cholesky_solve, band_factor,
-                                             band_ldl, band_solve)
+                                             band_ldl, band_solve, band_solve_many)
 from flexarm_model.models import builtin_names, load_model
 
 
@@ -169,6 +169,35 @@ def test_band_lu_with_threshold_pivoting_solves_as_a_dense_solve(kl, ku):
     band_solve(B, kl, ku, piv, x)
     x_ref = np.linalg.solve(A, b)
     assert np.linalg.norm(x - x_ref) <= 1e-12 * np.linalg.cond(A) * np.linalg.norm(x_ref)
+
+
+@pytest.mark.parametrize("dominant", [False, True])
+def test_band_solve_many_gives_band_solve_column_by_column_bit_for_bit(dominant):
+    """The positions norm's batched solve (six columns at once) against six calls of
+    band_solve, with row interchanges (a small diagonal) and without (a dominant one)."""
+    n, kl, ku = 40, 4, 2
+    rng = np.random.default_rng(7 + dominant)
+    A = rng.standard_normal((n, n))
+    A[np.subtract.outer(np.arange(n), np.arange(n)) > kl] = 0.0
+    A[np.subtract.outer(np.arange(n), np.arange(n)) < -ku] = 0.0
+    A[np.diag_indices(n)] *= 1e3 if dominant else 1e-3
+    B = np.zeros((n, 2 * kl + ku + 1))
+    for i in range(n):
+        for j in range(max(0, i - kl), min(n, i + ku + 1)):
+            B[i, j - i + kl] = A[i, j]
+    piv = np.zeros(n, dtype=np.int64)
+    assert band_factor(B, kl, ku, piv)
+    assert np.all(piv == np.arange(n)) == dominant
+    X0 = rng.standard_normal((n, 6))
+    X = X0.copy()
+    ref = X.copy()
+    for c in range(6):
+        col = ref[:, c].copy()
+        band_solve(B, kl, ku, piv, col)
+        ref[:, c] = col
+    band_solve_many(B, kl, ku, piv, X)
+    assert np.array_equal(X, ref)
+    np.testing.assert_allclose(A @ X, X0, rtol=0, atol=1e-9)
 
 
 def test_kin_matrix_of_a_meshed_cantilever_factors_without_interchanges():

@@ -126,6 +126,54 @@ def band_solve(B, kl, ku, piv, b):
         b[i] = acc / F[oi + i]
 
 
+
+@kernel
+def band_solve_many(B, kl, ku, piv, X):
+    """:func:`band_solve` for the m columns of X (n, m), overwritten with the solutions, with
+    the LU factors of :func:`band_factor` (not band_ldl's). Each column sees the operations
+    of band_solve in its order, so the solutions are the same bit for bit; the factors are
+    read once for all columns, and the columns' running sums are independent (one solve
+    waits on its running sum at every entry): the 6 solves of the positions norm
+    (:mod:`.banded_radau5`) take about half the time of 6 calls of band_solve."""
+    n = B.shape[0]
+    m = X.shape[1]
+    wm = B.shape[1] - 1
+    F = B.reshape(n * (wm + 1))
+    sh = 0
+    for k in range(n):
+        if piv[k] - k > sh:
+            sh = piv[k] - k
+    if sh == 0:   # no interchanges: L y = b row by row
+        for i in range(n):
+            oi = i * wm + kl
+            for k in range(max(0, i - kl), i):
+                f = F[oi + k]
+                for c in range(m):
+                    X[i, c] -= f * X[k, c]
+    else:
+        for k in range(n):
+            p = piv[k]
+            if p != k:
+                for c in range(m):
+                    a = X[k, c]
+                    X[k, c] = X[p, c]
+                    X[p, c] = a
+            for i in range(k + 1, min(n - 1, k + kl) + 1):
+                f = F[i * wm + kl + k]
+                for c in range(m):
+                    X[i, c] -= f * X[k, c]
+    ue = min(kl + ku, ku + sh)
+    for i in range(n - 1, -1, -1):
+        oi = i * wm + kl
+        for j in range(i + 1, min(n - 1, i + ue) + 1):
+            f = F[oi + j]
+            for c in range(m):
+                X[i, c] -= f * X[j, c]
+        d = F[oi + i]
+        for c in range(m):
+            X[i, c] = X[i, c] / d
+
+
 @kernel
 def band_cholesky(B, k):
     """In-place Cholesky factor L (A = L L^T) of a symmetric positive definite banded matrix

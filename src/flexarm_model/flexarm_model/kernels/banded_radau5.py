@@ -7,7 +7,7 @@ step control is written once, in :mod:`.radau5`.
 import numpy as np
 
 from .banded_eom import banded_plant_rhs
-from .banded_lu import band_solve
+from .banded_lu import band_solve_many
 from .banded_newton import banded_factor, banded_keep_blocks, banded_newton_storage, banded_solve
 from .codes import kernel, specialize
 from .structs import BandedModel, BandedPlant
@@ -35,30 +35,38 @@ def banded_jacobian(t, y, t_ok, y_ok, u, Jb, ws, plant):
 
 
 @kernel
-def _dx_sumsq(v, off, n_q, fac, scale_x, pos_a, r, b, AB, apiv, kla, kua, arow_sel, n_o):
-    """Sum over the positions norm's nodal coordinates of ((DF fac v[off:off + n_q])_k /
-    scale_x_k)^2: DF dq = A^-1 [0; dq] (eq. 6-7) by the banded LU of A in the KIN workspace
-    (r, b: scratch of n_sel entries, r zero on the rigid rows 0..n_o-1)."""
+def _dx_fill(X, col, v, off, n_q, fac, arow_sel, n_o):
+    """Column ``col`` of X (n_sel, m) = [0; fac v[off:off + n_q]] in A's row order (the
+    right-hand side of DF dq = A^-1 [0; dq], eq. 6-7; zero on the rigid rows 0..n_o-1)."""
+    for i in range(n_o):
+        X[arow_sel[i], col] = 0.0
     for i in range(n_q):
-        r[n_o + i] = fac * v[off + i]
-    for i in range(r.shape[0]):
-        b[arow_sel[i]] = r[i]
-    band_solve(AB, kla, kua, apiv, b)
-    acc = 0.0
-    for k in range(pos_a.shape[0]):
-        z = b[pos_a[k]] / scale_x[k]
-        acc += z * z
-    return acc
+        X[arow_sel[n_o + i], col] = fac * v[off + i]
 
 
 @kernel
-def _pos_norm(err, nq, h, m_pos, scale_x, pos_a, r_sel, b_sel, AB, apiv, bm):
-    """The positions norm of a local error estimate err = [dq, dq_dot] (:func:`_dx_sumsq`)."""
-    acc = (_dx_sumsq(err, 0, nq, 1.0, scale_x, pos_a, r_sel, b_sel, AB, apiv, bm.kla, bm.kua,
-                     bm.arow_sel, bm.n_o)
-           + _dx_sumsq(err, nq, nq, h, scale_x, pos_a, r_sel, b_sel, AB, apiv, bm.kla, bm.kua,
-                       bm.arow_sel, bm.n_o))
-    return np.sqrt(acc / (2 * m_pos))
+def _dx_sumsq(X, scale_x, pos_a, AB, apiv, kla, kua):
+    """Sum over the columns of X (filled by :func:`_dx_fill`) and the positions norm's
+    nodal coordinates of ((A^-1 X)_k / scale_x_k)^2, the columns solved at once by the
+    banded LU of A in the KIN workspace (:func:`.banded_lu.band_solve_many`)."""
+    band_solve_many(AB, kla, kua, apiv, X)
+    total = 0.0
+    for c in range(X.shape[1]):
+        acc = 0.0
+        for k in range(pos_a.shape[0]):
+            z = X[pos_a[k], c] / scale_x[k]
+            acc += z * z
+        total += acc
+    return total
+
+
+@kernel
+def _pos_norm(err, nq, h, m_pos, scale_x, pos_a, X2, AB, apiv, bm):
+    """The positions norm of a local error estimate err = [dq, dq_dot] (:func:`_dx_sumsq`;
+    X2: scratch (n_sel, 2))."""
+    _dx_fill(X2, 0, err, 0, nq, 1.0, bm.arow_sel, bm.n_o)
+    _dx_fill(X2, 1, err, nq, nq, h, bm.arow_sel, bm.n_o)
+    return np.sqrt(_dx_sumsq(X2, scale_x, pos_a, AB, apiv, bm.kla, bm.kua) / (2 * m_pos))
 
 
 @kernel
@@ -102,14 +110,14 @@ def _banded_factor(J, mu, free_q, S, piv, plant):
 def _positions_data(y, ws, plant, norm):
     """The positions norm's data (``norm`` = (pos_x, pos_a, atol_x); pos_x empty: the
     state norm): its coordinates and tolerance, the scale, the KIN positions at the step's
-    start, and the scratch of :func:`_dx_sumsq`."""
+    start, and the scratch of :func:`_dx_sumsq` (the Newton increments' six columns and the
+    error estimate's two)."""
     pos_x, pos_a, atol_x = norm
     bm = BandedModel(*BandedPlant(*plant).model)
     m_pos = pos_x.shape[0]
-    n = y.shape[0]
     n_sel = bm.arow_sel.shape[0]
-    return (m_pos, pos_x, pos_a, atol_x, np.empty(m_pos), ws[0].copy(), np.zeros(n_sel),
-            np.empty(n_sel), np.empty(n), np.empty(n), bm)
+    return (m_pos, pos_x, pos_a, atol_x, np.empty(m_pos), ws[0].copy(), np.zeros((n_sel, 6)),
+            np.zeros((n_sel, 2)), bm)
 
 
 @kernel(inline=True)
@@ -130,23 +138,24 @@ def _positions_accept(nw, ws):
 def _positions_newton_norm(g1, gc, scale, h, nw, ws):
     """The positions norm of a Newton increment (g1 real, gc the complex pair), both parts
     of each (:func:`_dx_sumsq`); the state norm when the positions norm is off."""
-    m_pos, pos_a, scale_x, r_sel, b_sel, vre, vim, bm = (nw[0], nw[2], nw[4], nw[6], nw[7],
-                                                         nw[8], nw[9], nw[10])
+    m_pos, pos_a, scale_x, X6, bm = nw[0], nw[2], nw[4], nw[6], nw[8]
     if m_pos == 0:
         return _newton_norm(g1, gc, scale, h, nw, ws)
     n = g1.shape[0]
     nq = n // 2
-    AB, apiv = ws[3], ws[4]
-    for j in range(n):
-        vre[j] = gc[j].real
-        vim[j] = gc[j].imag
-    acc = 0.0
-    for v in (g1, vre, vim):
-        acc += _dx_sumsq(v, 0, nq, 1.0, scale_x, pos_a, r_sel, b_sel, AB, apiv,
-                         bm.kla, bm.kua, bm.arow_sel, bm.n_o)
-        acc += _dx_sumsq(v, nq, nq, h, scale_x, pos_a, r_sel, b_sel, AB, apiv,
-                         bm.kla, bm.kua, bm.arow_sel, bm.n_o)
-    return np.sqrt(acc / (6 * m_pos))
+    arow_sel, n_o = bm.arow_sel, bm.n_o
+    _dx_fill(X6, 0, g1, 0, nq, 1.0, arow_sel, n_o)
+    _dx_fill(X6, 1, g1, nq, nq, h, arow_sel, n_o)
+    for i in range(n_o):
+        for c in range(2, 6):
+            X6[arow_sel[i], c] = 0.0
+    for i in range(nq):
+        r = arow_sel[n_o + i]
+        X6[r, 2] = gc[i].real
+        X6[r, 3] = h * gc[nq + i].real
+        X6[r, 4] = gc[i].imag
+        X6[r, 5] = h * gc[nq + i].imag
+    return np.sqrt(_dx_sumsq(X6, scale_x, pos_a, ws[3], ws[4], bm.kla, bm.kua) / (6 * m_pos))
 
 
 @kernel(inline=True)
@@ -155,13 +164,12 @@ def _positions_error_norm(err, scale, h, nw, ws, rtol, rescale):
     step's start and the KIN positions now, at the end of the step); the state norm when
     the positions norm is off."""
     m_pos, pos_x, pos_a, atol_x, scale_x, x_start = nw[0], nw[1], nw[2], nw[3], nw[4], nw[5]
-    r_sel, b_sel, bm = nw[6], nw[7], nw[10]
+    X2, bm = nw[7], nw[8]
     if m_pos == 0:
         return _radau_rms(err, scale)
     if rescale:
         _scale_x(x_start, ws[0], pos_x, atol_x, rtol, scale_x)
-    return _pos_norm(err, err.shape[0] // 2, h, m_pos, scale_x, pos_a, r_sel, b_sel, ws[3],
-                     ws[4], bm)
+    return _pos_norm(err, err.shape[0] // 2, h, m_pos, scale_x, pos_a, X2, ws[3], ws[4], bm)
 
 
 _DOC = """RADAU5 of :func:`.radau5.radau5_plant` on the banded path: d/dt y =
