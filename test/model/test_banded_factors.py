@@ -215,7 +215,7 @@ def test_kin_matrix_of_a_meshed_cantilever_factors_without_interchanges():
         path.accelerations(q, np.zeros(M.n_q), np.zeros(dyn.n_m), np.zeros(len(dyn.idx_p)))
         bm = sk.BandedModel(*path.consts)
         AB = np.zeros_like(path.AB)
-        sk.assemble_A(bm.DB, bm.tab, bm.arow, bm.acol, bm.kla, AB)
+        sk.assemble_A(bm.DB, bm.amap, AB)
         A = dense_of(AB, s.kla, s.kua)
         piv = np.zeros(AB.shape[0], dtype=np.int64)
         assert band_factor(AB, s.kla, s.kua, piv)

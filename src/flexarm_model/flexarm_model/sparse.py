@@ -237,6 +237,13 @@ class SparseStructure:
         cval = m.C_eps[cidx[:, 0], cidx[:, 1]].copy() if len(cidx) else np.zeros(0)
         DB = np.zeros((len(types), max(int(nrows.max()) if len(types) else 1, 1), 14))
         MB = np.zeros((len(mtypes), max(int(mnrows.max()) if len(mtypes) else 1, 1), 14))
+        # A's structural entries: flat positions in DB and in A's band storage
+        aw = 2 * self.kla + self.kua + 1
+        am = [((k * DB.shape[1] + i) * DB.shape[2] + j,
+               arow[rows[k] + i] * aw + acol[cols[k, j]] - arow[rows[k] + i] + self.kla)
+              for k in range(len(types)) for i in range(nrows[k]) if arow[rows[k] + i] >= 0
+              for j in range(ncols[k]) if acol[cols[k, j]] >= 0]
+        amap = np.array(am, dtype=np.int64).reshape(-1, 2)
         # M_w is block diagonal, one block per mass element (its own mass coordinates): the
         # kernels read the blocks, contiguous, not the (n_w, n_w) matrix (33 MB at N = 256)
         M_wb = np.zeros((len(mtypes), MB.shape[1], MB.shape[1]))
@@ -260,7 +267,7 @@ class SparseStructure:
             return BandedModel(
                 m.dim, plain(ctab), sel, c, m.n_o, None, None, None, plain(mtab), M_wb, m.f_w,
                 m.f_x, kidx, kval, cidx, cval, m.n_m, idx_d, idx_p, self.kla, self.kua, arow,
-                acol, arow_sel, acol_c, def_el, def_loc, gx, gcon, self.kg, n_g, eps_sel, DB, MB,
+                acol, arow_sel, acol_c, amap, def_el, def_loc, gx, gcon, self.kg, n_g, eps_sel, DB, MB,
                 _mass_pattern(m, mtab, M_wb, MB, gx, self.kg), self.sym, scr)
 
         # the constants (with the mass pattern, which runs the compiled mass_blocks) only when

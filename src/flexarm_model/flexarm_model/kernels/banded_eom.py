@@ -41,7 +41,7 @@ from .assembly import evaluate_curvature, evaluate_values
 from .banded_lu import band_factor, band_solve, band_cholesky, band_cholesky_solve
 from .codes import kernel
 from .drive_profiles import profile_eval
-from .element_kernels import (MAX_COORDS, MAX_DIRECTORS, MAX_ROWS, element_jacobian,
+from .element_kernels import (MAX_COORDS, MAX_DIRECTORS, element_jacobian,
                               mass_all)
 from .kin import KIN_NOT_CONVERGED, KIN_OK, KIN_SINGULAR
 from .plant import PLANT_JUMP
@@ -58,17 +58,14 @@ def jacobian_blocks(x, dim, types, cols, ncols, rows, nrows, par, bases, out_v, 
     """e = D(x) and, per deformation element k, its Jacobian block out_B[k, :nrows, :ncols]
     over its own coordinates (:func:`.assembly.evaluate_jacobian` without the
     dense n_e x n_x matrix)."""
-    g = np.empty((MAX_ROWS, MAX_COORDS))
     xe = np.empty(MAX_COORDS)
     Q = np.empty((MAX_DIRECTORS, 3, 7))
     for k in range(types.shape[0]):
-        nc = ncols[k]
-        for j in range(nc):
+        for j in range(ncols[k]):
             xe[j] = x[cols[k, j]]
-        element_jacobian(types[k], dim, xe, par, bases, k, out_v, rows[k], g, Q)
-        for i in range(nrows[k]):
-            for j in range(nc):
-                out_B[k, i, j] = g[i, j]
+        # the element writes its gradient straight into its block (C-contiguous, as the
+        # scratch g of the dense passes): entries it never writes stay zero
+        element_jacobian(types[k], dim, xe, par, bases, k, out_v, rows[k], out_B[k], Q)
 
 
 @kernel
@@ -79,34 +76,25 @@ def mass_blocks(x, a, dim, types, cols, ncols, rows, nrows, par, bases, out_v, o
     xe = np.empty(MAX_COORDS)
     Q = np.empty((MAX_DIRECTORS, 3, 7))
     ae = np.empty(MAX_COORDS)
-    g = np.empty((MAX_ROWS, MAX_COORDS))
     for k in range(types.shape[0]):
-        nc = ncols[k]
-        for j in range(nc):
+        for j in range(ncols[k]):
             xe[j] = x[cols[k, j]]
             ae[j] = a[cols[k, j]]
-        mass_all(types[k], dim, xe, ae, par, bases, k, out_v, rows[k], g, out_s, Q)
-        for i in range(nrows[k]):
-            for j in range(nc):
-                out_B[k, i, j] = g[i, j]
+        mass_all(types[k], dim, xe, ae, par, bases, k, out_v, rows[k], out_B[k], out_s, Q)
 
 
 # ---------------------------------------------------------------- assembly
 @kernel
-def assemble_A(DB, tab, arow, acol, kl, AB):
-    """Band of A = D^(sel)_x^c (rows arow[d] of deformation d, -1 if not selected; columns
-    acol[x index], -1 if fixed) from the Jacobian blocks DB."""
-    types, cols, ncols, rows, nrows, par, bases, n_e = tab
-    AB[:, :] = 0.0
-    for k in range(types.shape[0]):
-        for i in range(nrows[k]):
-            r = arow[rows[k] + i]
-            if r < 0:
-                continue
-            for j in range(ncols[k]):
-                cc = acol[cols[k, j]]
-                if cc >= 0:
-                    AB[r, cc - r + kl] = DB[k, i, j]
+def assemble_A(DB, amap, AB):
+    """Band of A = D^(sel)_x^c from the Jacobian blocks DB: AB zeroed, then each structural
+    entry t copied from DB's flat position amap[t, 0] to AB's amap[t, 1] (built by
+    :class:`flexarm_model.sparse.SparseStructure` from A's row of each selected deformation
+    and column of each calculable coordinate: no index arithmetic per evaluation)."""
+    D = DB.reshape(DB.size)   # views: DB and AB are C-contiguous
+    F = AB.reshape(AB.size)
+    F[:] = 0.0
+    for t in range(amap.shape[0]):
+        F[amap[t, 1]] = D[amap[t, 0]]
 
 
 @kernel
@@ -248,7 +236,7 @@ def assemble_G(GB, kg, scale, MB, mtab, M_w, gx, DB, tab, def_el, def_loc, sel, 
 # ---------------------------------------------------------------- KIN with the banded LU
 @kernel
 def kinematics_banded(x, q, q_dot, dim, tab, sel, c, n_o, ang, tol, max_iter, have_lu, AB, apiv,
-                      kla, kua, arow, acol, arow_sel, acol_c, DB, scr):
+                      kla, kua, amap, arow_sel, acol_c, DB, scr):
     """:func:`.kin.kinematics_solve` with the banded LU of A (AB, apiv; the
     factors at the previous solution serve chord iterations when ``have_lu``, and are
     overwritten with those at the new solution) and without DF: returns
@@ -299,7 +287,7 @@ def kinematics_banded(x, q, q_dot, dim, tab, sel, c, n_o, ang, tol, max_iter, ha
             if not de_ok:
                 jacobian_blocks(x, dim, types, cols, ncols, rows, nrows, par, bases, e, DB)
                 de_ok = True
-            assemble_A(DB, tab, arow, acol, kla, AB)
+            assemble_A(DB, amap, AB)
             if not band_factor(AB, kla, kua, apiv):
                 status = KIN_SINGULAR
                 break
@@ -312,7 +300,7 @@ def kinematics_banded(x, q, q_dot, dim, tab, sel, c, n_o, ang, tol, max_iter, ha
         return status, it, res, worst, e, xd
     if not de_ok:
         jacobian_blocks(x, dim, types, cols, ncols, rows, nrows, par, bases, e, DB)
-    assemble_A(DB, tab, arow, acol, kla, AB)
+    assemble_A(DB, amap, AB)
     if not band_factor(AB, kla, kua, apiv):
         return KIN_SINGULAR, it, res, worst, e, xd
     for i in range(n_sel):
@@ -365,14 +353,14 @@ def banded_accelerations(x, q, q_dot, u, qdd_p, have_lu, AB, apiv, bm):
     next evaluation).
     """
     (dim, tab, sel, c, n_o, ang, tol, max_iter, mtab, M_w, f_w, f_x, kidx, kval, cidx, cval,
-     n_m, idx_d, idx_p, kla, kua, arow, acol, arow_sel, acol_c, def_el, def_loc, gx, gcon,
-     kg, n_g, eps_sel, DB, MB, mpat, sym, scr_t) = bm
+     n_m, idx_d, idx_p, kla, kua, arow, acol, arow_sel, acol_c, amap, def_el, def_loc, gx,
+     gcon, kg, n_g, eps_sel, DB, MB, mpat, sym, scr_t) = bm
     scr = BandedScratch(*scr_t)
     qdd = scr.qdd
     qdd[:] = 0.0
     status, it, res, worst, e, xd = kinematics_banded(
         x, q, q_dot, dim, tab, sel, c, n_o, ang, tol, max_iter, have_lu, AB, apiv, kla, kua,
-        arow, acol, arow_sel, acol_c, DB, scr_t)
+        amap, arow_sel, acol_c, DB, scr_t)
     if status != KIN_OK:
         return status, it, res, worst, e, qdd
     types, cols, ncols, rows, nrows, par, bases, n_e = tab

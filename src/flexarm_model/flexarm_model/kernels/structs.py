@@ -207,6 +207,8 @@ class BandedModel(NamedTuple):
     acol: np.ndarray    #: (n_x,) A's column of each coordinate (-1 fixed)
     arow_sel: np.ndarray  #: (n_sel,) A's row of each selected deformation
     acol_c: np.ndarray  #: (n_c,) A's column of each calculable coordinate
+    amap: np.ndarray    #: (n_t, 2) A's structural entries: flat index in DB, flat index in
+    #: A's band storage (:func:`.banded_eom.assemble_A`)
     def_el: np.ndarray  #: (n_e,) table element of each deformation
     def_loc: np.ndarray  #: (n_e,) its row in the element
     gx: np.ndarray      #: (n_x,) augmented position of a free coordinate (-1 fixed)
