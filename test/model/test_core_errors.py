@@ -14,6 +14,18 @@ def test_node_repeated_in_an_element_is_rejected():
         M.add_element(SpatialBeam("x", ("a", "f", "a", "f")))
 
 
+def test_element_of_another_dimension_is_rejected():
+    """A spatial beam in a planar mechanism would index x with the wrong slot sizes."""
+    M = Mechanism(dim=2)
+    M.add_point("a", (0, 0))
+    M.add_frame("fa")
+    M.add_point("b", (1, 0))
+    M.add_frame("fb")
+    with pytest.raises(ModelError, match=r"element 'x': built for dim 3, the mechanism has "
+                                         r"dim 2"):
+        M.add_element(SpatialBeam("x", ("a", "fa", "b", "fb")))
+
+
 @pytest.mark.parametrize("backend", ["compiled", "python"])
 def test_massless_flexible_coordinate_is_named(backend):
     """Torsion of a beam without rotary inertia has no mass: the error says which coordinate."""

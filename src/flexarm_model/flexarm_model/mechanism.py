@@ -107,6 +107,9 @@ class Mechanism:
         self._check_open()
         if any(e.name == element.name for e in self.elements):
             raise ModelError(f"duplicate element name {element.name!r}")
+        if getattr(element, "dim", self.dim) != self.dim:
+            raise ModelError(f"element {element.name!r}: built for dim {element.dim}, the "
+                             f"mechanism has dim {self.dim}")
         if len(set(element.nodes)) != len(element.nodes):
             raise ModelError(f"element {element.name!r}: a node appears twice in "
                              f"{list(element.nodes)}")

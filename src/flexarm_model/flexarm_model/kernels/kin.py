@@ -144,8 +144,9 @@ def kinematics_positions(x_last, q_last, DF_last, max_jump, q, km, fac, have_lu,
     changed): the predictor x_last + DF_last (q - q_last), the Newton loop of
     :func:`kinematics_solve` with ``positions_only`` (the factors as it leaves them) and
     the angles of e made continuous against e_ref (:func:`unwrap_angles`); e (n_e,) is
-    written in place. Nothing but x is allocated, for monitoring outputs once per control
-    period.
+    written in place. For monitoring outputs once per control period (the measurement of
+    :func:`.pd_loop.pd_loop_block`). Each call allocates x, the predictor's product, the
+    dense work matrix De (n_e x n_x) and the Newton residual and step.
 
     Returns
     -------
