@@ -26,6 +26,20 @@ def band_of(A, k):
     return B
 
 
+def random_band(rng, n, kl, ku, diag_scale):
+    """A random n x n matrix with kl sub- and ku super-diagonals, its diagonal scaled by
+    diag_scale (small: row interchanges), and its band_factor storage."""
+    A = rng.standard_normal((n, n))
+    A[np.subtract.outer(np.arange(n), np.arange(n)) > kl] = 0.0
+    A[np.subtract.outer(np.arange(n), np.arange(n)) < -ku] = 0.0
+    A[np.diag_indices(n)] *= diag_scale
+    B = np.zeros((n, 2 * kl + ku + 1))
+    for i in range(n):
+        for j in range(max(0, i - kl), min(n, i + ku + 1)):
+            B[i, j - i + kl] = A[i, j]
+    return A, B
+
+
 def spd_banded(n, k, seed):
     rng = np.random.default_rng(seed)
     L = np.tril(rng.standard_normal((n, n)))
@@ -153,14 +167,7 @@ def test_band_lu_with_threshold_pivoting_solves_as_a_dense_solve(kl, ku):
     """Entries of comparable size below the diagonal (interchanges) and a small diagonal."""
     n = 50
     rng = np.random.default_rng(kl + 10 * ku)
-    A = rng.standard_normal((n, n))
-    A[np.subtract.outer(np.arange(n), np.arange(n)) > kl] = 0.0
-    A[np.subtract.outer(np.arange(n), np.arange(n)) < -ku] = 0.0
-    A[np.diag_indices(n)] *= 1e-3
-    B = np.zeros((n, 2 * kl + ku + 1))
-    for i in range(n):
-        for j in range(max(0, i - kl), min(n, i + ku + 1)):
-            B[i, j - i + kl] = A[i, j]
+    A, B = random_band(rng, n, kl, ku, 1e-3)
     piv = np.zeros(n, dtype=np.int64)
     assert band_factor(B, kl, ku, piv)
     assert np.any(piv != np.arange(n))
@@ -177,14 +184,7 @@ def test_band_solve_many_gives_band_solve_column_by_column_bit_for_bit(dominant)
     band_solve, with row interchanges (a small diagonal) and without (a dominant one)."""
     n, kl, ku = 40, 4, 2
     rng = np.random.default_rng(7 + dominant)
-    A = rng.standard_normal((n, n))
-    A[np.subtract.outer(np.arange(n), np.arange(n)) > kl] = 0.0
-    A[np.subtract.outer(np.arange(n), np.arange(n)) < -ku] = 0.0
-    A[np.diag_indices(n)] *= 1e3 if dominant else 1e-3
-    B = np.zeros((n, 2 * kl + ku + 1))
-    for i in range(n):
-        for j in range(max(0, i - kl), min(n, i + ku + 1)):
-            B[i, j - i + kl] = A[i, j]
+    A, B = random_band(rng, n, kl, ku, 1e3 if dominant else 1e-3)
     piv = np.zeros(n, dtype=np.int64)
     assert band_factor(B, kl, ku, piv)
     assert np.all(piv == np.arange(n)) == dominant

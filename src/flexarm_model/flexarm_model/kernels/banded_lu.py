@@ -84,6 +84,17 @@ def band_factor(B, kl, ku, piv):
 
 
 @kernel
+def _interchange_reach(piv):
+    """The farthest row interchange of :func:`band_factor`'s pivots, max(p_k - k, 0): U's
+    upper bandwidth beyond ku (0: the factors were found without interchanges)."""
+    sh = 0
+    for k in range(piv.shape[0]):
+        if piv[k] - k > sh:
+            sh = piv[k] - k
+    return sh
+
+
+@kernel
 def band_solve(B, kl, ku, piv, b):
     """Solve with the factors of :func:`band_factor`, or of :func:`band_ldl` when piv[0]
     is -1 (B's lower band, kl = ku = k); b (n,) overwritten with the solution. The back
@@ -95,10 +106,7 @@ def band_solve(B, kl, ku, piv, b):
         return
     wm = B.shape[1] - 1
     F = B.reshape(n * (wm + 1))
-    sh = 0
-    for k in range(n):
-        if piv[k] - k > sh:
-            sh = piv[k] - k
+    sh = _interchange_reach(piv)
     if sh == 0:   # no interchanges: L y = b row by row (the same operations, contiguous)
         for i in range(n):
             oi = i * wm + kl
@@ -139,10 +147,7 @@ def band_solve_many(B, kl, ku, piv, X):
     m = X.shape[1]
     wm = B.shape[1] - 1
     F = B.reshape(n * (wm + 1))
-    sh = 0
-    for k in range(n):
-        if piv[k] - k > sh:
-            sh = piv[k] - k
+    sh = _interchange_reach(piv)
     if sh == 0:   # no interchanges: L y = b row by row
         for i in range(n):
             oi = i * wm + kl
