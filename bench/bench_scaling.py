@@ -6,7 +6,8 @@ meshed into N beam elements with ``elements: N``), for N = 4 ... 256:
 
 1. CPU cost of one right-hand side (``Dynamics.rhs``: KIN + eq. 13 + the accelerations)
    under gravity at random small states, dense and banded structure (the dense one up to
-   ``--dense-max``), medians of timed batches after a warm-up;
+   ``--dense-max``), medians of timed batches after a warm-up, the batches of all sizes
+   interleaved (a slow spell of a shared host falls on all of them);
 2. CPU cost per implicit step: the released cantilever (static deflection under a tip
    force Fy = -1 N, no gravity, no damping, the load removed at t = 0), 1 s simulated by
    the compiled Radau with the structure Dynamics chooses (``auto``) and with the dense one
@@ -49,7 +50,10 @@ def cantilever(n, gravity=True):
         "elements.beam.elements": n, "gravity": [0.0, -9.81] if gravity else [0.0, 0.0]})
 
 
-def rhs_cost_us(n, structure, repeats=7):
+def rhs_timer(n, structure):
+    """A batch timer of the right-hand side of the cantilever with n elements under gravity
+    (random small states, after a warm-up): a function returning the CPU time of one call
+    in us, averaged over a batch, and whether the banded path was chosen."""
     from flexarm_model import Dynamics
     M = cantilever(n)
     dyn = Dynamics(M, structure=structure)
@@ -58,13 +62,26 @@ def rhs_cost_us(n, structure, repeats=7):
           for _ in range(8)]
     dyn.rhs(0.0, ys[0])
     k = max(5, int(4000 / n))
-    ts = []
-    for _ in range(repeats):
+
+    def batch():
         t0 = time.process_time()
         for i in range(k):
             dyn.rhs(0.0, ys[i % 8])
-        ts.append((time.process_time() - t0) / k * 1e6)
-    return float(np.median(ts)), (dyn.banded is not None)
+        return (time.process_time() - t0) / k * 1e6
+    return batch, dyn.banded is not None
+
+
+def rhs_costs_us(cases, repeats=7):
+    """Median CPU us per right-hand side of each (n, structure) case, the batches of all
+    cases interleaved round by round: a slow spell of a shared host falls on every case
+    alike, so the ratios between the sizes (the linear-cost target) are measured at the
+    same conditions."""
+    timers = {c: rhs_timer(*c)[0] for c in cases}
+    ts = {c: [] for c in cases}
+    for _ in range(repeats):
+        for c in cases:
+            ts[c].append(timers[c]())
+    return {c: float(np.median(v)) for c, v in ts.items()}
 
 
 def static_deflection(n):
@@ -199,14 +216,14 @@ def main():
            "cpu_count": os.cpu_count(), "Ns": Ns, "rtol": a.rtol, "atol": a.atol,
            "error_norm": a.error_norm, "newton_tol": a.newton_tol,
            "rhs_us": {"banded": {}, "dense": {}, "auto": {}}, "released": {"auto": {}, "dense": {}}}
+    cases = [(n, st) for n in Ns for st in ("banded", "dense", "auto")
+             if not (st == "dense" and n > a.dense_max)]
+    for (n, st), us in rhs_costs_us(cases, repeats=3 if a.quick else 7).items():
+        out["rhs_us"][st][n] = us
     for n in Ns:
-        for st in ("banded", "dense", "auto"):
-            if st == "dense" and n > a.dense_max:
-                continue
-            us, _ = rhs_cost_us(n, st, repeats=3 if a.quick else 7)
-            out["rhs_us"][st][n] = us
         print(f"N={n}: rhs {out['rhs_us']['banded'][n]:.1f} us banded, "
-              f"{out['rhs_us']['dense'].get(n, float('nan')):.1f} us dense", flush=True)
+              f"{out['rhs_us']['dense'].get(n, float('nan')):.1f} us dense, "
+              f"{out['rhs_us']['auto'][n]:.1f} us auto", flush=True)
     for n in Ns:
         for st in ("auto", "dense"):
             if st == "dense" and n > a.dense_released_max:
