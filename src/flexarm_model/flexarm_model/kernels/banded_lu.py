@@ -134,15 +134,14 @@ def band_solve(B, kl, ku, piv, b):
         b[i] = acc / F[oi + i]
 
 
-
 @kernel
 def band_solve_many(B, kl, ku, piv, X):
     """:func:`band_solve` for the m columns of X (n, m), overwritten with the solutions, with
     the LU factors of :func:`band_factor` (not band_ldl's). Each column sees the operations
-    of band_solve in its order, so the solutions are the same bit for bit; the factors are
-    read once for all columns, and the columns' running sums are independent (one solve
-    waits on its running sum at every entry): the 6 solves of the positions norm
-    (:mod:`.banded_radau5`) take about half the time of 6 calls of band_solve."""
+    of band_solve in its order, so the solutions are the same bit for bit; the factors and
+    the loop bounds are read once for all columns: the 6 solves of the positions norm
+    (:mod:`.banded_radau5`) take 10-18 us at N = 64 against 32-37 us as 6 calls of
+    band_solve (docs/benchmarks.md)."""
     n = B.shape[0]
     m = X.shape[1]
     wm = B.shape[1] - 1
