@@ -11,7 +11,8 @@ meshed into N beam elements with ``elements: N``), for N = 4 ... 256:
 2. CPU cost per implicit step: the released cantilever (static deflection under a tip
    force Fy = -1 N, no gravity, no damping, the load removed at t = 0), 1 s simulated by
    the compiled Radau with the structure Dynamics chooses (``auto``) and with the dense one
-   (up to ``--dense-released-max``), CPU time / steps, its right-hand sides, Jacobians and LU
+   (up to ``--dense-released-max``), CPU time / steps (after a warm-up run, the runs of
+   all sizes interleaved round by round), its right-hand sides, Jacobians and LU
    factorizations, and the tip deflection at t = 0.5 and 1 s against the Euler-Bernoulli
    modal reference of the issue (30 modes): v(0.5) = -8.897648e-4 m, v(1) = 2.588827e-3 m;
    the banded runs with the positions error norm (``--error-norm``, default rtol 2e-4,
@@ -224,26 +225,39 @@ def main():
         print(f"N={n}: rhs {out['rhs_us']['banded'][n]:.1f} us banded, "
               f"{out['rhs_us']['dense'].get(n, float('nan')):.1f} us dense, "
               f"{out['rhs_us']['auto'][n]:.1f} us auto", flush=True)
-    for n in Ns:
-        for st in ("auto", "dense"):
-            if st == "dense" and n > a.dense_released_max:
-                continue
-            if st == "dense":   # the dense path has the state norm only (tolerances as before)
-                r = released(n, st, 1e-3, 1e-6, repeats=1 if a.quick else 3, error_norm="state")
+    def released_case(n, st):
+        if st == "dense":   # the dense path has the state norm only (tolerances as before)
+            return released(n, st, 1e-3, 1e-6, repeats=1, error_norm="state")
+        r = released(n, st, a.rtol, a.atol, repeats=1, error_norm=a.error_norm,
+                     newton_tol=(a.newton_tol or None) if a.error_norm == "positions"
+                     else None)
+        if r is None:   # auto chose the dense path (small N)
+            r = released(n, st, 1e-3, 1e-6, repeats=1, error_norm="state")
+        return r
+
+    # the runs of all sizes interleaved round by round (as the right-hand sides): the ratio
+    # of the per-step costs is measured under the same host conditions
+    cases = [(n, st) for n in Ns for st in ("auto", "dense")
+             if not (st == "dense" and n > a.dense_released_max)]
+    for n, st in cases:   # warm-up (the first banded run loads its kernels)
+        if not (st == "dense" and n >= 16):
+            released_case(n, st)
+    for rnd in range(1 if a.quick else 3):
+        for n, st in cases:
+            r = released_case(n, st)
+            if rnd == 0:
+                out["released"][st][n] = r
             else:
-                r = released(n, st, a.rtol, a.atol, repeats=1 if a.quick else 3,
-                             error_norm=a.error_norm,
-                             newton_tol=(a.newton_tol or None) if a.error_norm == "positions"
-                             else None)
-                if r is None:   # auto chose the dense path (small N)
-                    r = released(n, st, 1e-3, 1e-6, repeats=1 if a.quick else 3,
-                                 error_norm="state")
-            out["released"][st][n] = r
-            print(f"N={n} {st}: {r['structure']} ({r['error_norm']} norm) {r['cpu_s']:.3f} s CPU, "
-                  f"{r['n_steps']} steps, "
-                  f"{r['cpu_per_step_us']:.0f} us/step, tip errors "
-                  f"{r['tip_v05'] - REF[0.5]:.2e}, {r['tip_v1'] - REF[1.0]:.2e} m",
-                  flush=True)
+                out["released"][st][n]["cpu_s_runs"] += r["cpu_s_runs"]
+    for n, st in cases:
+        r = out["released"][st][n]
+        r["cpu_s"] = float(np.median(r["cpu_s_runs"]))
+        r["cpu_per_step_us"] = r["cpu_s"] / r["n_steps"] * 1e6
+        print(f"N={n} {st}: {r['structure']} ({r['error_norm']} norm) {r['cpu_s']:.3f} s CPU, "
+              f"{r['n_steps']} steps, "
+              f"{r['cpu_per_step_us']:.0f} us/step, tip errors "
+              f"{r['tip_v05'] - REF[0.5]:.2e}, {r['tip_v1'] - REF[1.0]:.2e} m",
+              flush=True)
     trbdf2_section(out, a.dense_trbdf2_max, a.quick)
     ratios = {}
     for key, d in (("rhs_banded", out["rhs_us"]["banded"]), ("rhs_auto", out["rhs_us"]["auto"]),
