@@ -252,6 +252,7 @@ def main():
     for n, st in cases:
         r = out["released"][st][n]
         r["cpu_s"] = float(np.median(r["cpu_s_runs"]))
+        r["cpu_s_min"] = float(min(r["cpu_s_runs"]))   # a slow spell of the host inflates the median
         r["cpu_per_step_us"] = r["cpu_s"] / r["n_steps"] * 1e6
         print(f"N={n} {st}: {r['structure']} ({r['error_norm']} norm) {r['cpu_s']:.3f} s CPU, "
               f"{r['n_steps']} steps, "
