@@ -54,7 +54,7 @@ def cantilever(n, gravity=True):
 def rhs_timer(n, structure):
     """A batch timer of the right-hand side of the cantilever with n elements under gravity
     (random small states, after a warm-up): a function returning the CPU time of one call
-    in us, averaged over a batch, and whether the banded path was chosen."""
+    in us, averaged over a batch."""
     from flexarm_model import Dynamics
     M = cantilever(n)
     dyn = Dynamics(M, structure=structure)
@@ -69,7 +69,7 @@ def rhs_timer(n, structure):
         for i in range(k):
             dyn.rhs(0.0, ys[i % 8])
         return (time.process_time() - t0) / k * 1e6
-    return batch, dyn.banded is not None
+    return batch
 
 
 def rhs_costs_us(cases, repeats=7):
@@ -77,7 +77,7 @@ def rhs_costs_us(cases, repeats=7):
     cases interleaved round by round: a slow spell of a shared host falls on every case
     alike, so the ratios between the sizes (the linear-cost target) are measured at the
     same conditions."""
-    timers = {c: rhs_timer(*c)[0] for c in cases}
+    timers = {c: rhs_timer(*c) for c in cases}
     ts = {c: [] for c in cases}
     for _ in range(repeats):
         for c in cases:
@@ -225,6 +225,7 @@ def main():
         print(f"N={n}: rhs {out['rhs_us']['banded'][n]:.1f} us banded, "
               f"{out['rhs_us']['dense'].get(n, float('nan')):.1f} us dense, "
               f"{out['rhs_us']['auto'][n]:.1f} us auto", flush=True)
+
     def released_case(n, st):
         if st == "dense":   # the dense path has the state norm only (tolerances as before)
             return released(n, st, 1e-3, 1e-6, repeats=1, error_norm="state")

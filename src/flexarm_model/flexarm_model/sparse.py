@@ -266,9 +266,9 @@ class SparseStructure:
                 np.zeros(m.n_m), np.zeros(len(idx_p)))
             return BandedModel(
                 m.dim, plain(ctab), sel, c, m.n_o, None, None, None, plain(mtab), M_wb, m.f_w,
-                m.f_x, kidx, kval, cidx, cval, m.n_m, idx_d, idx_p, self.kla, self.kua, arow,
-                acol, arow_sel, acol_c, amap, def_el, def_loc, gx, gcon, self.kg, n_g, eps_sel, DB, MB,
-                _mass_pattern(m, mtab, M_wb, MB, gx, self.kg), self.sym, scr)
+                m.f_x, kidx, kval, cidx, cval, m.n_m, idx_d, idx_p, self.kla, self.kua, acol,
+                arow_sel, acol_c, amap, def_el, def_loc, gx, gcon, self.kg, n_g, eps_sel, DB,
+                MB, _mass_pattern(m, mtab, M_wb, MB, gx, self.kg), self.sym, scr)
 
         # the constants (with the mass pattern, which runs the compiled mass_blocks) only when
         # the banded path is used: a dense model that is only asked use_sparse skips them

@@ -353,8 +353,8 @@ def banded_accelerations(x, q, q_dot, u, qdd_p, have_lu, AB, apiv, bm):
     next evaluation).
     """
     (dim, tab, sel, c, n_o, ang, tol, max_iter, mtab, M_w, f_w, f_x, kidx, kval, cidx, cval,
-     n_m, idx_d, idx_p, kla, kua, arow, acol, arow_sel, acol_c, amap, def_el, def_loc, gx,
-     gcon, kg, n_g, eps_sel, DB, MB, mpat, sym, scr_t) = bm
+     n_m, idx_d, idx_p, kla, kua, acol, arow_sel, acol_c, amap, def_el, def_loc, gx, gcon,
+     kg, n_g, eps_sel, DB, MB, mpat, sym, scr_t) = bm
     scr = BandedScratch(*scr_t)
     qdd = scr.qdd
     qdd[:] = 0.0

@@ -179,8 +179,8 @@ class BandedScratch(NamedTuple):
 class BandedModel(NamedTuple):
     """The banded structure of a mechanism (:class:`flexarm_model.sparse.SparseStructure`):
     what the augmented eq. 13 (:func:`.banded_eom.banded_accelerations`) and its Newton
-    matrices (:mod:`.banded_newton`) need. Positions are in the banded orders: A's rows and
-    columns (arow, acol), the augmented matrix's unknowns (gx, gcon)."""
+    matrices (:mod:`.banded_newton`) need. Positions are in the banded orders: A's rows
+    (arow_sel) and columns (acol, acol_c), the augmented matrix's unknowns (gx, gcon)."""
 
     dim: int            #: 2 or 3
     tab: ElementTable   #: the deformation elements
@@ -203,7 +203,6 @@ class BandedModel(NamedTuple):
     idx_p: np.ndarray   #: prescribed actuators
     kla: int            #: A's lower half-bandwidth
     kua: int            #: A's upper half-bandwidth
-    arow: np.ndarray    #: (n_e,) A's row of each deformation (-1 not selected)
     acol: np.ndarray    #: (n_x,) A's column of each coordinate (-1 fixed)
     arow_sel: np.ndarray  #: (n_sel,) A's row of each selected deformation
     acol_c: np.ndarray  #: (n_c,) A's column of each calculable coordinate
