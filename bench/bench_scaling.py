@@ -16,7 +16,9 @@ meshed into N beam elements with ``elements: N``), for N = 4 ... 256:
    factorizations, and the tip deflection at t = 0.5 and 1 s against the Euler-Bernoulli
    modal reference of the issue (30 modes): v(0.5) = -8.897648e-4 m, v(1) = 2.588827e-3 m;
    the banded runs with the positions error norm (``--error-norm``, default rtol 2e-4,
-   atol 2e-7 m), the dense ones (small N) with the state norm at rtol 1e-3;
+   atol 2.5e-7 m: the loosest of the tolerances tried whose tip error keeps a fifth of the
+   1e-5 m rule in hand, docs/benchmarks.md), the dense ones (small N) with the state norm
+   at rtol 1e-3; the median of 7 runs of each size, the sizes interleaved round by round;
 3. CPU cost per fixed TR-BDF2 step (``Dynamics.step``, h = 1 ms, the default Newton
    tolerances) of the released cantilever for N = 16, 64, 256, with the structure Dynamics
    chooses (``auto``: the banded Newton matrix from N = 8 on) and the dense one (up to
@@ -182,11 +184,13 @@ def main():
     ap.add_argument("--dense-released-max", type=int, default=16,
                     help="largest N of the dense released-cantilever simulations")
     ap.add_argument("--rtol", type=float, default=2e-4)
-    ap.add_argument("--atol", type=float, default=2e-7,
+    ap.add_argument("--atol", type=float, default=2.5e-7,
                     help="absolute tolerance of the released cantilever: with the positions "
-                         "norm in m on the node displacements; with --error-norm state c / N "
-                         "on the bending coordinates, 100 c / N on their rates, 1e-3 and 1 on "
-                         "the elongations and their rates (before: --rtol 1e-3 --atol 1e-6)")
+                         "norm in m on the node displacements (2.5e-7: tip error 7.7e-6 m at "
+                         "N = 64 against the 1e-5 m rule; 2e-7: 6.3e-6 m, 9 %% more steps); "
+                         "with --error-norm state c / N on the bending coordinates, 100 c / N on "
+                         "their rates, 1e-3 and 1 on the elongations and their rates "
+                         "(before: --rtol 1e-3 --atol 1e-6)")
     ap.add_argument("--error-norm", choices=("positions", "state"), default="positions",
                     help="the compiled Radau's error norm for the released cantilever "
                          "(positions: banded structure only; the dense runs use state)")
@@ -243,7 +247,7 @@ def main():
     for n, st in cases:   # warm-up (the first banded run loads its kernels)
         if not (st == "dense" and n >= 16):
             released_case(n, st)
-    for rnd in range(1 if a.quick else 3):
+    for rnd in range(1 if a.quick else 7):
         for n, st in cases:
             r = released_case(n, st)
             if rnd == 0:
