@@ -102,8 +102,8 @@ def test_paper_arm_far_from_the_recorded_pivots():
     kin = Kinematics(M)
     rng = np.random.default_rng(3)
     sel, c = M.idx_sel, M.idx_c
-    qcol, ptr, rows = constraint_pattern(M)
-    fac = kernels.new_factors(len(c), qcol, ptr, rows)
+    qcol, ptr, rows, blocks = constraint_pattern(M)
+    fac = kernels.new_factors(len(c), qcol, ptr, rows, blocks)
     q = np.zeros(M.n_q)
     for k in range(12):
         q = q.copy()
@@ -124,7 +124,7 @@ def test_pattern_covers_the_jacobian():
     """The structural pattern contains every nonzero of A at random configurations."""
     M = load_model("paper_manipulator")
     kin = Kinematics(M)
-    qcol, ptr, rows = constraint_pattern(M)
+    qcol, ptr, rows, blocks = constraint_pattern(M)
     n = len(M.idx_c)
     assert sorted(qcol) == list(range(n))
     P = np.zeros((n, n), dtype=bool)
@@ -143,3 +143,72 @@ def test_new_factors_rejects_bad_input():
         kernels.new_factors(3, [0, 0, 1], np.array([0, 1, 2, 3]), np.array([0, 1, 2]))
     with pytest.raises(ValueError, match="acol_ptr"):
         kernels.new_factors(3, [0, 1, 2], np.array([0, 1, 2]), np.array([0, 1, 2]))
+
+
+def pattern_matrix(M):
+    """A's structural pattern (n x n bool) from constraint_pattern."""
+    qcol, ptr, rows, blocks = constraint_pattern(M)
+    n = len(qcol)
+    P = np.zeros((n, n), dtype=bool)
+    for j in range(n):
+        P[rows[ptr[j]:ptr[j + 1]], j] = True
+    return P, qcol, blocks
+
+
+@pytest.mark.parametrize("name", ["paper_manipulator", "four_bar", "slider_crank",
+                                  "spin_up_beam", "two_link_flexible"])
+def test_column_order_is_block_lower_triangular(name):
+    """Every entry of A lies in its column's diagonal block or a row block below it, the
+    columns come block by block, and each diagonal block is square."""
+    P, qcol, (rblk, sblk) = pattern_matrix(load_model(name))
+    cblk = np.empty_like(sblk)
+    cblk[qcol] = sblk
+    i, j = np.nonzero(P)
+    assert np.all(rblk[i] >= cblk[j])
+    assert np.all(np.diff(sblk) >= 0)
+    assert np.array_equal(np.bincount(rblk), np.bincount(cblk))
+
+
+def test_block_triangular_form_of_a_known_pattern():
+    """A 2 x 2 cycle below a 1 x 1 block, rows and columns shuffled: the cycle is one
+    block after the single one; a structurally singular pattern is one block."""
+    P = np.array([[1, 0, 0], [1, 1, 1], [1, 1, 1]], dtype=bool)
+    pr, pc = np.array([2, 0, 1]), np.array([1, 2, 0])
+    from flexarm_model.kinematics import block_triangular_form
+    rblk, cblk = block_triangular_form(P[np.ix_(pr, pc)])
+    assert list(rblk) == [1, 0, 1] and list(cblk) == [1, 1, 0]
+    rblk, cblk = block_triangular_form(np.array([[1, 1], [0, 0]], dtype=bool))
+    assert list(rblk) == [0, 0] and list(cblk) == [0, 0]
+
+
+def test_paper_arm_pivots_inside_blocks_and_fills_less():
+    """On the paper arm's A: every pivot row lies in its step's block, U has no entry
+    across blocks, and L + U hold fewer entries than with pivoting over all rows in
+    COLAMD's order (the order before the blocks; 696 entries then at q = 0)."""
+    M = load_model("paper_manipulator")
+    kin = Kinematics(M)
+    sel, c = M.idx_sel, M.idx_c
+    De = kin.solve(np.zeros(M.n_q), second=False).De
+    P, qcol, blocks = pattern_matrix(M)
+    ptr, rows = pattern_of(P)
+    fac = kernels.new_factors(len(c), qcol, ptr, rows, blocks)
+    assert kernels.sparse_lu_factor(De, sel, c, kernels.plain(fac))
+    rblk, sblk = blocks
+    perm, ucnt, uidx, lcnt = fac.perm, fac.ucnt, fac.uidx, fac.lcnt
+    assert np.all(rblk[perm] == sblk)
+    for j in range(len(c)):
+        assert np.all(sblk[uidx[j, :ucnt[j]]] == sblk[j])
+    from flexarm_model.kinematics import colamd_order
+    one = kernels.new_factors(len(c), colamd_order(P), ptr, rows)
+    assert kernels.sparse_lu_factor(De, sel, c, kernels.plain(one))
+    blocked, before = ucnt.sum() + lcnt.sum(), one.ucnt.sum() + one.lcnt.sum()
+    assert blocked < 0.9 * before, (blocked, before)
+    B = np.random.default_rng(0).standard_normal((len(c), 3))
+    np.testing.assert_allclose(solve(fac, B), np.linalg.solve(De[np.ix_(sel, c)], B),
+                               rtol=1e-9, atol=1e-12)
+
+
+def test_new_factors_rejects_blocks_of_another_shape():
+    with pytest.raises(ValueError, match=r"blocks must have shape \(2, 3\), got \(3,\)"):
+        kernels.new_factors(3, [0, 1, 2], np.array([0, 1, 2, 3]), np.array([0, 1, 2]),
+                            np.zeros(3))

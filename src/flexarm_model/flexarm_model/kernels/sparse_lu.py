@@ -14,12 +14,16 @@ from .structs import LUFactors
 # factorizations reuse that pivot sequence and only do the arithmetic on those
 # patterns (a refactorization, as in KLU; Davis and Palamadai Natarajan 2010),
 # with a threshold test: if a pivot falls below REFACTOR_THRESHOLD times the largest
-# entry of its column, the full factorization re-pivots. The column order (COLAMD,
-# :func:`flexarm_model.kinematics.column_order`) limits fill.
+# entry of its column, the full factorization re-pivots. The column order
+# (:func:`flexarm_model.kinematics.constraint_pattern`) is A's block triangular form
+# (a maximum transversal and the strongly connected components of its graph, as KLU
+# orders; Duff and Reid 1978) with COLAMD inside the blocks, and the pivots of a
+# column are taken from the rows of its own diagonal block: U then has no entry
+# outside the diagonal blocks, and the blocks below them do not fill.
 REFACTOR_THRESHOLD = 0.1
 
 
-def new_factors(n, qcol, acol_ptr, acol_row):
+def new_factors(n, qcol, acol_ptr, acol_row, blocks=None):
     """Workspace of :func:`sparse_lu_factor` for an n x n A.
 
     Parameters
@@ -28,15 +32,23 @@ def new_factors(n, qcol, acol_ptr, acol_row):
     qcol : (n,) column order
     acol_ptr, acol_row : structural pattern of A by columns (CSC without values):
         rows acol_row[acol_ptr[j]:acol_ptr[j + 1]] of column j may be nonzero.
+    blocks : (2, n) int, optional
+        blocks[0, i] the diagonal block of row i, blocks[1, j] that of pivot step j
+        (column qcol[j]): step j pivots on a row of its own block. The blocks must be
+        those of a block lower triangular form in this column order (every row of a
+        column's pattern in its block or a later one), else the full factorization
+        finds no pivot where dense pivoting would. None: one block (partial pivoting
+        over all rows).
 
     Returns
     -------
     LUFactors ``(ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, acol_ptr,
-    acol_row, stats)``: U's diagonal ud[j] (pivot step j); per step j the structural
-    list of U's column (steps uidx[j, :ucnt[j]] < j, values uval[j, :]) and of L's
-    column (original rows lidx[j, :lcnt[j]], values lval[j, :]); a work column and its
-    structural marks; the pivot row of each step and its inverse; and the counters
-    stats = [pattern valid, full factorizations, refactorizations] (always last).
+    acol_row, blocks, stats)``: U's diagonal ud[j] (pivot step j); per step j the
+    structural list of U's column (steps uidx[j, :ucnt[j]] < j, values uval[j, :]) and
+    of L's column (original rows lidx[j, :lcnt[j]], values lval[j, :]); a work column and
+    its structural marks; the pivot row of each step and its inverse; the blocks; and
+    the counters stats = [pattern valid, full factorizations, refactorizations] (always
+    last).
     """
     qcol = np.asarray(qcol, dtype=np.int64)
     if sorted(qcol.tolist()) != list(range(n)):
@@ -45,12 +57,16 @@ def new_factors(n, qcol, acol_ptr, acol_row):
     acol_row = np.asarray(acol_row, dtype=np.int64)
     if acol_ptr.shape != (n + 1,) or acol_ptr[-1] != acol_row.shape[0]:
         raise ValueError("acol_ptr must have n + 1 entries ending at len(acol_row)")
+    blocks = (np.zeros((2, n), dtype=np.int64) if blocks is None
+              else np.array(blocks, dtype=np.int64))
+    if blocks.shape != (2, n):
+        raise ValueError(f"blocks must have shape (2, {n}), got {blocks.shape}")
     return LUFactors(np.zeros(n), np.zeros((n, n)), np.zeros((n, n)), np.zeros(n),
             np.zeros(n, dtype=np.bool_),
             np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64),
             np.zeros(n, dtype=np.int64), np.zeros((n, n), dtype=np.int64),
             np.zeros(n, dtype=np.int64), np.zeros((n, n), dtype=np.int64), qcol.copy(),
-            acol_ptr.copy(), acol_row.copy(), np.zeros(3, dtype=np.int64))
+            acol_ptr.copy(), acol_row.copy(), blocks, np.zeros(3, dtype=np.int64))
 
 
 @kernel
@@ -62,7 +78,7 @@ def sparse_lu_factor(De, sel, c, fac):
     pivot is (relatively) zero, with the test of dense partial pivoting:
     max |column entry| <= 1e-13 max |A|: a singular configuration.
     """
-    stats = fac[14]
+    stats = fac[15]
     if stats[0]:
         passed, amax, dmin = _refactor(De, sel, c, fac)
         if passed and dmin > 1e-13 * max(amax, 1e-300):
@@ -94,7 +110,7 @@ def _refactor(De, sel, c, fac):
     zero; False stops at the first that fails), max |A| over A's pattern and the smallest
     |pivot| (for :func:`sparse_lu_factor`'s singularity test, which needs the whole of A:
     the gather of A's entries here serves both)."""
-    ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, stats = fac
+    ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, blk, stats = fac
     n = c.shape[0]
     amax = 0.0
     dmin = np.inf
@@ -119,11 +135,14 @@ def _refactor(De, sel, c, fac):
         p = perm[j]
         d = w[p]
         w[p] = 0.0
-        cmax = 0.0
+        cmax = 0.0           # over the rows the full factorization could pivot on
+        b = blk[1, j]
         for t in range(lcnt[j]):
-            v = abs(w[lidx[j, t]])
-            if v > cmax:
-                cmax = v
+            i = lidx[j, t]
+            if blk[0, i] == b:
+                v = abs(w[i])
+                if v > cmax:
+                    cmax = v
         if not (d != 0.0 and abs(d) >= REFACTOR_THRESHOLD * cmax):
             for i in range(n):
                 w[i] = 0.0
@@ -141,8 +160,9 @@ def _refactor(De, sel, c, fac):
 
 @kernel
 def _full_factor(De, sel, c, fac, tiny):
-    """Left-looking LU with partial pivoting; records the structural patterns."""
-    ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, stats = fac
+    """Left-looking LU with partial pivoting inside the diagonal blocks; records the
+    structural patterns."""
+    ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, blk, stats = fac
     n = c.shape[0]
     for i in range(n):
         pinv[i] = -1
@@ -171,8 +191,9 @@ def _full_factor(De, sel, c, fac, tiny):
         ucnt[j] = uc
         p = -1
         vmax = 0.0
+        b = blk[1, j]
         for i in range(n):
-            if mark[i] and pinv[i] < 0 and abs(w[i]) > vmax:
+            if mark[i] and pinv[i] < 0 and blk[0, i] == b and abs(w[i]) > vmax:
                 vmax = abs(w[i])
                 p = i
         if not vmax > tiny:
@@ -210,7 +231,7 @@ def sparse_lu_solve(fac, B, X):
     that is all zero (the unit columns of DF's right-hand side, eq. 5) is skipped, which
     changes at most the sign of zero entries.
     """
-    ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, stats = fac
+    ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, blk, stats = fac
     n = perm.shape[0]
     m = B.shape[1]
     if m == 1:

@@ -52,6 +52,7 @@ class LUFactors(NamedTuple):
     qcol: np.ndarray    #: (n,) column order
     acol_ptr: np.ndarray  #: (n + 1,) structural pattern of A by columns
     acol_row: np.ndarray  #: its rows
+    blocks: np.ndarray  #: (2, n) diagonal block of each row and of each pivot step
     stats: np.ndarray   #: [pattern valid, full factorizations, refactorizations]
 
 
