@@ -212,3 +212,45 @@ def test_new_factors_rejects_blocks_of_another_shape():
     with pytest.raises(ValueError, match=r"blocks must have shape \(2, 3\), got \(3,\)"):
         kernels.new_factors(3, [0, 1, 2], np.array([0, 1, 2, 3]), np.array([0, 1, 2]),
                             np.zeros(3))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_block_triangular_factors_solve_one_and_many_columns(seed):
+    """A random block lower triangular system (blocks of 1 to 6 rows, rows and columns
+    shuffled) ordered by block_triangular_form: the full factorization, then the
+    refactorization of a nearby matrix, solve one and four right-hand sides as the dense
+    solve does; only the diagonal blocks are factored."""
+    from flexarm_model.kinematics import block_triangular_form, colamd_order
+    rng = np.random.default_rng(seed)
+    sizes = rng.integers(1, 7, size=6)
+    n = int(sizes.sum())
+    blk = np.repeat(np.arange(len(sizes)), sizes)
+    P = (rng.random((n, n)) < 0.3) & (blk[:, None] >= blk[None, :])
+    P[np.arange(n), np.arange(n)] = True
+    A = np.where(P, rng.standard_normal((n, n)), 0.0) + 3.0 * np.eye(n)
+    pr, pc = rng.permutation(n), rng.permutation(n)
+    A, P = A[np.ix_(pr, pc)], P[np.ix_(pr, pc)]
+    rblk, cblk = block_triangular_form(P)
+    assert rblk.max() + 1 >= len(sizes)   # at least the blocks it was built from
+    pos = np.empty(n, dtype=np.int64)
+    pos[colamd_order(P)] = np.arange(n)
+    qcol = np.lexsort((pos, cblk))
+    fac = kernels.new_factors(n, qcol, *pattern_of(P), np.stack((rblk, cblk[qcol])))
+    assert factor(A, fac)
+    assert fac.ocnt.sum() == np.sum(P & (rblk[:, None] != cblk[None, :]))
+    for m in (1, 4):
+        B = rng.standard_normal((n, m))
+        np.testing.assert_allclose(solve(fac, B), np.linalg.solve(A, B), rtol=1e-10, atol=1e-10)
+    A2 = A + np.where(P, 1e-3 * rng.standard_normal((n, n)), 0.0)
+    assert factor(A2, fac)
+    assert tuple(fac[-1][1:]) == (1, 1)   # the second one refactored
+    for m in (1, 4):
+        B = rng.standard_normal((n, m))
+        np.testing.assert_allclose(solve(fac, B), np.linalg.solve(A2, B), rtol=1e-10, atol=1e-10)
+
+
+def test_new_factors_rejects_blocks_that_are_not_block_triangular():
+    """Column 0 has an entry in row 1, which the blocks put above the column's block."""
+    ptr, rows = pattern_of(np.array([[1, 0], [1, 1]], dtype=bool))
+    with pytest.raises(ValueError, match=r"not a block lower triangular form .*\(step 0, column 0\)"):
+        kernels.new_factors(2, [0, 1], ptr, rows, [[1, 0], [1, 1]])

@@ -17,9 +17,10 @@ from .structs import LUFactors
 # entry of its column, the full factorization re-pivots. The column order
 # (:func:`flexarm_model.kinematics.constraint_pattern`) is A's block triangular form
 # (a maximum transversal and the strongly connected components of its graph, as KLU
-# orders; Duff and Reid 1978) with COLAMD inside the blocks, and the pivots of a
-# column are taken from the rows of its own diagonal block: U then has no entry
-# outside the diagonal blocks, and the blocks below them do not fill.
+# orders; Duff and Reid 1978) with COLAMD inside the blocks. As in KLU, only the
+# diagonal blocks are factored (each column pivots on a row of its own block); the
+# entries below them are kept as they are in A and applied in the solve, block by
+# block, once that block's part of the solution is known.
 REFACTOR_THRESHOLD = 0.1
 
 
@@ -34,21 +35,22 @@ def new_factors(n, qcol, acol_ptr, acol_row, blocks=None):
         rows acol_row[acol_ptr[j]:acol_ptr[j + 1]] of column j may be nonzero.
     blocks : (2, n) int, optional
         blocks[0, i] the diagonal block of row i, blocks[1, j] that of pivot step j
-        (column qcol[j]): step j pivots on a row of its own block. The blocks must be
-        those of a block lower triangular form in this column order (every row of a
-        column's pattern in its block or a later one), else the full factorization
-        finds no pivot where dense pivoting would. None: one block (partial pivoting
-        over all rows).
+        (column qcol[j]): step j pivots on a row of its own block, and the entries of
+        its column in later blocks are kept unfactored. The blocks must be those of a
+        block lower triangular form in this column order: the step blocks
+        nondecreasing, every row of a column's pattern in its block or a later one.
+        None: one block (partial pivoting over all rows).
 
     Returns
     -------
     LUFactors ``(ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, acol_ptr,
-    acol_row, blocks, stats)``: U's diagonal ud[j] (pivot step j); per step j the
-    structural list of U's column (steps uidx[j, :ucnt[j]] < j, values uval[j, :]) and
-    of L's column (original rows lidx[j, :lcnt[j]], values lval[j, :]); a work column and
-    its structural marks; the pivot row of each step and its inverse; the blocks; and
-    the counters stats = [pattern valid, full factorizations, refactorizations] (always
-    last).
+    acol_row, blocks, ocnt, oidx, oval, stats)``: U's diagonal ud[j] (pivot step j); per
+    step j the structural list of U's column (steps uidx[j, :ucnt[j]] < j, values
+    uval[j, :]) and of L's column (original rows lidx[j, :lcnt[j]], values lval[j, :]);
+    a work column and its structural marks; the pivot row of each step and its inverse;
+    the blocks; per step the entries of A's column below its diagonal block (original
+    rows oidx[j, :ocnt[j]], values oval[j, :]); and the counters stats = [pattern valid,
+    full factorizations, refactorizations] (always last).
     """
     qcol = np.asarray(qcol, dtype=np.int64)
     if sorted(qcol.tolist()) != list(range(n)):
@@ -61,12 +63,18 @@ def new_factors(n, qcol, acol_ptr, acol_row, blocks=None):
               else np.array(blocks, dtype=np.int64))
     if blocks.shape != (2, n):
         raise ValueError(f"blocks must have shape (2, {n}), got {blocks.shape}")
+    for j in range(n):
+        rows = acol_row[acol_ptr[qcol[j]]:acol_ptr[qcol[j] + 1]]
+        if (j and blocks[1, j] < blocks[1, j - 1]) or np.any(blocks[0, rows] < blocks[1, j]):
+            raise ValueError(f"blocks are not a block lower triangular form of the pattern in "
+                             f"this column order (step {j}, column {qcol[j]})")
     return LUFactors(np.zeros(n), np.zeros((n, n)), np.zeros((n, n)), np.zeros(n),
             np.zeros(n, dtype=np.bool_),
             np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64),
             np.zeros(n, dtype=np.int64), np.zeros((n, n), dtype=np.int64),
             np.zeros(n, dtype=np.int64), np.zeros((n, n), dtype=np.int64), qcol.copy(),
-            acol_ptr.copy(), acol_row.copy(), blocks, np.zeros(3, dtype=np.int64))
+            acol_ptr.copy(), acol_row.copy(), blocks, np.zeros(n, dtype=np.int64),
+            np.zeros((n, n), dtype=np.int64), np.zeros((n, n)), np.zeros(3, dtype=np.int64))
 
 
 @kernel
@@ -78,7 +86,7 @@ def sparse_lu_factor(De, sel, c, fac):
     pivot is (relatively) zero, with the test of dense partial pivoting:
     max |column entry| <= 1e-13 max |A|: a singular configuration.
     """
-    stats = fac[15]
+    stats = fac[18]
     if stats[0]:
         passed, amax, dmin = _refactor(De, sel, c, fac)
         if passed and dmin > 1e-13 * max(amax, 1e-300):
@@ -110,17 +118,24 @@ def _refactor(De, sel, c, fac):
     zero; False stops at the first that fails), max |A| over A's pattern and the smallest
     |pivot| (for :func:`sparse_lu_factor`'s singularity test, which needs the whole of A:
     the gather of A's entries here serves both)."""
-    ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, blk, stats = fac
+    (ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, blk, ocnt, oidx,
+     oval, stats) = fac
     n = c.shape[0]
     amax = 0.0
     dmin = np.inf
     for j in range(n):
         cj = qcol[j]
         col = c[cj]
+        b = blk[1, j]
+        oc = 0
         for t in range(aptr[cj], aptr[cj + 1]):
             i = arow[t]
             v = De[sel[i], col]
-            w[i] = v
+            if blk[0, i] == b:
+                w[i] = v
+            else:             # below the diagonal block: kept for the solve
+                oval[j, oc] = v
+                oc += 1
             if abs(v) > amax:
                 amax = abs(v)
         for t in range(ucnt[j]):
@@ -135,14 +150,11 @@ def _refactor(De, sel, c, fac):
         p = perm[j]
         d = w[p]
         w[p] = 0.0
-        cmax = 0.0           # over the rows the full factorization could pivot on
-        b = blk[1, j]
+        cmax = 0.0
         for t in range(lcnt[j]):
-            i = lidx[j, t]
-            if blk[0, i] == b:
-                v = abs(w[i])
-                if v > cmax:
-                    cmax = v
+            v = abs(w[lidx[j, t]])
+            if v > cmax:
+                cmax = v
         if not (d != 0.0 and abs(d) >= REFACTOR_THRESHOLD * cmax):
             for i in range(n):
                 w[i] = 0.0
@@ -160,9 +172,10 @@ def _refactor(De, sel, c, fac):
 
 @kernel
 def _full_factor(De, sel, c, fac, tiny):
-    """Left-looking LU with partial pivoting inside the diagonal blocks; records the
-    structural patterns."""
-    ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, blk, stats = fac
+    """Left-looking LU of the diagonal blocks with partial pivoting inside each; records
+    the structural patterns and the entries below the blocks."""
+    (ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, blk, ocnt, oidx,
+     oval, stats) = fac
     n = c.shape[0]
     for i in range(n):
         pinv[i] = -1
@@ -171,10 +184,18 @@ def _full_factor(De, sel, c, fac, tiny):
     for j in range(n):
         cj = qcol[j]
         col = c[cj]
+        b = blk[1, j]
+        oc = 0
         for t in range(aptr[cj], aptr[cj + 1]):
             i = arow[t]
-            w[i] = De[sel[i], col]
-            mark[i] = True
+            if blk[0, i] == b:
+                w[i] = De[sel[i], col]
+                mark[i] = True
+            else:             # below the diagonal block: kept for the solve
+                oidx[j, oc] = i
+                oval[j, oc] = De[sel[i], col]
+                oc += 1
+        ocnt[j] = oc
         uc = 0
         for k in range(j):
             pk = perm[k]
@@ -191,9 +212,8 @@ def _full_factor(De, sel, c, fac, tiny):
         ucnt[j] = uc
         p = -1
         vmax = 0.0
-        b = blk[1, j]
-        for i in range(n):
-            if mark[i] and pinv[i] < 0 and blk[0, i] == b and abs(w[i]) > vmax:
+        for i in range(n):   # the marks are rows of the column's block
+            if mark[i] and pinv[i] < 0 and abs(w[i]) > vmax:
                 vmax = abs(w[i])
                 p = i
         if not vmax > tiny:
@@ -226,56 +246,75 @@ def sparse_lu_solve(fac, B, X):
     B (n, m) in the row order of A is overwritten (work); X (n, m) receives the
     solution in the column order of A.
 
-    Each pivot row's entries are read once per step (they do not change within it: L's and
-    U's structural columns never hold the pivot row itself); in the forward pass a pivot row
-    that is all zero (the unit columns of DF's right-hand side, eq. 5) is skipped, which
-    changes at most the sign of zero entries.
+    Block by block (block forward substitution, as in KLU): the diagonal block's L and U,
+    then its columns' entries below it times its part of the solution are subtracted from
+    the later blocks' rows. Each pivot row's entries are read once per step (they do not
+    change within it: L's and U's structural columns never hold the pivot row itself);
+    in the forward pass a pivot row that is all zero (the unit columns of DF's right-hand
+    side, eq. 5) is skipped, which changes at most the sign of zero entries.
     """
-    ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, blk, stats = fac
+    (ud, uval, lval, w, mark, perm, pinv, ucnt, uidx, lcnt, lidx, qcol, aptr, arow, blk, ocnt, oidx,
+     oval, stats) = fac
     n = perm.shape[0]
     m = B.shape[1]
-    if m == 1:
-        for k in range(n):
-            v = B[perm[k], 0]
-            if v != 0.0:
-                for t in range(lcnt[k]):
-                    B[lidx[k, t], 0] -= lval[k, t] * v
-        for j in range(n - 1, -1, -1):
-            pj = perm[j]
-            v = B[pj, 0] * (1.0 / ud[j])
-            B[pj, 0] = v
-            for t in range(ucnt[j]):
-                B[perm[uidx[j, t]], 0] -= uval[j, t] * v
-        for j in range(n):
-            X[qcol[j], 0] = B[perm[j], 0]
-        return
     row = np.empty(m)
-    for k in range(n):
-        pk = perm[k]
-        nz = False
-        for col in range(m):
-            row[col] = B[pk, col]
-            if row[col] != 0.0:
-                nz = True
-        if not nz:
-            continue
-        for t in range(lcnt[k]):
-            i = lidx[k, t]
-            f = lval[k, t]
-            for col in range(m):
-                B[i, col] -= f * row[col]
-    for j in range(n - 1, -1, -1):
-        pj = perm[j]
-        inv = 1.0 / ud[j]
-        for col in range(m):
-            row[col] = B[pj, col] * inv
-            B[pj, col] = row[col]
-        for t in range(ucnt[j]):
-            k = uidx[j, t]
-            f = uval[j, t]
-            pk = perm[k]
-            for col in range(m):
-                B[pk, col] -= f * row[col]
+    s = 0
+    while s < n:
+        e = s + 1
+        while e < n and blk[1, e] == blk[1, s]:
+            e += 1
+        if m == 1:
+            for k in range(s, e):
+                v = B[perm[k], 0]
+                if v != 0.0:
+                    for t in range(lcnt[k]):
+                        B[lidx[k, t], 0] -= lval[k, t] * v
+            for j in range(e - 1, s - 1, -1):
+                pj = perm[j]
+                v = B[pj, 0] * (1.0 / ud[j])
+                B[pj, 0] = v
+                for t in range(ucnt[j]):
+                    B[perm[uidx[j, t]], 0] -= uval[j, t] * v
+            for j in range(s, e):
+                v = B[perm[j], 0]
+                if v != 0.0:
+                    for t in range(ocnt[j]):
+                        B[oidx[j, t], 0] -= oval[j, t] * v
+        else:
+            for k in range(s, e):
+                pk = perm[k]
+                nz = False
+                for col in range(m):
+                    row[col] = B[pk, col]
+                    if row[col] != 0.0:
+                        nz = True
+                if not nz:
+                    continue
+                for t in range(lcnt[k]):
+                    i = lidx[k, t]
+                    f = lval[k, t]
+                    for col in range(m):
+                        B[i, col] -= f * row[col]
+            for j in range(e - 1, s - 1, -1):
+                pj = perm[j]
+                inv = 1.0 / ud[j]
+                for col in range(m):
+                    row[col] = B[pj, col] * inv
+                    B[pj, col] = row[col]
+                for t in range(ucnt[j]):
+                    k = uidx[j, t]
+                    f = uval[j, t]
+                    pk = perm[k]
+                    for col in range(m):
+                        B[pk, col] -= f * row[col]
+            for j in range(s, e):
+                pj = perm[j]
+                for t in range(ocnt[j]):
+                    i = oidx[j, t]
+                    f = oval[j, t]
+                    for col in range(m):
+                        B[i, col] -= f * B[pj, col]
+        s = e
     for j in range(n):
         pj = perm[j]
         cj = qcol[j]

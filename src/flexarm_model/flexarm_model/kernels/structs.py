@@ -53,6 +53,9 @@ class LUFactors(NamedTuple):
     acol_ptr: np.ndarray  #: (n + 1,) structural pattern of A by columns
     acol_row: np.ndarray  #: its rows
     blocks: np.ndarray  #: (2, n) diagonal block of each row and of each pivot step
+    ocnt: np.ndarray    #: (n,) entries of A's column below its diagonal block, by step
+    oidx: np.ndarray    #: (n, n) their original rows
+    oval: np.ndarray    #: (n, n) their values
     stats: np.ndarray   #: [pattern valid, full factorizations, refactorizations]
 
 
