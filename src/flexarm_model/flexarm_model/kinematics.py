@@ -371,9 +371,9 @@ def constraint_pattern(mech):
     Structural pattern: every deformation of an element may depend on every coordinate
     of the element. Column order: the block lower triangular form of that pattern
     (:func:`block_triangular_form`), and inside each block COLAMD's order on the whole
-    pattern (:func:`colamd_order`). The rows are pivoted
-    numerically inside their diagonal block. On the paper arm this halves the
-    factorization's multiply-adds (the blocks are 4, 11, 7, 7, 11 and 7 coordinates).
+    pattern (:func:`colamd_order`). Only the diagonal blocks are factored, their rows
+    pivoted numerically inside the block. On the paper arm (blocks of 4, 11, 7, 7, 11 and
+    7 coordinates) L and U hold 291 entries, against 696 for one LU in COLAMD's order.
 
     Returns
     -------
