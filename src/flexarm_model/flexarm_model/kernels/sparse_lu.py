@@ -82,7 +82,8 @@ def sparse_lu_factor(De, sel, c, fac):
     """LU of A = De[sel][:, c] (``fac`` from :func:`new_factors`, overwritten).
 
     A refactorization on the last pivot sequence when that is valid and passes the
-    threshold test, else a full factorization with partial pivoting. Returns False if a
+    threshold test, else a full factorization with partial pivoting inside the diagonal
+    blocks. Returns False if a
     pivot is (relatively) zero, with the test of dense partial pivoting:
     max |column entry| <= 1e-13 max |A|: a singular configuration.
     """
@@ -239,6 +240,16 @@ def _full_factor(De, sel, c, fac, tiny):
     return True
 
 
+@kernel(inline=True)
+def _block_end(blk, s):
+    """The first pivot step after step s's diagonal block (blk = the factors' blocks)."""
+    n = blk.shape[1]
+    e = s + 1
+    while e < n and blk[1, e] == blk[1, s]:
+        e += 1
+    return e
+
+
 @kernel
 def sparse_lu_solve(fac, B, X):
     """Solve A X = B with the factors of :func:`sparse_lu_factor`.
@@ -257,13 +268,10 @@ def sparse_lu_solve(fac, B, X):
      oval, stats) = fac
     n = perm.shape[0]
     m = B.shape[1]
-    row = np.empty(m)
-    s = 0
-    while s < n:
-        e = s + 1
-        while e < n and blk[1, e] == blk[1, s]:
-            e += 1
-        if m == 1:
+    if m == 1:   # one column: no row buffer
+        s = 0
+        while s < n:
+            e = _block_end(blk, s)
             for k in range(s, e):
                 v = B[perm[k], 0]
                 if v != 0.0:
@@ -280,40 +288,47 @@ def sparse_lu_solve(fac, B, X):
                 if v != 0.0:
                     for t in range(ocnt[j]):
                         B[oidx[j, t], 0] -= oval[j, t] * v
-        else:
-            for k in range(s, e):
+            s = e
+        for j in range(n):
+            X[qcol[j], 0] = B[perm[j], 0]
+        return
+    row = np.empty(m)
+    s = 0
+    while s < n:
+        e = _block_end(blk, s)
+        for k in range(s, e):
+            pk = perm[k]
+            nz = False
+            for col in range(m):
+                row[col] = B[pk, col]
+                if row[col] != 0.0:
+                    nz = True
+            if not nz:
+                continue
+            for t in range(lcnt[k]):
+                i = lidx[k, t]
+                f = lval[k, t]
+                for col in range(m):
+                    B[i, col] -= f * row[col]
+        for j in range(e - 1, s - 1, -1):
+            pj = perm[j]
+            inv = 1.0 / ud[j]
+            for col in range(m):
+                row[col] = B[pj, col] * inv
+                B[pj, col] = row[col]
+            for t in range(ucnt[j]):
+                k = uidx[j, t]
+                f = uval[j, t]
                 pk = perm[k]
-                nz = False
                 for col in range(m):
-                    row[col] = B[pk, col]
-                    if row[col] != 0.0:
-                        nz = True
-                if not nz:
-                    continue
-                for t in range(lcnt[k]):
-                    i = lidx[k, t]
-                    f = lval[k, t]
-                    for col in range(m):
-                        B[i, col] -= f * row[col]
-            for j in range(e - 1, s - 1, -1):
-                pj = perm[j]
-                inv = 1.0 / ud[j]
+                    B[pk, col] -= f * row[col]
+        for j in range(s, e):
+            pj = perm[j]
+            for t in range(ocnt[j]):
+                i = oidx[j, t]
+                f = oval[j, t]
                 for col in range(m):
-                    row[col] = B[pj, col] * inv
-                    B[pj, col] = row[col]
-                for t in range(ucnt[j]):
-                    k = uidx[j, t]
-                    f = uval[j, t]
-                    pk = perm[k]
-                    for col in range(m):
-                        B[pk, col] -= f * row[col]
-            for j in range(s, e):
-                pj = perm[j]
-                for t in range(ocnt[j]):
-                    i = oidx[j, t]
-                    f = oval[j, t]
-                    for col in range(m):
-                        B[i, col] -= f * B[pj, col]
+                    B[i, col] -= f * B[pj, col]
         s = e
     for j in range(n):
         pj = perm[j]
