@@ -3,8 +3,10 @@ Cholesky of the nodal mass matrix against a dense solve and its refusal of a mat
 not positive definite, and RADAU5's Newton matrices built from the bands kept with the
 Jacobian (Mb + Cb / mu + Kb / mu^2) equal to the augmented matrix assembled at that mu.
 Also the LDL^T of the symmetric Newton matrices and the LU with threshold pivoting against
-dense solves, KIN's A ordered so that its LU needs no interchanges, and the nodal mass
-matrix from its precomputed products equal to the element-by-element reference."""
+dense solves, KIN's A ordered so that its LU needs no interchanges, the LU of a block
+lower triangular form by its diagonal blocks (KIN's A on a meshed beam: one block per
+element), and the nodal mass matrix from its precomputed products equal to the
+element-by-element reference."""
 import numpy as np
 import pytest
 
@@ -12,7 +14,8 @@ from flexarm_model import Dynamics, kernels as sk
 from flexarm_model.kernels import BandedPlant, plain
 from flexarm_model.kernels.banded_eom import _add_mass, _add_mass_pattern
 from flexarm_model.kernels.banded_lu import (band_cholesky, band_cholesky_solve, band_factor,
-                                             band_ldl, band_solve, band_solve_many)
+                                             band_factor_blocks, band_ldl, band_solve,
+                                             band_solve_blocks, band_solve_many)
 from flexarm_model.models import builtin_names, load_model
 
 
@@ -195,9 +198,102 @@ def test_band_solve_many_gives_band_solve_column_by_column_bit_for_bit(dominant)
         col = ref[:, c].copy()
         band_solve(B, kl, ku, piv, col)
         ref[:, c] = col
-    band_solve_many(B, kl, ku, piv, X)
+    band_solve_many(B, kl, ku, piv, piv[:0], X)
     assert np.array_equal(X, ref)
     np.testing.assert_allclose(A @ X, X0, rtol=0, atol=1e-9)
+
+
+def random_block_band(rng, sizes, kl, ku, diag_scale):
+    """A random banded matrix in block lower triangular form (diagonal blocks of the given
+    sizes, no entry right of a block), its band storage and block ends (bend)."""
+    n = int(sum(sizes))
+    A, B = random_band(rng, n, kl, ku, diag_scale)
+    ends = np.cumsum(sizes)
+    bend = np.repeat(ends, sizes).astype(np.int64)
+    for i in range(n):
+        A[i, bend[i]:] = 0.0
+        for j in range(bend[i], min(n, i + ku + 1)):
+            B[i, j - i + kl] = 0.0
+    return A, B, bend
+
+
+@pytest.mark.parametrize("diag_scale", [1e-3, 1e3])
+def test_band_lu_by_diagonal_blocks_solves_as_a_dense_solve(diag_scale):
+    """band_factor_blocks pivots only inside each diagonal block (interchanges with a small
+    diagonal, none with a dominant one), leaves the entries left of the blocks as in A, and
+    band_solve_blocks and band_solve_many (six columns) solve as numpy.linalg.solve."""
+    rng = np.random.default_rng(3)
+    sizes = [3, 1, 4, 3, 3, 2, 5, 3]
+    kl, ku = 5, 2
+    A, B, bend = random_block_band(rng, sizes, kl, ku, diag_scale)
+    n = A.shape[0]
+    B0 = B.copy()
+    piv = np.zeros(n, dtype=np.int64)
+    assert band_factor_blocks(B, kl, ku, piv, bend)
+    assert np.all(piv < bend) and np.all(piv >= np.arange(n))
+    assert np.any(piv != np.arange(n)) == (diag_scale < 1)
+    starts = np.r_[0, np.cumsum(sizes)[:-1]]
+    block_start = np.repeat(starts, sizes)
+    for i in range(n):   # left of the block: A's own entries
+        for j in range(max(0, i - kl), block_start[i]):
+            assert B[i, j - i + kl] == B0[i, j - i + kl]
+    b = rng.standard_normal(n)
+    x = b.copy()
+    band_solve_blocks(B, kl, ku, piv, bend, x)
+    x_ref = np.linalg.solve(A, b)
+    assert np.linalg.norm(x - x_ref) <= 1e-12 * np.linalg.cond(A) * np.linalg.norm(x_ref)
+    X0 = rng.standard_normal((n, 6))
+    X = X0.copy()
+    band_solve_many(B, kl, ku, piv, bend, X)
+    for c in range(6):
+        col = X0[:, c].copy()
+        band_solve_blocks(B, kl, ku, piv, bend, col)
+        assert np.array_equal(X[:, c], col)
+    np.testing.assert_allclose(A @ X, X0, rtol=0, atol=1e-9 * np.linalg.cond(A))
+
+
+def test_band_lu_with_one_block_is_band_factor_bit_for_bit():
+    """Block ends that make one block (every row's at n) give band_factor's factors and
+    band_solve's solution, bit for bit."""
+    rng = np.random.default_rng(11)
+    n, kl, ku = 30, 4, 2
+    A, B = random_band(rng, n, kl, ku, 1e-3)
+    B1, B2 = B.copy(), B.copy()
+    p1, p2 = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
+    assert band_factor(B1, kl, ku, p1)
+    assert band_factor_blocks(B2, kl, ku, p2, np.full(n, n, dtype=np.int64))
+    assert np.array_equal(B1, B2) and np.array_equal(p1, p2)
+    b = rng.standard_normal(n)
+    x1, x2 = b.copy(), b.copy()
+    band_solve(B1, kl, ku, p1, x1)
+    band_solve_blocks(B2, kl, ku, p2, np.full(n, n, dtype=np.int64), x2)
+    assert np.array_equal(x1, x2)
+
+
+def test_kin_matrix_of_a_meshed_cantilever_has_one_diagonal_block_per_element():
+    """A of a cantilever of 16 planar beams in the banded order is block lower triangular
+    with 16 blocks of its node's 3 coordinates (sparse._block_ends), and KIN's factors by
+    those blocks solve as a dense solve."""
+    M = load_model("cantilever_release", overrides={"elements.beam.elements": 16})
+    dyn = Dynamics(M, structure="banded")
+    path = dyn.banded
+    s = path.structure
+    assert np.array_equal(s.ablk, np.repeat(np.arange(3, 49, 3), 3))
+    path.accelerations(np.zeros(M.n_q), np.zeros(M.n_q), np.zeros(dyn.n_m),
+                       np.zeros(len(dyn.idx_p)))
+    bm = sk.BandedModel(*path.consts)
+    AB = np.zeros_like(path.AB)
+    sk.assemble_A(bm.DB, bm.amap, AB)
+    A = dense_of(AB, s.kla, s.kua)
+    for i in range(A.shape[0]):
+        assert not np.any(A[i, s.ablk[i]:])
+    piv = np.zeros(AB.shape[0], dtype=np.int64)
+    assert band_factor_blocks(AB, s.kla, s.kua, piv, s.ablk)
+    b = np.random.default_rng(2).standard_normal(A.shape[0])
+    x = b.copy()
+    band_solve_blocks(AB, s.kla, s.kua, piv, s.ablk, x)
+    x_ref = np.linalg.solve(A, b)
+    assert np.linalg.norm(x - x_ref) <= 1e-12 * np.linalg.cond(A) * np.linalg.norm(x_ref)
 
 
 def test_kin_matrix_of_a_meshed_cantilever_factors_without_interchanges():

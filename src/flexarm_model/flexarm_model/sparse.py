@@ -136,6 +136,19 @@ def _order_A(m, ctab, sel, c, n_sel, n_c, ar, ac):
     return arow_sel, acol_c
 
 
+def _block_ends(n, rows, cols):
+    """The finest block lower triangular form of an n x n pattern (entries at rows, cols) in
+    its given order: for each row the end (exclusive) of its diagonal block, the blocks
+    being the contiguous ranges with no entry right of them (a split after row i where no
+    row up to i has an entry past column i). A chain of beams gives one block per element
+    (its node's coordinates); a closed loop, one block over the loop."""
+    reach = np.arange(n, dtype=np.int64)
+    np.maximum.at(reach, rows, cols)
+    reach = np.maximum.accumulate(reach) if n else reach
+    ends = np.flatnonzero(reach == np.arange(n)) + 1
+    return np.repeat(ends, np.diff(np.r_[0, ends])).astype(np.int64)
+
+
 class SparseStructure:
     """Orderings, bandwidths and index maps of the banded path for one mechanism and one
     set of prescribed actuators (q indices ``idx_p``; the others ``idx_d`` are force driven).
@@ -184,6 +197,7 @@ class SparseStructure:
             self.kla, self.kua = int(max(dif.max(), 0)), int(max(-dif.min(), 0))
         else:
             self.kla = self.kua = 0
+        self.ablk = _block_ends(n_c, arow_sel[ar], acol_c[ac])
         arow = -np.ones(n_e, dtype=np.int64)
         arow[sel] = arow_sel
         acol = -np.ones(n_x, dtype=np.int64)
@@ -266,7 +280,7 @@ class SparseStructure:
                 np.zeros(m.n_m), np.zeros(len(idx_p)))
             return BandedModel(
                 m.dim, plain(ctab), sel, c, m.n_o, None, None, None, plain(mtab), M_wb, m.f_w,
-                m.f_x, kidx, kval, cidx, cval, m.n_m, idx_d, idx_p, self.kla, self.kua, acol,
+                m.f_x, kidx, kval, cidx, cval, m.n_m, idx_d, idx_p, self.kla, self.kua, self.ablk, acol,
                 arow_sel, acol_c, amap, def_el, def_loc, gx, gcon, self.kg, n_g, eps_sel, DB,
                 MB, _mass_pattern(m, mtab, M_wb, MB, gx, self.kg), self.sym, scr)
 
@@ -340,7 +354,8 @@ class SparsePath:
         s = self.structure
         if jump <= kin.max_jump:
             x = sk.predict_banded(self.x_last, self.q_last, q, self.AB, self.apiv, s.kla, s.kua,
-                                  s.arow_sel, s.acol_c, kin.mech.idx_c, kin.mech.n_o, self.have)
+                                  s.ablk, s.arow_sel, s.acol_c, kin.mech.idx_c, kin.mech.n_o,
+                                  self.have)
             have = self.have
         else:
             x = kin.predict(q)       # continuation steps (dense; rare)

@@ -22,8 +22,10 @@ augmented matrix are banded: each is factored by a banded LU with partial pivoti
 (:func:`.banded_lu.band_factor`, LAPACK's dgbtf2 algorithm) at O(n b^2); without constraint
 rows the augmented matrix is M_x alone, symmetric positive definite, and only its lower
 band is assembled and factored by a banded Cholesky (:func:`.banded_lu.band_cholesky`,
-about a quarter of the LU's work). The KIN Newton
-iteration uses the same banded LU of A; the predictor of the next configuration is x + A^-1 [0; dq]
+about a quarter of the LU's work). A is block lower triangular in that order (one block per
+element on a chain of beams): its LU factors only the diagonal blocks
+(:func:`.banded_lu.band_factor_blocks`, the blocks ``ablk`` of :class:`.structs.BandedModel`).
+The KIN Newton iteration uses the same LU of A; the predictor of the next configuration is x + A^-1 [0; dq]
 (the dense path's x + DF dq without DF).
 
 The compiled Radau (:func:`.banded_radau5.radau5_banded`, the Newton matrices in
@@ -38,7 +40,8 @@ iteration, not its solution).
 import numpy as np
 
 from .assembly import evaluate_curvature, evaluate_values
-from .banded_lu import band_factor, band_solve, band_cholesky, band_cholesky_solve
+from .banded_lu import (band_factor, band_factor_blocks, band_solve, band_solve_blocks,
+                        band_cholesky, band_cholesky_solve)
 from .codes import kernel
 from .drive_profiles import profile_eval
 from .element_kernels import (MAX_COORDS, MAX_DIRECTORS, element_jacobian,
@@ -98,12 +101,13 @@ def assemble_A(DB, amap, AB):
 
 
 @kernel
-def _a_solve(AB, kl, ku, piv, arow_sel, rhs, b):
-    """b = A^-1 rhs (rhs in the sel order, b (n_sel,) in A's column order); returns b."""
+def _a_solve(AB, kl, ku, piv, bend, arow_sel, rhs, b):
+    """b = A^-1 rhs (rhs in the sel order, b (n_sel,) in A's column order; A's factors by
+    its diagonal blocks ``bend``, :func:`.banded_lu.band_factor_blocks`); returns b."""
     n = arow_sel.shape[0]
     for i in range(n):
         b[arow_sel[i]] = rhs[i]
-    band_solve(AB, kl, ku, piv, b)
+    band_solve_blocks(AB, kl, ku, piv, bend, b)
     return b
 
 
@@ -236,7 +240,7 @@ def assemble_G(GB, kg, scale, MB, mtab, M_w, gx, DB, tab, def_el, def_loc, sel, 
 # ---------------------------------------------------------------- KIN with the banded LU
 @kernel
 def kinematics_banded(x, q, q_dot, dim, tab, sel, c, n_o, ang, tol, max_iter, have_lu, AB, apiv,
-                      kla, kua, amap, arow_sel, acol_c, DB, scr):
+                      kla, kua, ablk, amap, arow_sel, acol_c, DB, scr):
     """:func:`.kin.kinematics_solve` with the banded LU of A (AB, apiv; the
     factors at the previous solution serve chord iterations when ``have_lu``, and are
     overwritten with those at the new solution) and without DF: returns
@@ -288,10 +292,10 @@ def kinematics_banded(x, q, q_dot, dim, tab, sel, c, n_o, ang, tol, max_iter, ha
                 jacobian_blocks(x, dim, types, cols, ncols, rows, nrows, par, bases, e, DB)
                 de_ok = True
             assemble_A(DB, amap, AB)
-            if not band_factor(AB, kla, kua, apiv):
+            if not band_factor_blocks(AB, kla, kua, apiv, ablk):
                 status = KIN_SINGULAR
                 break
-        _a_solve(AB, kla, kua, apiv, arow_sel, r, b)
+        _a_solve(AB, kla, kua, apiv, ablk, arow_sel, r, b)
         for j in range(n_c):
             x[c[j]] -= b[acol_c[j]]
         res_prev = res
@@ -301,21 +305,21 @@ def kinematics_banded(x, q, q_dot, dim, tab, sel, c, n_o, ang, tol, max_iter, ha
     if not de_ok:
         jacobian_blocks(x, dim, types, cols, ncols, rows, nrows, par, bases, e, DB)
     assemble_A(DB, amap, AB)
-    if not band_factor(AB, kla, kua, apiv):
+    if not band_factor_blocks(AB, kla, kua, apiv, ablk):
         return KIN_SINGULAR, it, res, worst, e, xd
     for i in range(n_sel):
         r[i] = 0.0
     for i in range(q_dot.shape[0]):
         r[n_o + i] = q_dot[i]
-    _a_solve(AB, kla, kua, apiv, arow_sel, r, b)
+    _a_solve(AB, kla, kua, apiv, ablk, arow_sel, r, b)
     for j in range(n_c):
         xd[c[j]] = b[acol_c[j]]
     return status, it, res, worst, e, xd
 
 
 @kernel
-def _predict_into(x, x_last, q_last, q, AB, apiv, kla, kua, arow_sel, acol_c, c, n_o, have,
-                  r, b):
+def _predict_into(x, x_last, q_last, q, AB, apiv, kla, kua, ablk, arow_sel, acol_c, c, n_o,
+                  have, r, b):
     """x = x_last + A^-1 [0; q - q_last], the Newton predictor (x_last itself without valid
     factors); r, b: scratch of n_sel entries."""
     x[:] = x_last
@@ -325,19 +329,20 @@ def _predict_into(x, x_last, q_last, q, AB, apiv, kla, kua, arow_sel, acol_c, c,
         r[i] = 0.0
     for i in range(q.shape[0]):
         r[n_o + i] = q[i] - q_last[i]
-    _a_solve(AB, kla, kua, apiv, arow_sel, r, b)
+    _a_solve(AB, kla, kua, apiv, ablk, arow_sel, r, b)
     for j in range(c.shape[0]):
         x[c[j]] += b[acol_c[j]]
 
 
 @kernel
-def predict_banded(x_last, q_last, q, AB, apiv, kla, kua, arow_sel, acol_c, c, n_o, have):
+def predict_banded(x_last, q_last, q, AB, apiv, kla, kua, ablk, arow_sel, acol_c, c, n_o,
+                   have):
     """Newton predictor x_last + A^-1 [0; q - q_last] (x_last itself without valid factors),
     a new array (:func:`_predict_into`)."""
     x = np.empty_like(x_last)
     n_sel = arow_sel.shape[0]
-    _predict_into(x, x_last, q_last, q, AB, apiv, kla, kua, arow_sel, acol_c, c, n_o, have,
-                  np.empty(n_sel), np.empty(n_sel))
+    _predict_into(x, x_last, q_last, q, AB, apiv, kla, kua, ablk, arow_sel, acol_c, c, n_o,
+                  have, np.empty(n_sel), np.empty(n_sel))
     return x
 
 
@@ -353,14 +358,14 @@ def banded_accelerations(x, q, q_dot, u, qdd_p, have_lu, AB, apiv, bm):
     next evaluation).
     """
     (dim, tab, sel, c, n_o, ang, tol, max_iter, mtab, M_w, f_w, f_x, kidx, kval, cidx, cval,
-     n_m, idx_d, idx_p, kla, kua, acol, arow_sel, acol_c, amap, def_el, def_loc, gx, gcon,
+     n_m, idx_d, idx_p, kla, kua, ablk, acol, arow_sel, acol_c, amap, def_el, def_loc, gx, gcon,
      kg, n_g, eps_sel, DB, MB, mpat, sym, scr_t) = bm
     scr = BandedScratch(*scr_t)
     qdd = scr.qdd
     qdd[:] = 0.0
     status, it, res, worst, e, xd = kinematics_banded(
         x, q, q_dot, dim, tab, sel, c, n_o, ang, tol, max_iter, have_lu, AB, apiv, kla, kua,
-        amap, arow_sel, acol_c, DB, scr_t)
+        ablk, amap, arow_sel, acol_c, DB, scr_t)
     if status != KIN_OK:
         return status, it, res, worst, e, qdd
     types, cols, ncols, rows, nrows, par, bases, n_e = tab
@@ -480,8 +485,8 @@ def banded_plant_rhs(t, y, u, ws, plant):
     if not jump <= max_jump:
         return PLANT_JUMP, f
     x = scr.x
-    _predict_into(x, x_last, q_last, q, AB, apiv, bm.kla, bm.kua, bm.arow_sel, bm.acol_c,
-                  bm.c, bm.n_o, have[0], scr.r, scr.b)
+    _predict_into(x, x_last, q_last, q, AB, apiv, bm.kla, bm.kua, bm.ablk, bm.arow_sel,
+                  bm.acol_c, bm.c, bm.n_o, have[0], scr.r, scr.b)
     status, it, res, worst, e, qdd = banded_accelerations(x, q, qd, uu, qdd_p, have[0], AB,
                                                           apiv, p.model)
     have[0] = False

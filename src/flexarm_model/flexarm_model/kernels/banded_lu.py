@@ -27,20 +27,34 @@ def _mag(v):
 
 @kernel
 def band_factor(B, kl, ku, piv):
+    """In-place LU with threshold partial pivoting of a banded matrix as one block
+    (:func:`band_factor_blocks` without blocks); False if singular."""
+    return band_factor_blocks(B, kl, ku, piv, piv[:0])
+
+
+@kernel
+def band_factor_blocks(B, kl, ku, piv, bend):
     """In-place LU with threshold partial pivoting of a banded matrix (dgbtf2, the pivot
     choice of :data:`PIVOT_THRESHOLD`, magnitudes by :func:`_mag`); False if singular (a
     pivot column at most 1e-14 times the largest entry).
 
     As dgbtf2, a row operation of step k runs only up to the last column the interchanges
     so far can have filled (LAPACK's JU): without interchanges U keeps the upper bandwidth
-    ku, and the work is n kl ku instead of n kl (kl + ku). A matrix ordered with a dominant
-    diagonal (:func:`flexarm_model.sparse.SparseStructure`'s order of A) is so factored
-    without interchanges.
+    ku, and the work is n kl ku instead of n kl (kl + ku).
+
+    ``bend`` (n,): a block lower triangular form of the matrix, bend[i] the end (exclusive)
+    of the diagonal block of row i (no entry of row i in a column at or after it); empty:
+    one block. As in KLU (Davis and Palamadai Natarajan 2010), only the diagonal blocks are
+    factored: a step pivots on and eliminates the rows of its own block, and the entries
+    left of a block stay as they are in the matrix, for :func:`band_solve_blocks`. KIN's A
+    on a chain of beams has one block of 3 coordinates per element
+    (:class:`flexarm_model.sparse.SparseStructure`).
     """
     n = B.shape[0]
     w = B.shape[1]
     F = B.reshape(n * w)   # a view (B C-contiguous); A[i, j] = F[i * (w - 1) + j + kl]
     wm = w - 1
+    one = bend.shape[0] == 0
     amax = 0.0
     for t in range(n * w):
         v = _mag(F[t])
@@ -50,10 +64,11 @@ def band_factor(B, kl, ku, piv):
     ju = 0
     for k in range(n):
         ok = k * wm + kl
+        be = n if one else bend[k]
         vd = _mag(F[ok + k])
         vmax = vd
         p = k
-        last = min(n - 1, k + kl)
+        last = min(be - 1, k + kl)
         for i in range(k + 1, last + 1):
             v = _mag(F[i * wm + kl + k])
             if v > vmax:
@@ -64,7 +79,7 @@ def band_factor(B, kl, ku, piv):
         if vd >= PIVOT_THRESHOLD * vmax:
             p = k
         piv[k] = p
-        ju = max(ju, min(n - 1, p + ku))
+        ju = max(ju, min(be - 1, p + ku))
         if p != k:
             op = p * wm + kl
             for j in range(k, ju + 1):
@@ -96,86 +111,121 @@ def _interchange_reach(piv):
 
 @kernel
 def band_solve(B, kl, ku, piv, b):
-    """Solve with the factors of :func:`band_factor`, or of :func:`band_ldl` when piv[0]
-    is -1 (B's lower band, kl = ku = k); b (n,) overwritten with the solution. The back
-    substitution runs over U's actual upper bandwidth: ku plus the farthest interchange
-    (row p_k - k), at most kl + ku."""
-    n = B.shape[0]
-    if n > 0 and piv[0] < 0:
+    """Solve with the factors of :func:`band_factor` (one block, :func:`band_solve_blocks`),
+    or of :func:`band_ldl` when piv[0] is -1 (B's lower band, kl = ku = k); b (n,)
+    overwritten with the solution."""
+    if B.shape[0] > 0 and piv[0] < 0:
         band_ldl_solve(B, kl, b)
         return
-    wm = B.shape[1] - 1
-    F = B.reshape(n * (wm + 1))
-    sh = _interchange_reach(piv)
-    if sh == 0:   # no interchanges: L y = b row by row (the same operations, contiguous)
-        for i in range(n):
-            oi = i * wm + kl
-            acc = b[i]
-            for k in range(max(0, i - kl), i):
-                acc -= F[oi + k] * b[k]
-            b[i] = acc
-    else:
-        for k in range(n):
-            p = piv[k]
-            if p != k:
-                a = b[k]
-                b[k] = b[p]
-                b[p] = a
-            bk = b[k]
-            if bk != 0.0:
-                for i in range(k + 1, min(n - 1, k + kl) + 1):
-                    b[i] -= F[i * wm + kl + k] * bk
-    ue = min(kl + ku, ku + sh)
-    for i in range(n - 1, -1, -1):
-        oi = i * wm + kl
-        acc = b[i]
-        for j in range(i + 1, min(n - 1, i + ue) + 1):
-            acc -= F[oi + j] * b[j]
-        b[i] = acc / F[oi + i]
+    band_solve_blocks(B, kl, ku, piv, piv[:0], b)
+
+
+@kernel(inline=True)
+def _block_end(bend, b0, n):
+    """End (exclusive) of the diagonal block that starts at row b0 (n: one block)."""
+    return n if bend.shape[0] == 0 else bend[b0]
 
 
 @kernel
-def band_solve_many(B, kl, ku, piv, X):
-    """:func:`band_solve` for the m columns of X (n, m), overwritten with the solutions, with
-    the LU factors of :func:`band_factor` (not band_ldl's). Each column sees the operations
-    of band_solve in its order, so the solutions are the same bit for bit; the factors and
-    the loop bounds are read once for all columns: the 6 solves of the positions norm
-    (:mod:`.banded_radau5`) take 10-18 us at N = 64 against 32-37 us as 6 calls of
-    band_solve (docs/benchmarks.md)."""
+def band_solve_blocks(B, kl, ku, piv, bend, b):
+    """Solve with the factors of :func:`band_factor_blocks` (the same ``bend``); b (n,)
+    overwritten with the solution. Block by block: the entries left of the block times the
+    solution of the blocks before it are subtracted, then L and U of the block. The back
+    substitution runs over U's actual upper bandwidth: ku plus the farthest interchange
+    (row p_k - k), at most kl + ku, and not past the block."""
+    n = B.shape[0]
+    wm = B.shape[1] - 1
+    F = B.reshape(n * (wm + 1))
+    sh = _interchange_reach(piv)
+    ue = min(kl + ku, ku + sh)
+    b0 = 0
+    while b0 < n:
+        b1 = _block_end(bend, b0, n)
+        if sh == 0:   # no interchanges: L y = b row by row (the same operations, contiguous)
+            for i in range(b0, b1):
+                oi = i * wm + kl
+                acc = b[i]
+                for k in range(max(0, i - kl), i):
+                    acc -= F[oi + k] * b[k]
+                b[i] = acc
+        else:
+            for i in range(b0, b1):   # the entries left of the block (rows as in A)
+                oi = i * wm + kl
+                acc = b[i]
+                for k in range(max(0, i - kl), b0):
+                    acc -= F[oi + k] * b[k]
+                b[i] = acc
+            for k in range(b0, b1):
+                p = piv[k]
+                if p != k:
+                    a = b[k]
+                    b[k] = b[p]
+                    b[p] = a
+                bk = b[k]
+                if bk != 0.0:
+                    for i in range(k + 1, min(b1 - 1, k + kl) + 1):
+                        b[i] -= F[i * wm + kl + k] * bk
+        for i in range(b1 - 1, b0 - 1, -1):
+            oi = i * wm + kl
+            acc = b[i]
+            for j in range(i + 1, min(b1 - 1, i + ue) + 1):
+                acc -= F[oi + j] * b[j]
+            b[i] = acc / F[oi + i]
+        b0 = b1
+
+
+@kernel
+def band_solve_many(B, kl, ku, piv, bend, X):
+    """:func:`band_solve_blocks` for the m columns of X (n, m), overwritten with the
+    solutions, with the LU factors of :func:`band_factor_blocks` (not band_ldl's; ``bend``
+    empty: one block). Each column sees the operations of band_solve_blocks in its order,
+    so the solutions are the same bit for bit; the factors and the loop bounds are read
+    once for all columns: the 6 solves of the positions norm (:mod:`.banded_radau5`) take
+    10-18 us at N = 64 against 32-37 us as 6 calls of band_solve (docs/benchmarks.md)."""
     n = B.shape[0]
     m = X.shape[1]
     wm = B.shape[1] - 1
     F = B.reshape(n * (wm + 1))
     sh = _interchange_reach(piv)
-    if sh == 0:   # no interchanges: L y = b row by row
-        for i in range(n):
-            oi = i * wm + kl
-            for k in range(max(0, i - kl), i):
-                f = F[oi + k]
-                for c in range(m):
-                    X[i, c] -= f * X[k, c]
-    else:
-        for k in range(n):
-            p = piv[k]
-            if p != k:
-                for c in range(m):
-                    a = X[k, c]
-                    X[k, c] = X[p, c]
-                    X[p, c] = a
-            for i in range(k + 1, min(n - 1, k + kl) + 1):
-                f = F[i * wm + kl + k]
-                for c in range(m):
-                    X[i, c] -= f * X[k, c]
     ue = min(kl + ku, ku + sh)
-    for i in range(n - 1, -1, -1):
-        oi = i * wm + kl
-        for j in range(i + 1, min(n - 1, i + ue) + 1):
-            f = F[oi + j]
+    b0 = 0
+    while b0 < n:
+        b1 = _block_end(bend, b0, n)
+        if sh == 0:   # no interchanges: L y = b row by row
+            for i in range(b0, b1):
+                oi = i * wm + kl
+                for k in range(max(0, i - kl), i):
+                    f = F[oi + k]
+                    for c in range(m):
+                        X[i, c] -= f * X[k, c]
+        else:
+            for i in range(b0, b1):   # the entries left of the block
+                oi = i * wm + kl
+                for k in range(max(0, i - kl), b0):
+                    f = F[oi + k]
+                    for c in range(m):
+                        X[i, c] -= f * X[k, c]
+            for k in range(b0, b1):
+                p = piv[k]
+                if p != k:
+                    for c in range(m):
+                        a = X[k, c]
+                        X[k, c] = X[p, c]
+                        X[p, c] = a
+                for i in range(k + 1, min(b1 - 1, k + kl) + 1):
+                    f = F[i * wm + kl + k]
+                    for c in range(m):
+                        X[i, c] -= f * X[k, c]
+        for i in range(b1 - 1, b0 - 1, -1):
+            oi = i * wm + kl
+            for j in range(i + 1, min(b1 - 1, i + ue) + 1):
+                f = F[oi + j]
+                for c in range(m):
+                    X[i, c] -= f * X[j, c]
+            d = F[oi + i]
             for c in range(m):
-                X[i, c] -= f * X[j, c]
-        d = F[oi + i]
-        for c in range(m):
-            X[i, c] = X[i, c] / d
+                X[i, c] = X[i, c] / d
+        b0 = b1
 
 
 @kernel

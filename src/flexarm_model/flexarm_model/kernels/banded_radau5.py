@@ -45,11 +45,11 @@ def _dx_fill(X, col, v, off, n_q, fac, arow_sel, n_o):
 
 
 @kernel
-def _dx_sumsq(X, scale_x, pos_a, AB, apiv, kla, kua):
+def _dx_sumsq(X, scale_x, pos_a, AB, apiv, kla, kua, ablk):
     """Sum over the columns of X (filled by :func:`_dx_fill`) and the positions norm's
     nodal coordinates of ((A^-1 X)_k / scale_x_k)^2, the columns solved at once by the
     banded LU of A in the KIN workspace (:func:`.banded_lu.band_solve_many`)."""
-    band_solve_many(AB, kla, kua, apiv, X)
+    band_solve_many(AB, kla, kua, apiv, ablk, X)
     total = 0.0
     for c in range(X.shape[1]):
         acc = 0.0
@@ -66,7 +66,8 @@ def _pos_norm(err, nq, h, m_pos, scale_x, pos_a, X2, AB, apiv, bm):
     X2: scratch (n_sel, 2))."""
     _dx_fill(X2, 0, err, 0, nq, 1.0, bm.arow_sel, bm.n_o)
     _dx_fill(X2, 1, err, nq, nq, h, bm.arow_sel, bm.n_o)
-    return np.sqrt(_dx_sumsq(X2, scale_x, pos_a, AB, apiv, bm.kla, bm.kua) / (2 * m_pos))
+    return np.sqrt(_dx_sumsq(X2, scale_x, pos_a, AB, apiv, bm.kla, bm.kua, bm.ablk)
+                   / (2 * m_pos))
 
 
 @kernel
@@ -155,7 +156,8 @@ def _positions_newton_norm(g1, gc, scale, h, nw, ws):
         X6[r, 3] = h * gc[nq + i].real
         X6[r, 4] = gc[i].imag
         X6[r, 5] = h * gc[nq + i].imag
-    return np.sqrt(_dx_sumsq(X6, scale_x, pos_a, ws[3], ws[4], bm.kla, bm.kua) / (6 * m_pos))
+    return np.sqrt(_dx_sumsq(X6, scale_x, pos_a, ws[3], ws[4], bm.kla, bm.kua, bm.ablk)
+                   / (6 * m_pos))
 
 
 @kernel(inline=True)

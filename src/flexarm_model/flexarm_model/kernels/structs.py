@@ -207,6 +207,8 @@ class BandedModel(NamedTuple):
     idx_p: np.ndarray   #: prescribed actuators
     kla: int            #: A's lower half-bandwidth
     kua: int            #: A's upper half-bandwidth
+    ablk: np.ndarray    #: (n_c,) end (exclusive) of the diagonal block of each of A's rows
+    #: in its block lower triangular form (:func:`.banded_lu.band_factor_blocks`)
     acol: np.ndarray    #: (n_x,) A's column of each coordinate (-1 fixed)
     arow_sel: np.ndarray  #: (n_sel,) A's row of each selected deformation
     acol_c: np.ndarray  #: (n_c,) A's column of each calculable coordinate
