@@ -393,11 +393,16 @@ def banded_accelerations(x, q, q_dot, u, qdd_p, have_lu, AB, apiv, bm):
     for k in range(mtypes.shape[0]):
         r0 = mrows[k]
         nr = mnrows[k]
+        # g = f_w - M_w s_w: each g[i] summed in the order of i2, the rows side by side (no
+        # chain of dependent subtractions), the terms of s_w's zeros (a node position's
+        # second rate) skipped
         for i in range(nr):
-            acc = f_w[r0 + i]
-            for i2 in range(nr):
-                acc -= M_w[k, i, i2] * sw[r0 + i2]
-            g[i] = acc
+            g[i] = f_w[r0 + i]
+        for i2 in range(nr):
+            v = sw[r0 + i2]
+            if v != 0.0:
+                for i in range(nr):
+                    g[i] -= M_w[k, i, i2] * v
         for t in range(wptr[k], wptr[k + 1]):
             i = wij[t, 0]
             rhs[wij[t, 2]] += MB[k, i, wij[t, 1]] * g[i]
