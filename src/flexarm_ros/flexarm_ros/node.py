@@ -228,7 +228,15 @@ def run_node(make_node, args=None, finished=None):
             return 1
         executor.add_node(node)
         while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
+            try:
+                executor.spin_once(timeout_sec=0.1)
+            except Exception:   # noqa: BLE001 - re-raised unless the context was shut down
+                # Ctrl-C between rclpy.ok() and the wait set: rclpy's SIGINT handler shut
+                # the context down, and spin_once fails with RCLError ("the given context
+                # is not valid") instead of raising ExternalShutdownException
+                if rclpy.ok():
+                    raise
+                break
             if finished is not None:
                 code = finished(node)
                 if code is not None:
