@@ -12,10 +12,12 @@ runs the row again on another worker (Dask's ``allowed-failures``), and the
 row is written once, when its one result arrives. A row that fails records
 its error; the sweep goes on.
 """
+import contextlib
 import logging
 import os
 import re
 import sys
+import threading
 import time
 
 from .job import run_row
@@ -245,21 +247,25 @@ def run_sweep(spec, out_dir, workers=None, scheduler=None, resume=False, progres
         from dask.distributed import wait
         pending = list(futures.values())
         try:
-            while pending:
-                try:
-                    done, not_done = wait(pending, timeout=0.5, return_when="FIRST_COMPLETED")
-                except TimeoutError:
-                    bar.update(0, _running(client, keys, nthreads), failed)
-                    continue
-                pending = list(not_done)
-                for f in done:
-                    rec = _record(f, rows_by_key[f.key])
-                    flat = store.write_row(rec, spec.swept)
-                    ran += 1
-                    failed += rec["status"] != "ok"
-                    if on_record is not None:
-                        on_record(rec, flat, client)
-                bar.update(len(done), _running(client, keys, nthreads), failed)
+            with _sigint_request() as stop:
+                while pending:
+                    if stop is not None and stop.requested:
+                        raise KeyboardInterrupt
+                    try:
+                        done, not_done = wait(pending, timeout=0.5,
+                                              return_when="FIRST_COMPLETED")
+                    except TimeoutError:
+                        bar.update(0, _running(client, keys, nthreads), failed)
+                        continue
+                    pending = list(not_done)
+                    for f in done:
+                        rec = _record(f, rows_by_key[f.key])
+                        flat = store.write_row(rec, spec.swept)
+                        ran += 1
+                        failed += rec["status"] != "ok"
+                        if on_record is not None:
+                            on_record(rec, flat, client)
+                    bar.update(len(done), _running(client, keys, nthreads), failed)
             lost = _lost_and_rerun(client, keys)
         finally:
             bar.close()
@@ -283,6 +289,22 @@ def run_sweep(spec, out_dir, workers=None, scheduler=None, resume=False, progres
     say(f"sweep {spec.name!r}: {ran} rows run ({failed} failed), {skipped} done before, "
         f"in {wall:.1f} s: {store.results}")
     return res
+
+
+@contextlib.contextmanager
+def _sigint_request():
+    """While inside, Ctrl-C (SIGINT) only records a request (:class:`..stop.StopSignals`),
+    which the sweep's loop turns into KeyboardInterrupt between two waits. Python's default
+    handler raises KeyboardInterrupt wherever the main thread is, and inside a finalizer
+    (a Dask future's ``__del__``, say) the exception is ignored: the sweep then lost the
+    Ctrl-C and ran every row. Yields None (default handling) outside the main thread,
+    where no handler can be set."""
+    if threading.current_thread() is not threading.main_thread():
+        yield None
+        return
+    from ..stop import StopSignals
+    with StopSignals(names=("SIGINT",)) as stop:
+        yield stop
 
 
 def _record(future, row):
