@@ -53,6 +53,10 @@ def in_process(repeat):
 
 
 def main(repeat=3, controllers=("pd", "lqr", "lqg", "servo")):
+    # as the CLI and the nodes do: an idle OpenBLAS worker spins for a while after a
+    # LAPACK call, and its spin is this process's CPU time (docs/benchmarks.md)
+    from flexarm_model.threads import single_threaded_blas
+    single_threaded_blas()
     out = {"repeat": repeat, "mode": "lockstep", "runs": {}}
     for c in controllers:
         rtf, cpu = [], []

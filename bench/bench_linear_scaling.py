@@ -60,6 +60,10 @@ def modes(mech, dense):
 
 
 def main():
+    # as the CLI and the nodes do: an idle OpenBLAS worker spins for a while after a
+    # LAPACK call, and its spin is this process's CPU time (docs/benchmarks.md)
+    from flexarm_model.threads import single_threaded_blas
+    single_threaded_blas()
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sizes", default="4,8,16,32,64,128,256",
                     help="element counts N, comma separated")

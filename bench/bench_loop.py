@@ -37,6 +37,10 @@ KERNELS = ("plant_trbdf2", "kinematics_positions", "kinematics_solve", "plant_rh
 
 
 def main():
+    # as the CLI and the nodes do: an idle OpenBLAS worker spins for a while after a
+    # LAPACK call, and its spin is this process's CPU time (docs/benchmarks.md)
+    from flexarm_model.threads import single_threaded_blas
+    single_threaded_blas()
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--reps", type=int, default=5)
     args = ap.parse_args()

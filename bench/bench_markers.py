@@ -146,6 +146,10 @@ def one_run(markers, args, domain):
 
 
 def main(argv=None):
+    # as the CLI and the nodes do: an idle OpenBLAS worker spins for a while after a
+    # LAPACK call, and its spin is this process's CPU time (docs/benchmarks.md)
+    from flexarm_model.threads import single_threaded_blas
+    single_threaded_blas()
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--pairs", type=int, default=4)
     ap.add_argument("--duration", type=float, default=1.0, help="motion time (s)")

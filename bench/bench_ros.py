@@ -231,6 +231,10 @@ def realtime_figures(rs):
 
 
 def main(argv=None):
+    # as the CLI and the nodes do: an idle OpenBLAS worker spins for a while after a
+    # LAPACK call, and its spin is this process's CPU time (docs/benchmarks.md)
+    from flexarm_model.threads import single_threaded_blas
+    single_threaded_blas()
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--models", default=f"paper_manipulator,{FLEX2}",
                     help="comma-separated model names or YAML paths")

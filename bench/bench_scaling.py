@@ -177,6 +177,10 @@ def trbdf2_section(out, dense_max, quick):
 
 
 def main():
+    # as the CLI and the nodes do: an idle OpenBLAS worker spins for a while after a
+    # LAPACK call, and its spin is this process's CPU time (docs/benchmarks.md)
+    from flexarm_model.threads import single_threaded_blas
+    single_threaded_blas()
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="N up to 64, fewer repeats")
     ap.add_argument("--dense-max", type=int, default=64,

@@ -113,6 +113,10 @@ def on_dask(spec, n_workers):
 
 
 def main():
+    # as the CLI and the nodes do: an idle OpenBLAS worker spins for a while after a
+    # LAPACK call, and its spin is this process's CPU time (docs/benchmarks.md)
+    from flexarm_model.threads import single_threaded_blas
+    single_threaded_blas()
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--rows", type=int, default=48)
     ap.add_argument("--tail", type=float, default=0.5)
