@@ -137,6 +137,63 @@ def test_compile_lock_says_it_compiles_only_for_a_path_not_in_the_cache(tmp_path
     assert numba_cache.is_compiled(MARKERS["radau"]) and not numba_cache.is_compiled()
 
 
+@pytest.mark.parametrize("compiled", [False, True])
+def test_a_waiting_process_says_whether_the_other_one_compiles(tmp_path, monkeypatch, compiled):
+    """A process that finds the lock held says "compiles" only when the kernels of its path
+    are not in the cache; when they are, the holder is only loading them (or compiling
+    another path), and the waiting process says so instead of announcing a compile."""
+    from flexarm_model.warmup import MARKERS
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    path = numba_cache.cache_dir()
+    os.makedirs(path)
+    if compiled:
+        open(os.path.join(path, MARKERS["node"] + "35.py311.nbi"), "w").close()
+    inside, release, waiting = threading.Event(), threading.Event(), _SignallingStream()
+
+    def holder():
+        with numba_cache.compile_lock(io.StringIO(), kernels=MARKERS["node"]):
+            inside.set()
+            release.wait(30)
+
+    th = threading.Thread(target=holder)
+    th.start()
+    assert inside.wait(30)
+    second = threading.Thread(target=lambda: _wait_for_lock(waiting))
+    second.start()
+    assert waiting.written.wait(30)   # it found the lock held and said why it waits
+    release.set()
+    th.join(30)
+    second.join(30)
+    said = waiting.getvalue()
+    assert said.count("flexarm: waiting for another flexarm process") == 1, said
+    assert ("holds the numba kernel cache (the kernels of this run are compiled already"
+            in said) == compiled, said
+    assert ("that compiles the numba kernels" in said) == (not compiled), said
+    # then it holds the lock itself, and compiles what is still missing
+    assert ("flexarm: compiling" in said) == (not compiled), said
+    assert str(path) in said
+
+
+class _SignallingStream(io.StringIO):
+    """A text stream that sets ``written`` at its first write."""
+
+    def __init__(self):
+        super().__init__()
+        self.written = threading.Event()
+
+    def write(self, text):
+        n = super().write(text)
+        self.written.set()
+        return n
+
+
+def _wait_for_lock(stream):
+    from flexarm_model.warmup import MARKERS
+    with numba_cache.compile_lock(stream, kernels=MARKERS["node"]):
+        pass
+
+
 def test_load_kernels_refuses_an_unknown_path():
     from flexarm_model.warmup import load_kernels
     with pytest.raises(ValueError, match="path expected one of node, radau, banded, all, got 'rk4'"):

@@ -112,14 +112,27 @@ def is_compiled(kernels=None):
     return any(f.startswith(marker) and f.endswith(".nbi") for f in os.listdir(path))
 
 
+def _waiting_message(compiled, path):
+    """What a process waiting for the compile lock says: the holder compiles the kernels of
+    this path (``compiled`` false), or they are in the cache already and the holder is
+    loading them or compiling another path (a short wait)."""
+    if compiled:
+        return (f"flexarm: waiting for another flexarm process that holds the numba kernel "
+                f"cache (the kernels of this run are compiled already; cached in {path})")
+    return (f"flexarm: waiting for another flexarm process that compiles the numba kernels "
+            f"(cached in {path})")
+
+
 @contextlib.contextmanager
 def compile_lock(stream=None, kernels=None):
     """Hold an exclusive lock on the shared cache while the kernels are first loaded.
 
-    A second process waits here (and says so on ``stream``, stderr) and then loads the
-    kernels the first compiled. The holder of the lock says that it compiles, and about how
-    long, when the kernels of the path it loads (``kernels``, :func:`is_compiled`) are not
-    in the cache: of processes starting together, only one says it. The paths are
+    A second process waits here (and says so on ``stream``, stderr: that the other one
+    compiles, or only holds the cache when the kernels of ``kernels`` are there already) and
+    then loads the kernels the first compiled. The holder of the lock says that it
+    compiles, and about how long, when the kernels of the path it loads (``kernels``,
+    :func:`is_compiled`) are not in the cache: of processes starting together, only one
+    says it. The paths are
     compiled lazily (:mod:`flexarm_model.warmup`), each under this lock at its first use.
     """
     stream = sys.stderr if stream is None else stream
@@ -137,8 +150,7 @@ def compile_lock(stream=None, kernels=None):
         try:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            print(f"flexarm: waiting for another flexarm process that compiles the numba "
-                  f"kernels (cached in {path})", file=stream, flush=True)
+            print(_waiting_message(is_compiled(kernels), path), file=stream, flush=True)
             fcntl.flock(fh, fcntl.LOCK_EX)
         try:
             if not is_compiled(kernels):
