@@ -52,30 +52,41 @@ def _mass_pattern(m, mtab, M_wb, MB, gx, kg, samples=3, seed=20261220):
         mass_blocks(x, rng.standard_normal(x0.shape), m.dim, mtypes, mcols, mncols, mrows,
                     mnrows, mpar, mbases, v, B, s)
         nz |= B != 0.0
-    ptr, nlo, fa, mv, at, wptr, wij = [0], [], [], [], [], [0], []
-    R, C = MB.shape[1], MB.shape[2]
-    for k in range(len(mtypes)):
-        ent = [(i, j, int(gx[mcols[k, j]])) for i in range(mnrows[k]) for j in range(mncols[k])
-               if nz[k, i, j] and gx[mcols[k, j]] >= 0]
-        lo, up = [], []
-        for i1, j1, p1 in ent:
-            for i2, j2, p2 in ent:
-                if M_wb[k, i1, i2] != 0.0:
-                    (lo if p2 <= p1 else up).append((i1, j1, i2, j2, M_wb[k, i1, i2], p1,
-                                                      p2 - p1 + kg))
-        for t in lo + up:
-            fa.append(((k * R + t[0]) * C + t[1], (k * R + t[2]) * C + t[3]))
-            mv.append(t[4])
-            at.append(t[5:])
-        nlo.append(len(lo))
-        ptr.append(len(fa))
-        wij.extend(ent)
-        wptr.append(len(wij))
+    n_el, R, C = MB.shape
+    # the entries of W that can be nonzero, on coordinates of the augmented system: element
+    # by element, rows i, then columns j (np.nonzero's C order)
+    ii, jj = np.arange(R)[:, None], np.arange(C)[None, :]
+    inside = (ii < mnrows[:, None, None]) & (jj < mncols[:, None, None])
+    cols = np.zeros((n_el, C), dtype=np.int64)
+    w = min(C, mcols.shape[1])
+    cols[:, :w] = mcols[:, :w]
+    used = jj[0] < mncols[:, None]
+    gxk = np.where(used, gx[np.where(used, cols, 0)], -1)   # (n_el, C): gx of each column
+    ek, ei, ej = np.nonzero(nz & inside & (gxk[:, None, :] >= 0))
+    ep = gxk[ek, ej]
+    n_k = np.bincount(ek, minlength=n_el)
+    first = np.concatenate(([0], np.cumsum(n_k)))
+    # every ordered pair (e1, e2) of one element's entries, e1 major, with M_w[i1, i2] != 0
+    cnt = n_k[ek]
+    e1 = np.repeat(np.arange(ek.size), cnt)
+    e2 = first[ek[e1]] + np.arange(e1.size) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    k = ek[e1]
+    mw = M_wb[k, ei[e1], ei[e2]]
+    keep = mw != 0.0
+    e1, e2, k, mw = e1[keep], e2[keep], k[keep], mw[keep]
+    lo = ep[e2] <= ep[e1]
+    # per element the terms on or below the diagonal first, each group in pair order
+    order = np.argsort(2 * k + (~lo), kind="stable")
+    e1, e2, k, mw, lo = e1[order], e2[order], k[order], mw[order], lo[order]
     i64 = np.int64
-    return plain(MassPattern(np.array(ptr, i64), np.array(nlo, i64),
-                             np.array(fa, i64).reshape(-1, 2), np.array(mv, float),
-                             np.array(at, i64).reshape(-1, 2), np.array(wptr, i64),
-                             np.array(wij, i64).reshape(-1, 3)))
+    fa = np.stack((((k * R + ei[e1]) * C + ej[e1]), ((k * R + ei[e2]) * C + ej[e2])), axis=1)
+    at = np.stack((ep[e1], ep[e2] - ep[e1] + kg), axis=1)
+    ptr = np.concatenate(([0], np.cumsum(np.bincount(k, minlength=n_el))))
+    nlo = np.bincount(k[lo], minlength=n_el)
+    wij = np.stack((ei, ej, ep), axis=1)
+    return plain(MassPattern(ptr.astype(i64), nlo.astype(i64), fa.astype(i64).reshape(-1, 2),
+                             mw.astype(float), at.astype(i64).reshape(-1, 2),
+                             first.astype(i64), wij.astype(i64).reshape(-1, 3)))
 
 
 def _matching(m, ctab, sel, c, n_sel, n_c):
