@@ -3,6 +3,7 @@ kernels subpackage, not per install; no change to the environment; the compile l
 import contextlib
 import io
 import os
+import shutil
 import subprocess
 import sys
 import threading
@@ -80,16 +81,39 @@ print("misses", sum(sum(f.stats.cache_misses.values()) for f in d),
 HANG_S = 3600
 
 
+def _cache_without(tmp_path, prefix):
+    """The shared kernel cache of this session copied under ``tmp_path`` (as the cache of
+    XDG_CACHE_HOME=tmp_path: the same sources give the same directory name), without the
+    files of the kernel ``prefix`` (``module.function-``). pytest_sessionstart has compiled
+    every path, so the copy lacks that one kernel."""
+    from flexarm_model.warmup import MARKERS
+    src = numba_cache.cache_dir()
+    dst = os.path.join(tmp_path, "flexarm", "numba", os.path.basename(src))
+    os.makedirs(dst)
+    for f in os.listdir(src):
+        if not f.startswith(prefix) and f != ".lock":
+            shutil.copy2(os.path.join(src, f), dst)
+    assert not any(f.startswith(MARKERS["node"]) for f in os.listdir(dst))
+    return dst
+
+
 @pytest.mark.slow
 @pytest.mark.timeout(HANG_S + 300)
 def test_two_processes_starting_together_compile_once(tmp_path):
     """Two processes that load the kernels (what every node does first, flexarm_ros.node.
-    run_node) start together on an empty shared cache: exactly one compiles (numba cache
-    misses, and the "compiling" message), the other waits for its lock and loads the
+    run_node) start together on a shared cache that lacks the node path's marker, the
+    TR-BDF2 stages (plant_trbdf2; the rest is a copy of this session's cache, so that only
+    that kernel is compiled, not the whole path from nothing): exactly one compiles (numba
+    cache misses, and the "compiling" message), the other waits for its lock and loads the
     cache (hits only). Holds whichever of them starts first or however slow the machine."""
+    from flexarm_model.warmup import MARKERS
+    if os.environ.get("NUMBA_CACHE_DIR") or os.environ.get("NUMBA_CACHE_LOCATOR_CLASSES"):
+        pytest.skip("the user chose a numba cache: the shared cache is not used")
+    _cache_without(tmp_path, MARKERS["node"])
     env = {k: v for k, v in os.environ.items()
            if k not in ("NUMBA_CACHE_DIR", "NUMBA_CACHE_LOCATOR_CLASSES")}
     env["XDG_CACHE_HOME"] = str(tmp_path)
+    assert not numba_cache_is_compiled(env)
     procs = [subprocess.Popen([sys.executable, "-c", _LOAD], env=env, text=True,
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE)
              for _ in range(2)]
