@@ -54,8 +54,10 @@ def test_compiled_radau_runs_profiles_like_scipy():
         s0 = np.zeros(2 * mech.n_q)
         dc = _dyn(mech, forces)
         assert dc.compiled_plant_ok
-        rc = simulate(dc, 0.5, s0, rtol=1e-10, atol=1e-12, t_eval=t_eval, compiled=True)
-        rp = simulate(_dyn(mech, forces), 0.5, s0, rtol=1e-10, atol=1e-12, t_eval=t_eval,
+        # rtol 1e-8: the two differ by at most 9e-10 in q and 1.5e-8 in q_dot, each within
+        # 1e-9 in q of a compiled run at rtol 1e-12 (measured); at 1e-10 scipy took 40 s
+        rc = simulate(dc, 0.5, s0, rtol=1e-8, atol=1e-10, t_eval=t_eval, compiled=True)
+        rp = simulate(_dyn(mech, forces), 0.5, s0, rtol=1e-8, atol=1e-10, t_eval=t_eval,
                       compiled=False)
         assert rc.stats["integrator"] == "compiled Radau" and rp.stats["integrator"] == "scipy Radau"
         assert_allclose(rc.q, rp.q, atol=2e-8)
