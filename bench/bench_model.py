@@ -19,8 +19,8 @@
    compiles, the signatures compiled and the largest contributors.
 
 Usage: ``.venv/bin/python bench/bench_model.py [--quick] [--compile-reps N] [--only
-eom|compile]`` (from the repo root,
-``scripts/env.sh`` sourced for single-threaded BLAS).
+eom|compile]`` (from the repo root; BLAS is limited to one thread at start, as the
+programs do).
 """
 import argparse
 import json

@@ -85,16 +85,16 @@ def _cache_without(tmp_path, prefix):
     """The shared kernel cache of this session copied under ``tmp_path`` (as the cache of
     XDG_CACHE_HOME=tmp_path: the same sources give the same directory name), without the
     files of the kernel ``prefix`` (``module.function-``). pytest_sessionstart has compiled
-    every path, so the copy lacks that one kernel."""
-    from flexarm_model.warmup import MARKERS
+    every path, so the copy lacks that one kernel. Nothing is copied when this session uses
+    a cache of the user's (NUMBA_CACHE_DIR): the children then start from an empty cache."""
     src = numba_cache.cache_dir()
+    if src is None:
+        return
     dst = os.path.join(tmp_path, "flexarm", "numba", os.path.basename(src))
     os.makedirs(dst)
     for f in os.listdir(src):
         if not f.startswith(prefix) and f != ".lock":
             shutil.copy2(os.path.join(src, f), dst)
-    assert not any(f.startswith(MARKERS["node"]) for f in os.listdir(dst))
-    return dst
 
 
 @pytest.mark.slow
@@ -107,8 +107,6 @@ def test_two_processes_starting_together_compile_once(tmp_path):
     cache misses, and the "compiling" message), the other waits for its lock and loads the
     cache (hits only). Holds whichever of them starts first or however slow the machine."""
     from flexarm_model.warmup import MARKERS
-    if os.environ.get("NUMBA_CACHE_DIR") or os.environ.get("NUMBA_CACHE_LOCATOR_CLASSES"):
-        pytest.skip("the user chose a numba cache: the shared cache is not used")
     _cache_without(tmp_path, MARKERS["node"])
     env = {k: v for k, v in os.environ.items()
            if k not in ("NUMBA_CACHE_DIR", "NUMBA_CACHE_LOCATOR_CLASSES")}

@@ -53,16 +53,15 @@ def _mass_pattern(m, mtab, M_wb, MB, gx, kg, samples=3, seed=20261220):
                     mnrows, mpar, mbases, v, B, s)
         nz |= B != 0.0
     n_el, R, C = MB.shape
-    # the entries of W that can be nonzero, on coordinates of the augmented system: element
-    # by element, rows i, then columns j (np.nonzero's C order)
-    ii, jj = np.arange(R)[:, None], np.arange(C)[None, :]
-    inside = (ii < mnrows[:, None, None]) & (jj < mncols[:, None, None])
-    cols = np.zeros((n_el, C), dtype=np.int64)
+    # the entries of W that can be nonzero, on coordinates of the augmented system (gx >= 0;
+    # -1 marks the padding past an element's own columns): element by element, rows i, then
+    # columns j (np.nonzero's C order)
     w = min(C, mcols.shape[1])
-    cols[:, :w] = mcols[:, :w]
-    used = jj[0] < mncols[:, None]
-    gxk = np.where(used, gx[np.where(used, cols, 0)], -1)   # (n_el, C): gx of each column
-    ek, ei, ej = np.nonzero(nz & inside & (gxk[:, None, :] >= 0))
+    used = np.arange(w)[None, :] < mncols[:, None]                     # (n_el, w)
+    gxk = np.full((n_el, C), -1, dtype=np.asarray(gx).dtype)           # gx of each column
+    gxk[:, :w][used] = gx[mcols[:, :w][used]]
+    rows = np.arange(R)[None, :] < mnrows[:, None]                     # (n_el, R)
+    ek, ei, ej = np.nonzero(nz & rows[:, :, None] & (gxk >= 0)[:, None, :])
     ep = gxk[ek, ej]
     n_k = np.bincount(ek, minlength=n_el)
     first = np.concatenate(([0], np.cumsum(n_k)))
