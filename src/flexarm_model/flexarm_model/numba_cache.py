@@ -132,8 +132,8 @@ def compile_lock(stream=None, kernels=None):
     then loads the kernels the first compiled. The holder of the lock says that it
     compiles, and about how long, when the kernels of the path it loads (``kernels``,
     :func:`is_compiled`) are not in the cache: of processes starting together, only one
-    says it. The paths are
-    compiled lazily (:mod:`flexarm_model.warmup`), each under this lock at its first use.
+    says it. The paths are compiled lazily (:mod:`flexarm_model.warmup`), each under this
+    lock at its first use.
     """
     stream = sys.stderr if stream is None else stream
     path = cache_dir()
