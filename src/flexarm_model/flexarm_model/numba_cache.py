@@ -22,18 +22,32 @@ process environment is changed.
 :func:`compile_lock` serializes the first compile between processes (two nodes starting
 together compile once: the second waits and loads the first's cache) and tells the user on
 stderr that the kernels are being compiled and roughly how long it takes.
+
+Every version's kernels take 25-50 MB, in a directory of their own beside the others
+(``kernels-<hash>``). So that upgrades do not fill the disk, a compile removes the
+directories of other versions unused for :data:`PRUNE_AFTER_S` (:func:`prune`; the last use
+is when a process last took the directory's lock, :func:`last_used`), and ``flexarm cache``
+lists them (``--prune`` removes every other version's directory at once). A directory whose
+lock a running process holds is never removed.
 """
 import contextlib
 import fcntl
 import hashlib
 import os
+import shutil
 import sys
+import time
 
 #: the directory of the compiled subpackage (every ``*.py`` file in it is a kernel module)
 KERNELS_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "kernels")
 #: the kernel whose cache index file shows that the kernels a node loads are compiled
 #: (module.function-; :data:`flexarm_model.warmup.MARKERS`, the ``'node'`` path)
 _MARKER = "trbdf2.plant_trbdf2-"
+#: the cache directory of another version (another source hash) that no process has used
+#: for this long is removed when this version compiles (:func:`prune`): 30 days
+PRUNE_AFTER_S = 30 * 86400.0
+#: the name of every version's directory under ``flexarm/numba`` (then the hash)
+_PREFIX = "kernels-"
 
 
 def sources(directory=KERNELS_DIR):
@@ -112,6 +126,86 @@ def is_compiled(kernels=None):
     return any(f.startswith(marker) and f.endswith(".nbi") for f in os.listdir(path))
 
 
+def last_used(path):
+    """When a process last used the cache directory ``path`` (s since the epoch): the time
+    its lock file was last opened (:func:`compile_lock` opens it at every load of a path),
+    else the directory's own modification time."""
+    lock = os.path.join(path, ".lock")
+    return os.path.getmtime(lock) if os.path.exists(lock) else os.path.getmtime(path)
+
+
+def size_bytes(path):
+    """The bytes of the files under ``path``."""
+    total = 0
+    for root, _dirs, files in os.walk(path):
+        for f in files:
+            try:
+                total += os.lstat(os.path.join(root, f)).st_size
+            except OSError:
+                pass
+    return total
+
+
+def other_caches(path=None):
+    """The cache directories of other versions beside ``path`` (default :func:`cache_dir`),
+    sorted by name: a list of ``(directory, bytes, last_used)``. Empty when the user chose
+    a cache."""
+    path = cache_dir() if path is None else path
+    if path is None:
+        return []
+    base = os.path.dirname(path)
+    if not os.path.isdir(base):
+        return []
+    out = []
+    for name in sorted(os.listdir(base)):
+        d = os.path.join(base, name)
+        if name.startswith(_PREFIX) and d != path and os.path.isdir(d):
+            try:
+                out.append((d, size_bytes(d), last_used(d)))
+            except OSError:    # removed meanwhile by another process
+                pass
+    return out
+
+
+def prune(older_than_s=PRUNE_AFTER_S, path=None, now=None):
+    """Remove the cache directories of other versions (:func:`other_caches`) unused for
+    ``older_than_s`` seconds (0: all of them). A directory whose lock another process
+    holds (it is loading or compiling those kernels now) is kept.
+
+    Returns
+    -------
+    removed : list of (directory, bytes)
+    kept_in_use : list of directory
+        old enough, but locked by a running process
+    """
+    now = time.time() if now is None else now
+    removed, in_use = [], []
+    for d, nbytes, used in other_caches(path):
+        if now - used < older_than_s:
+            continue
+        lock = os.path.join(d, ".lock")
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT)   # no O_TRUNC: its time stays
+        except OSError:
+            continue
+        try:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                in_use.append(d)
+                continue
+            shutil.rmtree(d, ignore_errors=True)
+            if not os.path.exists(d):
+                removed.append((d, nbytes))
+        finally:
+            os.close(fd)
+    return removed, in_use
+
+
+def _mb(nbytes):
+    return f"{nbytes / 1e6:.0f} MB"
+
+
 def _waiting_message(compiled, path):
     """What a process waiting for the compile lock says: the holder compiles the kernels of
     this path (``compiled`` false), or they are in the cache already and the holder is
@@ -157,6 +251,23 @@ def compile_lock(stream=None, kernels=None):
                 print(f"flexarm: compiling the numba kernels once for this version (about 1-3 "
                       f"minutes; cached in {path}; another flexarm process starting now waits "
                       f"for it)", file=stream, flush=True)
+                _prune_old(path, stream)
             yield
         finally:
             fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def _prune_old(path, stream):
+    """At a compile: remove other versions' caches unused for :data:`PRUNE_AFTER_S` and say
+    so in one line. A failure here never stops the compile."""
+    try:
+        removed, _ = prune(PRUNE_AFTER_S, path)
+    except OSError as exc:
+        print(f"flexarm: could not remove old kernel caches beside {path}: {exc}",
+              file=stream, flush=True)
+        return
+    if removed:
+        print(f"flexarm: removed the kernel caches of {len(removed)} other flexarm "
+              f"version(s) unused for {PRUNE_AFTER_S / 86400:.0f} days "
+              f"({_mb(sum(b for _, b in removed))}; `flexarm cache` lists the rest)",
+              file=stream, flush=True)

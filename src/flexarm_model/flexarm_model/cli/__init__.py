@@ -34,6 +34,7 @@ SUBCOMMANDS = [
     ".modes",
     ".linearize",
     ".invdyn",
+    ".cache",
 ]
 
 #: Exceptions reported as ``flexarm: error: ...`` with exit status 2.
