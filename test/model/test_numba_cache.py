@@ -159,18 +159,14 @@ def test_compile_lock_says_it_compiles_only_for_a_path_not_in_the_cache(tmp_path
     assert numba_cache.is_compiled(MARKERS["radau"]) and not numba_cache.is_compiled()
 
 
-@pytest.mark.parametrize("compiled", [False, True])
-def test_a_waiting_process_says_whether_the_other_one_compiles(tmp_path, monkeypatch, compiled):
-    """A process that finds the lock held says "compiles" only when the kernels of its path
-    are not in the cache; when they are, the holder is only loading them (or compiling
-    another path), and the waiting process says so instead of announcing a compile."""
+def test_a_waiting_process_says_that_the_other_one_compiles(tmp_path, monkeypatch):
+    """A process whose path is not compiled and finds the lock held says once that another
+    process compiles, waits, and then compiles what is still missing itself."""
     from flexarm_model.warmup import MARKERS
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
     path = numba_cache.cache_dir()
     os.makedirs(path)
-    if compiled:
-        open(os.path.join(path, MARKERS["node"] + "35.py311.nbi"), "w").close()
     inside, release, waiting = threading.Event(), threading.Event(), _SignallingStream()
 
     def holder():
@@ -188,13 +184,44 @@ def test_a_waiting_process_says_whether_the_other_one_compiles(tmp_path, monkeyp
     th.join(30)
     second.join(30)
     said = waiting.getvalue()
-    assert said.count("flexarm: waiting for another flexarm process") == 1, said
-    assert ("holds the numba kernel cache (the kernels of this run are compiled already"
-            in said) == compiled, said
-    assert ("that compiles the numba kernels" in said) == (not compiled), said
+    assert said.count("flexarm: waiting for another flexarm process that compiles the numba "
+                      "kernels") == 1, said
     # then it holds the lock itself, and compiles what is still missing
-    assert ("flexarm: compiling" in said) == (not compiled), said
+    assert "flexarm: compiling" in said
     assert str(path) in said
+
+
+def test_a_start_with_its_path_compiled_does_not_wait_for_another_compile(tmp_path,
+                                                                          monkeypatch):
+    """While one process holds the lock compiling the RADAU5 path, a node start whose path
+    is in the cache loads it at once and says nothing (its stderr is its own)."""
+    from flexarm_model.warmup import MARKERS
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    path = numba_cache.cache_dir()
+    os.makedirs(path)
+    open(os.path.join(path, MARKERS["node"] + "35.py311.nbi"), "w").close()
+    inside, release = threading.Event(), threading.Event()
+
+    def holder():
+        with numba_cache.compile_lock(io.StringIO(), kernels=MARKERS["radau"]):
+            inside.set()
+            release.wait(60)
+
+    th = threading.Thread(target=holder)
+    th.start()
+    try:
+        assert inside.wait(30)
+        out = io.StringIO()
+        second = threading.Thread(target=lambda: _wait_for_lock(out))
+        second.start()
+        second.join(30)
+        assert not second.is_alive(), "the node start waited for the RADAU5 compile"
+        assert out.getvalue() == ""
+        assert th.is_alive()   # the compile still held the lock meanwhile
+    finally:
+        release.set()
+        th.join(30)
 
 
 class _SignallingStream(io.StringIO):

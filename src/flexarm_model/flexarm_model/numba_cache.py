@@ -219,15 +219,16 @@ def _waiting_message(compiled, path):
 
 @contextlib.contextmanager
 def compile_lock(stream=None, kernels=None):
-    """Hold an exclusive lock on the shared cache while the kernels are first loaded.
+    """Hold an exclusive lock on the shared cache while the kernels are first compiled.
 
-    A second process waits here (and says so on ``stream``, stderr: that the other one
-    compiles, or only holds the cache when the kernels of ``kernels`` are there already) and
-    then loads the kernels the first compiled. The holder of the lock says that it
-    compiles, and about how long, when the kernels of the path it loads (``kernels``,
-    :func:`is_compiled`) are not in the cache: of processes starting together, only one
-    says it. The paths are compiled lazily (:mod:`flexarm_model.warmup`), each under this
-    lock at its first use.
+    When the kernels of the path (``kernels``, the marker of :func:`is_compiled`) are in the
+    cache, nothing is locked: the process loads them, whoever compiles another path
+    meanwhile. Otherwise a second process waits here (and says so on ``stream``, stderr:
+    that the other one compiles; or only holds the cache, when the path's kernels appeared
+    meanwhile) and then loads the kernels the first compiled. The holder of the lock says
+    that it compiles, and about how long: of processes starting together, only one says
+    it. The paths are compiled lazily (:mod:`flexarm_model.warmup`), each under this lock
+    at its first use.
     """
     stream = sys.stderr if stream is None else stream
     path = cache_dir()
@@ -240,7 +241,12 @@ def compile_lock(stream=None, kernels=None):
     except OSError:
         yield
         return
-    with fh:
+    with fh:   # opened for writing: its time is this use (:func:`last_used`)
+        if is_compiled(kernels):
+            # loading only: no lock, so that a start never waits for another process's
+            # compile of another path, nor says so between a command's own messages
+            yield
+            return
         try:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
