@@ -445,7 +445,7 @@ class CompiledPlant:
         ws = self.workspace()
         # plant_rhs_map without a map, not plant_rhs: the kernel the TR-BDF2 stages call,
         # already compiled (no second library holding the whole plant, kernels/codes.py)
-        st, f = kernels.plant_rhs_map(float(t), y, self.u, ws, self.constants, _NO_MAP)
+        st, f = kernels.plant_rhs_map(float(t), y, self.u, ws, self.constants, _NO_MAP, 0.0)
         self.commit(ws)
         return st, f
 

@@ -358,8 +358,8 @@ def _python_rhs(t, y, u, fun, plant):
     return 0, fun(t, y)
 
 
-def _python_rhs_map(t, y, u, fun, plant, mb):
-    """The hook ``plant_rhs_map``: fun(t, y), no input map."""
+def _python_rhs_map(t, y, u, fun, plant, mb, kept_df):
+    """The hook ``plant_rhs_map``: fun(t, y), no input map (``fun`` solves KIN in full)."""
     return 0, fun(t, y)
 
 

@@ -30,9 +30,10 @@ def banded_apply(NM, v, plant):
 
 
 @kernel(inline=True)
-def _banded_rhs_map(t, y, u, ws, plant, mb):
+def _banded_rhs_map(t, y, u, ws, plant, mb, kept_df):
     """banded_plant_rhs as the Newton stages' right-hand side: the banded path gives no
-    input map (``mb`` is left as it is)."""
+    input map (``mb`` is left as it is) and solves KIN in full at every call (``kept_df``
+    is not used)."""
     return banded_plant_rhs(t, y, u, ws, plant)
 
 

@@ -163,10 +163,22 @@ def accelerations_and_input_map(x, q, q_dot, u, qdd_p, idx_d, idx_p, km, fac, ha
     at prescribed entries, zero columns for prescribed actuators): what a change of the
     held input alone does to q_dd."""
     status, it, res, worst, e, De, DF, xd, z = kinematics_solve(x, q, q_dot, km, fac, have_lu, False)
+    if status != KIN_OK:
+        return status, it, res, worst, e, DF, np.zeros(q.shape[0])
+    ok, qdd = accelerations_from_kin(x, xd, DF, z, q, q_dot, u, qdd_p, idx_d, idx_p, mm, mb)
+    if not ok:
+        return 3, it, res, worst, e, DF, qdd
+    return status, it, res, worst, e, DF, qdd
+
+
+@kernel(inline=True)
+def accelerations_from_kin(x, xd, DF, z, q, q_dot, u, qdd_p, idx_d, idx_p, mm, mb):
+    """Eq. 13 from a KIN result (x, x_dot, DF, (D^2F q_dot) q_dot): q_dd with the mixed
+    inputs of :func:`rhs_accelerations`, and the input map into ``mb`` as
+    :func:`accelerations_and_input_map` documents. Returns (False, zeros) when Mbar_dd is
+    not positive definite, else (True, q_dd)."""
     n_q = q.shape[0]
     qdd = np.zeros(n_q)
-    if status != KIN_OK:
-        return status, it, res, worst, e, DF, qdd
     Mbar, h, DW, b = eom_terms(x, xd, DF, z, q, q_dot, mm)
     n_m = MassModel(*mm).n_m
     for i in range(n_m):
@@ -185,7 +197,7 @@ def accelerations_and_input_map(x, q, q_dot, u, qdd_p, idx_d, idx_p, km, fac, ha
             Mdd[a, b2] = Mbar[ia, idx_d[b2]]
     L = np.zeros((nd, nd))
     if not spd_factor(Mdd, L):
-        return 3, it, res, worst, e, DF, qdd
+        return False, qdd
     y = spd_back(L, fd)
     for a in range(nd):
         qdd[idx_d[a]] = y[a]
@@ -203,4 +215,4 @@ def accelerations_and_input_map(x, q, q_dot, u, qdd_p, idx_d, idx_p, km, fac, ha
             v = spd_back(L, col)
             for a2 in range(nd):
                 mb[idx_d[a2], j] = v[a2]
-    return status, it, res, worst, e, DF, qdd
+    return True, qdd

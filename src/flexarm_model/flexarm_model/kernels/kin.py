@@ -63,6 +63,19 @@ def kinematics_solve(x, q, q_dot, km, fac, have_lu, positions_only=False):
     for j in range(n_c):
         for k in range(n_q):
             DF[c[j], k] = Xc[j, k]
+    _kin_rates(x, q_dot, DF, km, fac, r, dx, xd, z)
+    return status, it, res, worst, e, De, DF, xd, z
+
+
+@kernel(inline=True)
+def _kin_rates(x, q_dot, DF, km, fac, r, dx, xd, z):
+    """x_dot = DF q_dot (eq. 5) and the convective term z = (D^2F q_dot) q_dot (eq. 8) at x,
+    with ``fac`` the factors of A at x: written into the calculable entries of xd and z
+    (``r``, ``dx``: work of :func:`kinematics_solve`'s sizes)."""
+    dim, sel, c = km.dim, km.sel, km.c
+    types, cols, ncols, rows, nrows, par, bases, n_e = km.tab
+    n_q = q_dot.shape[0]
+    n_c = c.shape[0]
     for j in range(n_c):
         i = c[j]
         acc = 0.0
@@ -71,12 +84,64 @@ def kinematics_solve(x, q, q_dot, km, fac, have_lu, positions_only=False):
         xd[i] = acc
     s = np.empty(n_e)
     evaluate_curvature(x, xd, dim, types, cols, ncols, rows, nrows, par, bases, s)
-    for i in range(n_sel):
+    for i in range(sel.shape[0]):
         r[i, 0] = -s[sel[i]]
     sparse_lu_solve(fac, r, dx)
     for j in range(n_c):
         z[c[j]] = dx[j, 0]
-    return status, it, res, worst, e, De, DF, xd, z
+
+
+@kernel(inline=True)
+def kinematics_kept_df(x, q, q_dot, DF, km, fac):
+    """KIN for a q a tiny move from the last solution (:func:`.plant.plant_rhs_map`'s
+    ``kept_df``), keeping its DF and the factors of A (``fac``): one values pass checks
+    that the predictor x (the last solution + DF (q - q_last)) solves D^(sel)(x) = (0, q)
+    to KIN's tolerance, then x_dot and the convective term as :func:`kinematics_solve`
+    gives them, with the kept DF and factors (their change over the move is of the order
+    of |dq| relative).
+
+    Returns
+    -------
+    status (KIN_OK, or KIN_NOT_CONVERGED when the predictor's residual is above the
+    tolerance: the caller then solves in full), e, x_dot, D2F_qdqd
+    """
+    km = KinModel(*km)
+    dim, sel, c, n_o, ang, tol = km.dim, km.sel, km.c, km.n_o, km.ang, km.tol
+    types, cols, ncols, rows, nrows, par, bases, n_e = km.tab
+    n_x = x.shape[0]
+    n_sel = sel.shape[0]
+    e = np.empty(n_e)
+    evaluate_values(x, dim, types, cols, ncols, rows, nrows, par, bases, e)
+    target = np.zeros(n_sel)
+    target[n_o:] = q
+    r = np.empty((n_sel, 1))
+    res, worst = _kin_residual(e, target, sel, ang, r)
+    xd = np.zeros(n_x)
+    z = np.zeros(n_x)
+    if not res <= tol:
+        return KIN_NOT_CONVERGED, e, xd, z
+    dx = np.empty((c.shape[0], 1))
+    _kin_rates(x, q_dot, DF, km, fac, r, dx, xd, z)
+    return KIN_OK, e, xd, z
+
+
+@kernel(inline=True)
+def _kin_residual(e, target, sel, ang, r):
+    """The residual r = e[sel] - target of KIN's Newton loop (angles wrapped to the nearest
+    turn), in place; returns its largest magnitude (any non-finite entry wins) and where."""
+    two_pi = 2.0 * np.pi
+    res = 0.0
+    worst = 0
+    for i in range(sel.shape[0]):
+        k = sel[i]
+        v = e[k] - target[i]
+        if ang[k]:
+            v -= two_pi * np.round(v / two_pi)
+        r[i, 0] = v
+        if abs(v) > res or not np.isfinite(v):
+            res = abs(v)
+            worst = i
+    return res, worst
 
 
 @kernel(inline=True)
@@ -95,7 +160,6 @@ def _kin_newton(x, q, km, fac, have_lu, positions_only, e, De, r, dx):
     res_prev = np.inf
     worst = 0
     status = KIN_OK
-    two_pi = 2.0 * np.pi
     chord = have_lu
     de_ok = False
     while True:
@@ -105,16 +169,7 @@ def _kin_newton(x, q, km, fac, have_lu, positions_only, e, De, r, dx):
         else:
             evaluate_jacobian(x, dim, types, cols, ncols, rows, nrows, par, bases, e, De)
             de_ok = True
-        res = 0.0
-        for i in range(n_sel):
-            k = sel[i]
-            v = e[k] - target[i]
-            if ang[k]:
-                v -= two_pi * np.round(v / two_pi)
-            r[i, 0] = v
-            if abs(v) > res or not np.isfinite(v):
-                res = abs(v)
-                worst = i
+        res, worst = _kin_residual(e, target, sel, ang, r)
         if res <= tol:
             break
         if it >= max_iter or not np.isfinite(res):

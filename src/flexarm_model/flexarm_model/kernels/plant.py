@@ -5,8 +5,8 @@ import numpy as np
 
 from .codes import kernel
 from .drive_profiles import profile_eval
-from .eom import accelerations_and_input_map
-from .kin import KIN_OK
+from .eom import accelerations_and_input_map, accelerations_from_kin
+from .kin import KIN_OK, kinematics_kept_df
 from .structs import KinWorkspace, Plant
 
 
@@ -17,11 +17,11 @@ PLANT_JUMP, PLANT_SLOW = 10, 11
 @kernel(inline=True)
 def plant_rhs(t, y, u, ws, plant):
     """:func:`plant_rhs_map` without the input map."""
-    return plant_rhs_map(t, y, u, ws, plant, np.empty((0, 0)))
+    return plant_rhs_map(t, y, u, ws, plant, np.empty((0, 0)), 0.0)
 
 
 @kernel
-def plant_rhs_map(t, y, u, ws, plant, mb):
+def plant_rhs_map(t, y, u, ws, plant, mb, kept_df):
     """State derivative [q_dot, q_dd] at time t (s) with the KIN workspace ``ws``
     (:class:`.structs.KinWorkspace`) updated in place; ``plant`` is the constant data
     (:class:`.structs.Plant`), u the held input.
@@ -35,6 +35,16 @@ def plant_rhs_map(t, y, u, ws, plant, mb):
 
     ``mb`` (n_q, n_m), or (0, 0) for none, receives d q_dd / d u of this evaluation
     (:func:`.eom.accelerations_and_input_map`).
+
+    ``kept_df`` (m or rad; 0 for never): when no coordinate moved by more than that from
+    the last solution in ``ws``, KIN keeps that solution's DF and factors of A
+    (:func:`.kin.kinematics_kept_df`: one values pass checks the predictor; no Jacobian pass,
+    factorization or solve for DF) and ``ws`` is left as it is, so the next call measures
+    its move from the same solution. DF changes over such a move by about the move
+    relative to itself, and f by as much. The TR-BDF2 stages pass their Newton iteration's
+    absolute tolerance (:func:`.trbdf2.plant_newton`: a change the stage cannot resolve);
+    everything that differentiates f (the finite-difference Jacobians) or needs the
+    workspace at this q passes 0.
 
     Returns status (0, a KIN/mass status of :func:`.eom.rhs_accelerations`, or PLANT_JUMP
     when q is more than ``max_jump`` from the last solution) and f.
@@ -62,6 +72,14 @@ def plant_rhs_map(t, y, u, ws, plant, mb):
     if not jump <= max_jump:
         return PLANT_JUMP, f
     x = x_last + DF_last @ dq
+    if kept_df > 0.0 and have[0] and jump <= kept_df:
+        st, e, xd, z = kinematics_kept_df(x, q, qd, DF_last, p.kin, fac)
+        if st == KIN_OK:
+            ok, qdd = accelerations_from_kin(x, xd, DF_last, z, q, qd, uu, qdd_p, idx_d,
+                                             idx_p, p.mass, mb)
+            if ok:
+                return 0, _state_rate(f, qd, qdd, idx_p)
+        # the predictor is not a solution, or Mbar is not positive definite: in full
     status, it, res, worst, e, DF, qdd = accelerations_and_input_map(
         x, q, qd, uu, qdd_p, idx_d, idx_p, p.kin, fac, have[0], p.mass, mb)
     have[0] = False
@@ -72,9 +90,16 @@ def plant_rhs_map(t, y, u, ws, plant, mb):
     q_last[:] = q
     DF_last[:, :] = DF
     e_last[:] = e
+    return 0, _state_rate(f, qd, qdd, idx_p)
+
+
+@kernel(inline=True)
+def _state_rate(f, qd, qdd, idx_p):
+    """f = [q_dot, q_dd], zero at the prescribed entries idx_p (in place; returned)."""
+    n = qd.shape[0]
     f[:n] = qd
     f[n:] = qdd
     for k in range(idx_p.shape[0]):
         f[idx_p[k]] = 0.0
         f[n + idx_p[k]] = 0.0
-    return 0, f
+    return f

@@ -26,7 +26,10 @@ def plant_newton(t, y, b, dh, Minv, eta0, newton, u, ws, plant, mb):
     ``u``, ``ws``, ``plant`` and ``mb`` are those of :func:`.plant.plant_rhs_map` (``mb``
     holds the input map of the last evaluation).
 
-    Same iteration and stopping rule as ``integrators.TRBDF2._newton``.
+    Same iteration and stopping rule as ``integrators.TRBDF2._newton``. Its right-hand
+    sides keep the last KIN solution's DF while no coordinate has moved from it by more than
+    atol (:func:`.plant.plant_rhs_map`'s ``kept_df``): the later iterations, which move q
+    by about 1e-9 at the default atol of 1e-8.
     Returns status (0, PLANT_SLOW, or a :func:`plant_rhs` status), y, f at the last iterate
     before the final update, eta, iterations.
     """
@@ -36,7 +39,7 @@ def plant_newton(t, y, b, dh, Minv, eta0, newton, u, ws, plant, mb):
     eta = max(eta0, 1e-16) ** 0.8
     f = np.zeros(y.shape[0])
     for it in range(newton_iter):
-        st, f = plant_rhs_map(t, y, u, ws, plant, mb)
+        st, f = plant_rhs_map(t, y, u, ws, plant, mb, atol)
         if st != 0:
             return st, y, f, eta, it + 1
         G = y - dh * f - b
