@@ -159,24 +159,39 @@ def test_compile_lock_says_it_compiles_only_for_a_path_not_in_the_cache(tmp_path
     assert numba_cache.is_compiled(MARKERS["radau"]) and not numba_cache.is_compiled()
 
 
-def test_a_waiting_process_says_that_the_other_one_compiles(tmp_path, monkeypatch):
-    """A process whose path is not compiled and finds the lock held says once that another
-    process compiles, waits, and then compiles what is still missing itself."""
-    from flexarm_model.warmup import MARKERS
+@pytest.fixture
+def private_cache(tmp_path, monkeypatch):
+    """An empty shared cache directory of these sources under a private XDG_CACHE_HOME."""
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
     path = numba_cache.cache_dir()
     os.makedirs(path)
-    inside, release, waiting = threading.Event(), threading.Event(), _SignallingStream()
+    return path
+
+
+def _hold_lock(kernels, release):
+    """A thread that holds the compile lock for the path marked ``kernels`` (not compiled)
+    until ``release`` is set; returned once it holds it."""
+    inside = threading.Event()
 
     def holder():
-        with numba_cache.compile_lock(io.StringIO(), kernels=MARKERS["node"]):
+        with numba_cache.compile_lock(io.StringIO(), kernels=kernels):
             inside.set()
-            release.wait(30)
+            release.wait(60)
 
     th = threading.Thread(target=holder)
     th.start()
     assert inside.wait(30)
+    return th
+
+
+def test_a_waiting_process_says_that_the_other_one_compiles(private_cache):
+    """A process whose path is not compiled and finds the lock held says once that another
+    process compiles, waits, and then compiles what is still missing itself."""
+    from flexarm_model.warmup import MARKERS
+    path = private_cache
+    release, waiting = threading.Event(), _SignallingStream()
+    th = _hold_lock(MARKERS["node"], release)
     second = threading.Thread(target=lambda: _wait_for_lock(waiting))
     second.start()
     assert waiting.written.wait(30)   # it found the lock held and said why it waits
@@ -191,27 +206,14 @@ def test_a_waiting_process_says_that_the_other_one_compiles(tmp_path, monkeypatc
     assert str(path) in said
 
 
-def test_a_start_with_its_path_compiled_does_not_wait_for_another_compile(tmp_path,
-                                                                          monkeypatch):
+def test_a_start_with_its_path_compiled_does_not_wait_for_another_compile(private_cache):
     """While one process holds the lock compiling the RADAU5 path, a node start whose path
     is in the cache loads it at once and says nothing (its stderr is its own)."""
     from flexarm_model.warmup import MARKERS
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
-    path = numba_cache.cache_dir()
-    os.makedirs(path)
-    open(os.path.join(path, MARKERS["node"] + "35.py311.nbi"), "w").close()
-    inside, release = threading.Event(), threading.Event()
-
-    def holder():
-        with numba_cache.compile_lock(io.StringIO(), kernels=MARKERS["radau"]):
-            inside.set()
-            release.wait(60)
-
-    th = threading.Thread(target=holder)
-    th.start()
+    open(os.path.join(private_cache, MARKERS["node"] + "35.py311.nbi"), "w").close()
+    release = threading.Event()
+    th = _hold_lock(MARKERS["radau"], release)
     try:
-        assert inside.wait(30)
         out = io.StringIO()
         second = threading.Thread(target=lambda: _wait_for_lock(out))
         second.start()
