@@ -84,3 +84,25 @@ def test_a_move_beyond_the_limit_is_evaluated_in_full(plant):
     kept, ws_kept = _rhs(cp, y2, ws, KEPT_DF_DQ)
     assert np.array_equal(full, kept)
     assert np.array_equal(ws_kept[1], y2[:n]) and np.array_equal(ws_kept[2], ws_full[2])
+
+
+def test_after_a_positions_only_solve_the_plant_solves_in_full():
+    """A positions-only KIN solve moves the workspace's x_last and q_last but keeps an older
+    DF (and factors that serve chord iterations only): the next right-hand side there must
+    not keep that DF, whatever its move."""
+    mech = load_model("paper_manipulator")
+    dyn = Dynamics(mech)
+    cp = dyn._compiled_plant("trbdf2")
+    n = mech.n_q
+    rng = np.random.default_rng(3)
+    y_a = np.concatenate([0.05 * rng.standard_normal(n), 0.3 * rng.standard_normal(n)])
+    st, _ = cp.f(0.0, y_a)
+    assert st == 0
+    y_b = y_a.copy()
+    y_b[:n] += 0.02 * rng.standard_normal(n)
+    dyn.kin.solve(y_b[:n].copy(), second=False, positions_only=True)
+    assert np.array_equal(dyn.kin.q_last, y_b[:n])     # the move is zero from here
+    ws = cp.workspace()
+    full, _ = _rhs(cp, y_b, ws, 0.0)
+    kept, _ = _rhs(cp, y_b, ws, KEPT_DF_DQ)
+    assert np.array_equal(full, kept)

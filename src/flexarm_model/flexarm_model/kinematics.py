@@ -109,6 +109,10 @@ class Kinematics:
             # the plain twin of kernels.LUFactors (what the kernels are passed)
             self.lu_factors = kernels.plain(kernels.new_factors(len(m.idx_c), *self._pattern))
         self.lu_valid = False
+        #: whether DF_last and the LU factors both belong to x_last (a full solve's commit):
+        #: what :meth:`predictor_state` tells the compiled plant, which keeps DF over tiny
+        #: moves only from such a solution (``kernels.plant_rhs_map``'s ``kept_df``)
+        self.factors_at_last = False
 
     def solve(self, q, q_dot=None, second=True, positions_only=False):
         """Solve x = F(q); DF; and, with ``q_dot``, x_dot and (D^2F q_dot) q_dot.
@@ -185,6 +189,7 @@ class Kinematics:
             res_.x_dot = res_.D2F_qdqd = None
         self.x_last, self.q_last, self.DF_last = x, q.copy(), DF
         self.e_last = e
+        self.factors_at_last = False     # the compiled factors were not made here
         return res_
 
     def seed_from(self, other):
@@ -192,6 +197,7 @@ class Kinematics:
         self.x_last, self.q_last = other.x_last.copy(), other.q_last.copy()
         self.DF_last = other.DF_last
         self.e_last = other.e_last.copy()
+        self.factors_at_last = False
 
     def predictor_state(self):
         """The workspace as the compiled plant kernels take it (copies, but the LU factors).
@@ -199,15 +205,17 @@ class Kinematics:
         Returns
         -------
         KinWorkspace
-            ``(x_last, q_last, DF_last, e_last, lu_factors, [lu_valid])``: the last
+            ``(x_last, q_last, DF_last, e_last, lu_factors, [valid])``: the last
             solution that predicts the next one, the sparse LU factors of A and whether
-            they belong to that solution (a one-element bool array the kernel updates).
+            they and DF_last belong to that solution (a one-element bool array the kernel
+            updates; false after a positions-only solve or a seed, whose factors serve
+            chord iterations but are not at x_last).
         """
         if self.DF_last is None:
             self.solve(self.q_last.copy(), second=False)
         return kernels.KinWorkspace(self.x_last.copy(), self.q_last.copy(), self.DF_last.copy(),
                                     self.e_last.copy(), self.lu_factors,
-                                    np.array([self.lu_valid]))
+                                    np.array([self.lu_valid and self.factors_at_last]))
 
     def kin_model(self, plain=False):
         """The mechanism as the compiled KIN takes it (:class:`~flexarm_model.kernels.KinModel`;
@@ -231,7 +239,7 @@ class Kinematics:
         x, q, DF, e, _, valid = state
         self.unwrap(e, q)
         self.x_last, self.q_last, self.DF_last, self.e_last = x, q, DF, e
-        self.lu_valid = bool(valid[0])
+        self.lu_valid = self.factors_at_last = bool(valid[0])
 
     def predict(self, q):
         """Newton predictor for q: x_last + DF_last (q - q_last), after continuation
@@ -274,7 +282,7 @@ class Kinematics:
 
     def commit(self, x, q, DF, e):
         """Record a converged solution as the next predictor's base."""
-        self.lu_valid = True
+        self.lu_valid = self.factors_at_last = True
         self.unwrap(e, q)
         self.x_last, self.q_last, self.DF_last = x, q.copy(), DF
         self.e_last = e
@@ -292,6 +300,7 @@ class Kinematics:
             # factors from an earlier configuration or an intermediate iterate still serve
             # chord iterations; the last DF stays as the predictor's slope
             self.lu_valid = have or it > 0
+            self.factors_at_last = False
             self.unwrap(e, q)
             self.x_last, self.q_last, self.e_last = x, q.copy(), e
             r = KinematicResult()
@@ -342,6 +351,7 @@ class Kinematics:
             self.seed_from(other)
             self.raise_failure(status, it, res, worst, q, x)
         self.lu_valid = have or it > 0
+        self.factors_at_last = False
         self.DF_last = other.DF_last
         self.x_last, self.q_last, self.e_last = x, q.copy(), e
         return x

@@ -457,7 +457,7 @@ class SimCore:
             stepper.resume_with((st, y1, f0, int(first[1]), its1, its2, bool(first[0])))
         elif steps:
             kin.x_last, kin.q_last, kin.DF_last, kin.e_last = ws[0], ws[1], ws[2], ws[3]
-            kin.lu_valid = bool(ws[5][0])
+            kin.lu_valid = kin.factors_at_last = bool(ws[5][0])
         if k > k0:
             self.state = y
             self.k = k
