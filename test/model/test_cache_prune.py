@@ -1,6 +1,6 @@
 """The kernel caches of other flexarm versions: listed by ``flexarm cache``, removed when
 unused for 30 days (at a compile) or at once (``flexarm cache --prune``), never while a
-process holds one.
+process uses or compiles into one.
 
 Every version compiles into a directory of its own (``kernels-<hash>``, 25-50 MB), so
 without this an upgrade would leave the old one behind for good.
@@ -21,10 +21,11 @@ DAY = 86400.0
 
 @pytest.fixture
 def caches(tmp_path, monkeypatch):
-    """A private cache base (XDG_CACHE_HOME) holding this version's directory and three of
-    other versions: 'old' (unused for 40 days, 1000 bytes), 'recent' (1 day) and 'held'
-    (40 days, its lock held by an open file here as a running process would), and a
-    directory that is not a kernel cache (40 days old)."""
+    """A private cache base (XDG_CACHE_HOME) holding this version's directory and four of
+    other versions, 1000 bytes each: 'old' (unused for 40 days), 'recent' (1 day), 'held'
+    (40 days, its compile lock held by an open file here, as a compiling process would) and
+    'used' (40 days, its ``.users`` shared-locked, as a running process that loaded those
+    kernels holds it), and a directory that is not a kernel cache (40 days old)."""
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
     monkeypatch.delenv("NUMBA_CACHE_LOCATOR_CLASSES", raising=False)
@@ -33,7 +34,7 @@ def caches(tmp_path, monkeypatch):
     os.makedirs(path)
     now = time.time()
     made = {}
-    for name, age in (("old", 40), ("recent", 1), ("held", 40), ("notes", 40)):
+    for name, age in (("old", 40), ("recent", 1), ("held", 40), ("used", 40), ("notes", 40)):
         d = os.path.join(base, name if name == "notes" else f"kernels-{name}")
         os.makedirs(d)
         with open(os.path.join(d, "k.nbc"), "wb") as fh:
@@ -45,23 +46,42 @@ def caches(tmp_path, monkeypatch):
         made[name] = d
     fh = open(os.path.join(made["held"], ".lock"))
     fcntl.flock(fh, fcntl.LOCK_EX)
+    users = open(os.path.join(made["used"], ".users"), "a")
+    fcntl.flock(users, fcntl.LOCK_SH)
     yield path, made
     fh.close()
+    users.close()
 
 
 def test_prune_removes_unused_caches_of_other_versions_only(caches):
     path, d = caches
     removed, in_use = numba_cache.prune()
     assert removed == [(d["old"], 1000)]
-    assert in_use == [d["held"]]
+    assert in_use == [d["held"], d["used"]]
     assert not os.path.exists(d["old"])
-    for name in ("recent", "held", "notes"):
+    for name in ("recent", "held", "used", "notes"):
         assert os.path.isdir(d[name]), name
     assert os.path.isdir(path)
-    # all of them at once: still not this version's, not a held one, not a foreign directory
+    # all of them at once: still not this version's, not one in use, not a foreign directory
     removed, in_use = numba_cache.prune(0.0)
-    assert removed == [(d["recent"], 1000)] and in_use == [d["held"]]
-    assert os.path.isdir(path) and os.path.isdir(d["notes"]) and os.path.isdir(d["held"])
+    assert removed == [(d["recent"], 1000)] and in_use == [d["held"], d["used"]]
+    for name in ("held", "used", "notes"):
+        assert os.path.isdir(d[name]), name
+    assert os.path.isdir(path)
+
+
+def test_a_process_that_takes_the_lock_keeps_its_directory_from_other_versions(caches):
+    """compile_lock (every node start, every flexarm command) marks its directory used for
+    the rest of the process: another version's prune, which sees it as another version's
+    directory, keeps it however old it looks."""
+    path, d = caches
+    with numba_cache.compile_lock(io.StringIO(), kernels="nothing.compiled_yet-"):
+        pass
+    os.utime(os.path.join(path, ".lock"), (0, 0))   # as if unused since 1970
+    other = os.path.join(os.path.dirname(path), "kernels-anotherversion")
+    removed, in_use = numba_cache.prune(0.0, path=other)
+    assert path in in_use and path not in [r for r, _ in removed]
+    assert os.path.isdir(path)
 
 
 def test_a_compile_removes_old_caches_and_says_so(caches):
@@ -93,11 +113,12 @@ def test_flexarm_cache_lists_and_prunes(caches, capsys):
     assert info["cache_dir"] == path
     assert info["compiled"] == {"node": False, "radau": False, "banded": False}
     assert [(o["dir"], o["bytes"]) for o in info["others"]] == [
-        (d["held"], 1000), (d["old"], 1000), (d["recent"], 1000)]
+        (d["held"], 1000), (d["old"], 1000), (d["recent"], 1000), (d["used"], 1000)]
     assert main(["cache", "--prune"]) == 0
     text = capsys.readouterr().out
     assert "removed 2 cache(s) of other versions" in text
-    assert f"kept {d['held']}: a running flexarm process holds it" in text
+    for name in ("held", "used"):
+        assert f"kept {d[name]}: a running flexarm process uses it" in text
     assert not os.path.exists(d["old"]) and not os.path.exists(d["recent"])
     assert os.path.isdir(path)
 

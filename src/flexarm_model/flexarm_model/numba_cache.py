@@ -26,9 +26,11 @@ stderr that the kernels are being compiled and roughly how long it takes.
 Every version's kernels take 25-50 MB, in a directory of their own beside the others
 (``kernels-<hash>``). So that upgrades do not fill the disk, a compile removes the
 directories of other versions unused for :data:`PRUNE_AFTER_S` (:func:`prune`; the last use
-is when a process last took the directory's lock, :func:`last_used`), and ``flexarm cache``
-lists them (``--prune`` removes every other version's directory at once). A directory whose
-lock a running process holds is never removed.
+is when a process last opened the directory's lock, :func:`last_used`), and ``flexarm cache``
+lists them (``--prune`` removes every other version's directory at once). A directory that a
+running process uses is never removed: every process that imports the kernels (and every
+:func:`compile_lock`) holds a shared lock on its directory's ``.users`` file until it exits
+(:func:`_mark_in_use`).
 """
 import contextlib
 import fcntl
@@ -48,6 +50,8 @@ _MARKER = "trbdf2.plant_trbdf2-"
 PRUNE_AFTER_S = 30 * 86400.0
 #: the name of every version's directory under ``flexarm/numba`` (then the hash)
 _PREFIX = "kernels-"
+#: cache directory -> the open ``.users`` file whose shared lock this process holds
+_in_use = {}
 
 
 def sources(directory=KERNELS_DIR):
@@ -79,7 +83,8 @@ def cache_dir():
 
 
 def register():
-    """Put the flexarm locator first in numba's locator list (idempotent)."""
+    """Put the flexarm locator first in numba's locator list (idempotent), and mark the
+    directory used by this process (:func:`_mark_in_use`)."""
     from numba.core import caching
     impl = caching.CacheImpl
     if any(getattr(c, "_flexarm", False) for c in impl._locator_classes):
@@ -87,6 +92,10 @@ def register():
     path = cache_dir()
     if path is None:
         return
+    try:
+        _mark_in_use(path)
+    except OSError:   # a directory that cannot be written: numba caches nothing there either
+        pass
     stamp = source_hash()
 
     class FlexarmKernelsLocator(caching._SourceFileBackedLocatorMixin, caching._CacheLocator):
@@ -169,8 +178,9 @@ def other_caches(path=None):
 
 def prune(older_than_s=PRUNE_AFTER_S, path=None, now=None):
     """Remove the cache directories of other versions (:func:`other_caches`) unused for
-    ``older_than_s`` seconds (0: all of them). A directory whose lock another process
-    holds (it is loading or compiling those kernels now) is kept.
+    ``older_than_s`` seconds (0: all of them). A directory that a running process uses
+    (a shared lock on its ``.users``, :func:`_mark_in_use`) or compiles into (its
+    ``.lock``) is kept.
 
     Returns
     -------
@@ -183,38 +193,51 @@ def prune(older_than_s=PRUNE_AFTER_S, path=None, now=None):
     for d, nbytes, used in other_caches(path):
         if now - used < older_than_s:
             continue
-        lock = os.path.join(d, ".lock")
+        fds = []
         try:
-            fd = os.open(lock, os.O_RDWR | os.O_CREAT)   # no O_TRUNC: its time stays
+            for name in (".users", ".lock"):
+                # no O_TRUNC: the lock's time (the last use) stays
+                fds.append(os.open(os.path.join(d, name), os.O_RDWR | os.O_CREAT))
+                fcntl.flock(fds[-1], fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            in_use.append(d)
         except OSError:
-            continue
-        try:
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                in_use.append(d)
-                continue
+            pass
+        else:
             shutil.rmtree(d, ignore_errors=True)
             if not os.path.exists(d):
                 removed.append((d, nbytes))
         finally:
-            os.close(fd)
+            for fd in fds:
+                os.close(fd)
     return removed, in_use
+
+
+def _mark_in_use(path):
+    """Hold a shared lock on ``path``'s ``.users`` file until this process exits (once per
+    directory): :func:`prune` in another version's process then keeps the directory, also
+    for the kernels this process loads later. If such a prune removed the directory while
+    this waited for the lock, the directory is made again and the lock taken on the new
+    file."""
+    if path in _in_use:
+        return
+    users = os.path.join(path, ".users")
+    for _ in range(3):
+        os.makedirs(path, exist_ok=True)
+        fh = open(users, "a")
+        fcntl.flock(fh, fcntl.LOCK_SH)   # waits only while a prune holds it
+        try:
+            same = os.stat(users).st_ino == os.fstat(fh.fileno()).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            _in_use[path] = fh
+            return
+        fh.close()
 
 
 def _mb(nbytes):
     return f"{nbytes / 1e6:.0f} MB"
-
-
-def _waiting_message(compiled, path):
-    """What a process waiting for the compile lock says: the holder compiles the kernels of
-    this path (``compiled`` false), or they are in the cache already and the holder is
-    loading them or compiling another path (a short wait)."""
-    if compiled:
-        return (f"flexarm: waiting for another flexarm process that holds the numba kernel "
-                f"cache (the kernels of this run are compiled already; cached in {path})")
-    return (f"flexarm: waiting for another flexarm process that compiles the numba kernels "
-            f"(cached in {path})")
 
 
 @contextlib.contextmanager
@@ -224,8 +247,7 @@ def compile_lock(stream=None, kernels=None):
     When the kernels of the path (``kernels``, the marker of :func:`is_compiled`) are in the
     cache, nothing is locked: the process loads them, whoever compiles another path
     meanwhile. Otherwise a second process waits here (and says so on ``stream``, stderr:
-    that the other one compiles; or only holds the cache, when the path's kernels appeared
-    meanwhile) and then loads the kernels the first compiled. The holder of the lock says
+    only a compile holds the lock) and then loads the kernels the first compiled. The holder of the lock says
     that it compiles, and about how long: of processes starting together, only one says
     it. The paths are compiled lazily (:mod:`flexarm_model.warmup`), each under this lock
     at its first use.
@@ -237,6 +259,7 @@ def compile_lock(stream=None, kernels=None):
         return
     try:
         os.makedirs(path, exist_ok=True)
+        _mark_in_use(path)
         fh = open(os.path.join(path, ".lock"), "w")
     except OSError:
         yield
@@ -250,7 +273,8 @@ def compile_lock(stream=None, kernels=None):
         try:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            print(_waiting_message(is_compiled(kernels), path), file=stream, flush=True)
+            print(f"flexarm: waiting for another flexarm process that compiles the numba "
+                  f"kernels (cached in {path})", file=stream, flush=True)
             fcntl.flock(fh, fcntl.LOCK_EX)
         try:
             if not is_compiled(kernels):

@@ -3,7 +3,7 @@
 Every flexarm version keeps its compiled kernels in a directory of its own
 (:mod:`flexarm_model.numba_cache`); a compile removes other versions' directories unused for
 30 days. This command lists them; ``--prune`` removes every other version's directory now
-(not one that a running process holds).
+(not one that a running flexarm process uses).
 """
 from .common import add_json_argument, print_json
 
@@ -16,7 +16,7 @@ def register(subparsers):
                     "--prune remove those of other versions.")
     p.add_argument("--prune", action="store_true",
                    help="remove the caches of every other flexarm version (not this "
-                        "version's, not one a running process holds)")
+                        "version's, not one a running flexarm process uses)")
     add_json_argument(p)
     p.set_defaults(func=run)
 
@@ -54,7 +54,7 @@ def run(args):
         print(f"removed {len(removed)} cache(s) of other versions "
               f"({sum(b for _, b in removed) / 1e6:.0f} MB)")
     for d in in_use:
-        print(f"kept {d}: a running flexarm process holds it")
+        print(f"kept {d}: a running flexarm process uses it")
     if not others:
         print("no caches of other versions")
         return 0
