@@ -68,7 +68,7 @@ def test_a_tiny_move_keeps_df_to_first_order_and_leaves_the_workspace(plant, mov
     assert np.array_equal(kept[:n], full[:n])
     scale = np.max(np.abs(full[n:]))
     err = np.max(np.abs(kept[n:] - full[n:])) / scale
-    assert err <= 100 * move, err
+    assert err <= 10 * move, err   # measured 0.8 move
     # and not by more than the move itself makes: the kept f is closer to the full f at y2
     # than the full f at the old state is
     at_old, _ = _rhs(cp, y, ws, 0.0)
