@@ -93,7 +93,7 @@ def _cache_without(tmp_path, prefix):
     dst = os.path.join(tmp_path, "flexarm", "numba", os.path.basename(src))
     os.makedirs(dst)
     for f in os.listdir(src):
-        if not f.startswith(prefix) and f != ".lock":
+        if not f.startswith(prefix) and f not in (".lock", ".users"):
             shutil.copy2(os.path.join(src, f), dst)
 
 
